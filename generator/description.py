@@ -1,0 +1,165 @@
+"""Robot description: n revolute-prismatic links and their symbols (../shared/MODEL.md).
+
+Theta = [q_1..q_n, l_1..l_n]; u = [tau_1..tau_n, F_1..F_n].  The physical parameters
+(L_i, mu_i, J_i, gravity) stay symbols so that one derivation serves every robot of that
+shape; the twists alpha_i are fixed numbers, known at generation time.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+MAX_LINKS = 40
+
+# Seed, section 7, Table 1.
+SEED_L = 1.0
+SEED_MU = 2.0
+SEED_J = 0.0008
+SEED_GRAVITY = (0.0, -10.0, 0.0)
+
+J_ENTRIES = ("xx", "xy", "xz", "yy", "yz", "zz")
+_J_INDEX = {(0, 0): "xx", (0, 1): "xy", (0, 2): "xz", (1, 1): "yy", (1, 2): "yz", (2, 2): "zz"}
+
+
+class DescriptionError(ValueError):
+    """A robot description that makes no sense (bad n, twist, parameter)."""
+
+
+def _sym(name: str) -> sp.Symbol:
+    return sp.Symbol(name, real=True)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A serial chain of n revolute-prismatic links.
+
+    alpha: fixed twist of each joint about x_{i-1}, radians (sympy-able: 0, pi/2, 0.3).
+    """
+
+    n: int
+    alpha: tuple = field(default=None)
+
+    def __post_init__(self):
+        if isinstance(self.n, bool) or not isinstance(self.n, int):
+            raise DescriptionError(f"number of links must be an integer, got {self.n!r}")
+        if not 1 <= self.n <= MAX_LINKS:
+            raise DescriptionError(f"number of links must be in 1..{MAX_LINKS}, got {self.n}")
+        alpha = self.alpha if self.alpha is not None else (0,) * self.n
+        if len(alpha) != self.n:
+            raise DescriptionError(f"need {self.n} twists alpha, got {len(alpha)}")
+        parsed = []
+        for a in alpha:
+            try:
+                v = sp.nsimplify(sp.sympify(a), [sp.pi], rational=False) if isinstance(a, str) else sp.sympify(a)
+            except (sp.SympifyError, TypeError, SyntaxError) as exc:
+                raise DescriptionError(f"twist alpha {a!r} is not a number") from exc
+            if v.free_symbols or not v.is_real or not sp.Abs(v).is_finite:
+                raise DescriptionError(f"twist alpha {a!r} is not a finite real number")
+            parsed.append(v)
+        object.__setattr__(self, "alpha", tuple(parsed))
+
+    # --- coordinates -----------------------------------------------------------------
+    @property
+    def ndof(self) -> int:
+        return 2 * self.n
+
+    @property
+    def q(self):
+        return [_sym(f"q{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def l(self):
+        return [_sym(f"l{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def dq(self):
+        return [_sym(f"dq{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def dl(self):
+        return [_sym(f"dl{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def tau(self):
+        return [_sym(f"tau{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def force(self):
+        return [_sym(f"F{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def sin(self):
+        """s_i stands for sin(q_i): the C computes it once."""
+        return [_sym(f"s{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def cos(self):
+        return [_sym(f"c{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def theta(self):
+        return self.q + self.l
+
+    @property
+    def dtheta(self):
+        return self.dq + self.dl
+
+    @property
+    def u(self):
+        return self.tau + self.force
+
+    # --- parameters ------------------------------------------------------------------
+    @property
+    def L(self):
+        return [_sym(f"L{i}") for i in range(1, self.n + 1)]
+
+    @property
+    def mu(self):
+        return [_sym(f"mu{i}") for i in range(1, self.n + 1)]
+
+    def J(self, i: int) -> sp.Matrix:
+        """Symmetric cross-section inertia per unit length of link i (0-based), frame i."""
+        return sp.Matrix(3, 3, lambda a, b: _sym(f"J{i + 1}{_J_INDEX[(min(a, b), max(a, b))]}"))
+
+    @property
+    def gravity(self) -> sp.Matrix:
+        return sp.Matrix([_sym("gx"), _sym("gy"), _sym("gz")])
+
+    # --- geometry --------------------------------------------------------------------
+    def joint_rotation(self, i: int, c=None, s=None) -> sp.Matrix:
+        """A_i = ^{i-1}R_i = Rx(alpha_i) Rz(q_i) (0-based i), in the symbols c_i, s_i."""
+        c = self.cos[i] if c is None else c
+        s = self.sin[i] if s is None else s
+        ca, sa = sp.cos(self.alpha[i]), sp.sin(self.alpha[i])
+        rz = sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+        rx = sp.Matrix([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+        return rx * rz
+
+    def parameter_values(self, L=None, mu=None, J=None, gravity=None) -> dict:
+        """Numbers for the parameter symbols; defaults are the seed's Table 1."""
+        n = self.n
+        L = [SEED_L] * n if L is None else list(L)
+        mu = [SEED_MU] * n if mu is None else list(mu)
+        if J is None:
+            J = [[[SEED_J if a == b else 0.0 for b in range(3)] for a in range(3)]] * n
+        gravity = SEED_GRAVITY if gravity is None else tuple(gravity)
+        values = {}
+        for i in range(n):
+            values[self.L[i]] = L[i]
+            values[self.mu[i]] = mu[i]
+            Ji = self.J(i)
+            for a in range(3):
+                for b in range(a, 3):
+                    values[Ji[a, b]] = J[i][a][b]
+        values.update(zip(self.gravity, gravity))
+        return values
+
+    @property
+    def parameters(self):
+        """Every parameter symbol, in a fixed order."""
+        out = list(self.L) + list(self.mu)
+        for i in range(self.n):
+            Ji = self.J(i)
+            out += [Ji[a, b] for a in range(3) for b in range(a, 3)]
+        return out + list(self.gravity)

@@ -1,0 +1,149 @@
+"""Recursive Gibbs-Appell derivation of I(Theta) and Re (seed section 6, steps 1-6).
+
+The Gibbs function of link i (seed eqs. 7-8) is integrated over the rod with the moments
+B0 = int mu, B3 = int mu eta, B7 = int mu eta^2 and B8 = int J (eqs. 9, 12, 16, 17) taken
+over eta in [l_i - L_i, l_i] (the seed's lower bound "(L_i - l_i)" is a misprint).
+Its derivatives with respect to the pseudo-accelerations (eqs. 18-19, 35-37) give
+    Re (eqs. 45-52): the velocity-and-gravity parts S_i, T_i of link i, summed from the
+    tip inwards as phi (force, eq. 50) and chi (moment about O_j, eq. 49);
+    I (eqs. 38-44): coefficients of the pseudo-accelerations, from the links beyond
+    each joint (the composite sums sigma, psi, U, xi, gamma, lambda).
+Every intermediate is named as a symbol (Namer), so the expressions stay small for any n.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import sympy as sp
+
+from .description import Robot
+from .symbolic import X, Z, ZERO, Namer, cross, skew, substitute_all
+
+
+@dataclass
+class Derivation:
+    """I(Theta) Theta'' = Re, in terms of the inputs and of named intermediates.
+
+    inertia: 2n x 2n sympy Matrix (full, symmetric); rhs: 2n x 1 Matrix.
+    definitions: (symbol, expression) pairs in dependency order.
+    """
+
+    robot: Robot
+    definitions: list
+    inertia: sp.Matrix
+    rhs: sp.Matrix
+    method: str = "gibbs-appell"
+
+    def expanded(self):
+        """I and Re with every intermediate inlined (for small n and for checks)."""
+        flat = substitute_all(self.definitions, list(self.inertia) + list(self.rhs))
+        N = self.robot.ndof
+        return sp.Matrix(N, N, flat[: N * N]), sp.Matrix(flat[N * N:])
+
+
+def derive(robot: Robot, progress: Optional[Callable[[str], None]] = None) -> Derivation:
+    n, N = robot.n, robot.ndof
+    say = progress or (lambda _msg: None)
+    name = Namer()
+    l, dq, dl = robot.l, robot.dq, robot.dl
+
+    # Step 1: joint rotations A_i = ^{i-1}R_i and their transposes ^iR_{i-1}.
+    A = [robot.joint_rotation(i) for i in range(n)]
+    At = [a.T for a in A]
+
+    # Moments of the rod (eqs. 9, 12, 16, 17).
+    B0, B3, B7, B8 = [], [], [], []
+    for i in range(n):
+        L, mu = robot.L[i], robot.mu[i]
+        B0.append(name(mu * L, f"B0_{i + 1}"))
+        B3.append(name(B0[i] * (l[i] - L / 2), f"B3_{i + 1}"))
+        B7.append(name(B0[i] * (l[i] * (l[i] - L) + L**2 / 3), f"B7_{i + 1}"))
+        B8.append(name.sym_mat(L * robot.J(i), f"B8_{i + 1}"))
+
+    # Step 2: forward recursions for w_i, w'_{v,i}, a_{Ov,i}.  Gravity enters as the
+    # base accelerating by -g (seed section 4).
+    say("forward recursion")
+    w, wv, aO = [None] * n, [None] * n, [None] * n
+    w[0] = Z * dq[0]
+    wv[0] = ZERO
+    aO[0] = name.vec(At[0] * (-robot.gravity), "aO1")
+    for i in range(1, n):
+        r, dr = l[i - 1] * X, dl[i - 1] * X  # eqs. 32-33
+        wp = name.vec(At[i] * w[i - 1], f"wp{i + 1}")  # w_{i-1} seen in frame i
+        w[i] = name.vec(wp + Z * dq[i], f"w{i + 1}")
+        # seed step 2, with ^iR_{i-1}(w x ^{i-1}R_i z) rewritten as (^iR_{i-1} w) x z
+        wv[i] = name.vec(At[i] * wv[i - 1] + cross(wp, Z * dq[i]), f"wv{i + 1}")
+        inner = cross(wv[i - 1], r) + cross(w[i - 1], 2 * dr + cross(w[i - 1], r)) + aO[i - 1]
+        aO[i] = name.vec(At[i] * name.vec(inner, f"aOp{i + 1}"), f"aO{i + 1}")
+
+    # Velocity parts of the Gibbs derivatives of link i, in frame i:
+    # S_i (eq. 46) the force int mu a_Q, T_i (eq. 47) its moment about O_i.
+    S, T = [], []
+    for i in range(n):
+        wx = name.vec(cross(w[i], X), f"wx{i + 1}")
+        S.append(name.vec(B0[i] * aO[i] + 2 * B0[i] * dl[i] * wx
+                          + B3[i] * (cross(wv[i], X) + cross(w[i], wx)), f"S{i + 1}"))
+        # The last term, w x (B8 w), is the gyroscopic part of the cross-section
+        # inertia that the seed's eqs. 7, 47 leave out (exact only for isotropic J_i).
+        Jw = B8[i] * w[i]
+        T.append(name.vec(B3[i] * cross(X, aO[i] + 2 * dl[i] * wx)
+                          + B7[i] * cross(X, cross(wv[i], X) + cross(w[i], wx))
+                          + B8[i] * wv[i] + cross(w[i], Jw), f"T{i + 1}"))
+
+    # Step 3: backward recursions (eqs. 49, 50) and Re (eqs. 48, 52).
+    say("backward recursion")
+    phi, chi = [None] * n, [None] * n
+    phi[n - 1] = ZERO
+    chi[n - 1] = T[n - 1]
+    for j in range(n - 2, -1, -1):
+        phi[j] = name.vec(A[j + 1] * (S[j + 1] + phi[j + 1]), f"phi{j + 1}")
+        chi[j] = name.vec(T[j] + cross(l[j] * X, phi[j]) + A[j + 1] * chi[j + 1], f"chi{j + 1}")
+    rhs = sp.zeros(N, 1)
+    for j in range(n):
+        rhs[j] = robot.tau[j] - chi[j][2]                      # eq. 48
+        rhs[n + j] = robot.force[j] - phi[j][0] - S[j][0]       # eq. 52
+
+    # Steps 4-5: the inertia sums.  The seed's pairwise sums (eqs. 38-43) are the
+    # links beyond max(j, k) seen from O_j: their mass (lambda), first moment
+    # (gamma, xi) and rotational inertia about O_j (sigma, psi, U).  We build these
+    # once per k about O_k (mb, hb, Tb), from the tip inwards, and carry their action
+    # on a unit pseudo-acceleration down to joint j as a force/moment pair.
+    say("inertia sums")
+    mb, hb, Tb = [None] * n, [None] * n, [None] * n
+    own_T = [B7[i] * (sp.eye(3) - X * X.T) + B8[i] for i in range(n)]  # about O_i
+    mb[n - 1], hb[n - 1], Tb[n - 1] = B0[n - 1], B3[n - 1] * X, own_T[n - 1]
+    for k in range(n - 2, -1, -1):
+        R, p = A[k + 1], l[k] * X
+        hp = name.vec(R * hb[k + 1], f"hp{k + 1}")
+        mb[k] = name(B0[k] + mb[k + 1], f"mb{k + 1}")
+        hb[k] = name.vec(B3[k] * X + hp + mb[k + 1] * p, f"hb{k + 1}")
+        P, H = skew(p), skew(hp)
+        Tb[k] = name.sym_mat(own_T[k] + R * Tb[k + 1] * R.T - P * H - H * P - mb[k + 1] * P * P,
+                             f"Tb{k + 1}")
+
+    # Step 6: assembly of I (eq. 44), one pseudo-acceleration column at a time.
+    say("assembly of I")
+    inertia = sp.zeros(N, N)
+
+    def carry(f, m, k, tag):
+        """Fill rows j <= k of column `tag` from force f and moment m about O_k."""
+        rows = []
+        for j in range(k, -1, -1):
+            if j < k:
+                f = name.vec(A[j + 1] * f, f"f{tag}_{j + 1}")
+                m = name.vec(A[j + 1] * m + cross(l[j] * X, f), f"m{tag}_{j + 1}")
+            rows.append((j, m[2], f[0]))
+        return rows
+
+    for k in range(n):
+        # unit q_k'': links >= k turn about z_k through O_k (eqs. 35-36)
+        for j, mz, fx in carry(cross(Z, hb[k]), Tb[k] * Z, k, f"q{k + 1}"):
+            inertia[j, k] = inertia[k, j] = mz
+            inertia[n + j, k] = inertia[k, n + j] = fx
+        # unit l_k'': links >= k slide along x_k (eq. 37)
+        for j, mz, fx in carry(mb[k] * X, cross(hb[k], X), k, f"l{k + 1}"):
+            if j < k:
+                inertia[j, n + k] = inertia[n + k, j] = mz
+            inertia[n + j, n + k] = inertia[n + k, n + j] = fx
+    return Derivation(robot, name.definitions, inertia, rhs)

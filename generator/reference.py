@@ -1,0 +1,141 @@
+"""Numeric reference: Newton-Euler in the base frame with numpy, batched over states.
+
+It shares no formula with the symbolic recursion: positions, velocities and
+accelerations are built in the base frame, each rod acts through its centre of mass,
+and the mass matrix is assembled column by column from unit accelerations.
+Arrays: theta, dtheta, ddtheta, u are (B, 2n) or (2n,); parameters as in Params.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .description import SEED_GRAVITY, SEED_J, SEED_L, SEED_MU
+
+
+@dataclass
+class Params:
+    """L (n,), mu (n,), J (n, 3, 3), gravity (3,), alpha (n,), SI units."""
+
+    L: np.ndarray
+    mu: np.ndarray
+    J: np.ndarray
+    gravity: np.ndarray
+    alpha: np.ndarray
+
+    @classmethod
+    def seed(cls, n: int, alpha=None) -> "Params":
+        return cls(np.full(n, SEED_L), np.full(n, SEED_MU), np.tile(np.eye(3) * SEED_J, (n, 1, 1)),
+                   np.array(SEED_GRAVITY), np.zeros(n) if alpha is None else np.asarray(alpha, float))
+
+    @property
+    def n(self) -> int:
+        return len(self.L)
+
+
+def _rot(alpha, q):
+    """Rx(alpha) Rz(q) for arrays q of shape (B,)."""
+    c, s = np.cos(q), np.sin(q)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    R = np.zeros(q.shape + (3, 3))
+    R[:, 0, 0], R[:, 0, 1] = c, -s
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = ca * s, ca * c, -sa
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = sa * s, sa * c, ca
+    return R
+
+
+def inverse_dynamics(p: Params, theta, dtheta, ddtheta, gravity=True):
+    """Generalised forces [tau, F] that produce ddtheta, shape (B, 2n)."""
+    theta, dtheta, ddtheta = (np.atleast_2d(np.asarray(a, float)) for a in (theta, dtheta, ddtheta))
+    n, B = p.n, theta.shape[0]
+    q, l = theta[:, :n], theta[:, n:]
+    dq, dl = dtheta[:, :n], dtheta[:, n:]
+    ddq, ddl = ddtheta[:, :n], ddtheta[:, n:]
+    g = p.gravity if gravity else np.zeros(3)
+    R = np.tile(np.eye(3), (B, 1, 1))
+    P = np.zeros((B, 3))              # joint point O_i, base frame
+    Acc = np.zeros((B, 3))            # its acceleration
+    om = np.zeros((B, 3))
+    al = np.zeros((B, 3))
+    joints, forces, moments = [], [], []
+    for i in range(n):
+        R = R @ _rot(p.alpha[i], q[:, i])
+        z, x = R[:, :, 2], R[:, :, 0]
+        al = al + np.cross(om, z) * dq[:, i, None] + z * ddq[:, i, None]
+        om = om + z * dq[:, i, None]
+        joints.append((P, z, x))
+        ox = np.cross(om, x)
+        tip = P + l[:, i, None] * x
+        a_tip = (Acc + ddl[:, i, None] * x + 2 * dl[:, i, None] * ox
+                 + l[:, i, None] * (np.cross(al, x) + np.cross(om, ox)))
+        # the rod's centre lies L/2 behind the tip and moves with the link
+        h = -p.L[i] / 2
+        com = tip + h * x
+        a_com = a_tip + h * (np.cross(al, x) + np.cross(om, ox))
+        m = p.mu[i] * p.L[i]
+        Ic = m * p.L[i] ** 2 / 12 * (np.eye(3) - np.outer([1, 0, 0], [1, 0, 0])) + p.J[i] * p.L[i]
+        Iw = R @ Ic @ np.swapaxes(R, 1, 2)
+        F = m * (a_com - g)
+        N = np.einsum("bij,bj->bi", Iw, al) + np.cross(om, np.einsum("bij,bj->bi", Iw, om))
+        forces.append(F)
+        moments.append(np.cross(com, F) + N)  # about the base origin
+        P, Acc = tip, a_tip
+    out = np.zeros((B, 2 * n))
+    f_sum = np.zeros((B, 3))
+    m_sum = np.zeros((B, 3))
+    for i in range(n - 1, -1, -1):
+        f_sum = f_sum + forces[i]
+        m_sum = m_sum + moments[i]
+        Pi, z, x = joints[i]
+        out[:, i] = np.einsum("bi,bi->b", z, m_sum - np.cross(Pi, f_sum))
+        out[:, n + i] = np.einsum("bi,bi->b", x, f_sum)
+    return out
+
+
+def mass_matrix(p: Params, theta):
+    """I(Theta), shape (B, 2n, 2n): column k is the force needed for Theta''=e_k at rest."""
+    theta = np.atleast_2d(np.asarray(theta, float))
+    B, N = theta.shape
+    zero = np.zeros_like(theta)
+    cols = []
+    for k in range(N):
+        e = np.zeros_like(theta)
+        e[:, k] = 1.0
+        cols.append(inverse_dynamics(p, theta, zero, e, gravity=False))
+    return np.stack(cols, axis=2)
+
+
+def rhs(p: Params, theta, dtheta, u):
+    """Re = u - (Coriolis + centrifugal + gravity), shape (B, 2n)."""
+    theta = np.atleast_2d(np.asarray(theta, float))
+    return np.atleast_2d(np.asarray(u, float)) - inverse_dynamics(p, theta, dtheta, np.zeros_like(theta))
+
+
+def forward_dynamics(p: Params, theta, dtheta, u):
+    return np.linalg.solve(mass_matrix(p, theta), rhs(p, theta, dtheta, u)[..., None])[..., 0]
+
+
+def energy(p: Params, theta, dtheta):
+    """Kinetic and potential energy (T, V), each (B,), integrated over the rods."""
+    theta, dtheta = (np.atleast_2d(np.asarray(a, float)) for a in (theta, dtheta))
+    n, B = p.n, theta.shape[0]
+    R = np.tile(np.eye(3), (B, 1, 1))
+    P, V, om = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
+    T = np.zeros(B)
+    U = np.zeros(B)
+    for i in range(n):
+        R = R @ _rot(p.alpha[i], theta[:, i])
+        z, x = R[:, :, 2], R[:, :, 0]
+        om = om + z * dtheta[:, i, None]
+        l, dl = theta[:, n + i, None], dtheta[:, n + i, None]
+        tip = P + l * x
+        v_tip = V + dl * x + l * np.cross(om, x)
+        m, h = p.mu[i] * p.L[i], -p.L[i] / 2
+        v_com = v_tip + h * np.cross(om, x)
+        Ic = m * p.L[i] ** 2 / 12 * np.diag([0.0, 1.0, 1.0]) + p.J[i] * p.L[i]
+        wb = np.einsum("bji,bj->bi", R, om)  # body-frame angular velocity
+        T += 0.5 * m * np.einsum("bi,bi->b", v_com, v_com) + 0.5 * np.einsum("bi,ij,bj->b", wb, Ic, wb)
+        U -= m * (tip + h * x) @ p.gravity
+        P, V = tip, v_tip
+    return T, U
