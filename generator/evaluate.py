@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import symengine as se
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
@@ -51,7 +52,16 @@ def evaluator(robot: Robot, definitions, inertia: sp.Matrix, rhs: sp.Matrix):
     N = robot.ndof
     probe = _inputs(robot, Params.seed(robot.n), np.zeros(N), np.zeros(N), np.zeros(N))
     symbols = list(probe)
-    fn = compile_numpy(definitions, list(inertia) + list(rhs), symbols)
+    if isinstance(inertia, sp.MatrixBase):
+        fn = compile_numpy(definitions, list(inertia) + list(rhs), symbols)
+    else:  # SymEngine (the Lagrange derivation): its own compiled evaluator
+        assert not definitions
+        lam = se.Lambdify([se.sympify(s) for s in symbols], list(inertia) + list(rhs), cse=True)
+
+        def fn(*values):
+            B = max(np.size(v) for v in values)
+            cols = np.stack([np.broadcast_to(np.asarray(v, float), (B,)) for v in values], axis=1)
+            return list(np.asarray(lam(cols)).reshape(B, -1).T)
 
     def run(p: Params, theta, dtheta, u):
         vals = _inputs(robot, p, theta, dtheta, u)

@@ -1,0 +1,136 @@
+"""The Gibbs-Appell derivation against Lagrange, the numpy reference and physics."""
+import numpy as np
+import pytest
+import symengine as se
+import sympy as sp
+
+from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_RE_REST, SEED_THETA,
+                      random_case, random_states, rel_err)
+from gen_rp import reference
+from gen_rp.description import DescriptionError, Robot
+from gen_rp.evaluate import evaluator
+from gen_rp.gibbs_appell import derive
+from gen_rp.lagrange import derive_lagrange, to_sympy
+from gen_rp.reference import Params
+
+
+def evaluate(d):
+    return evaluator(d.robot, d.definitions, d.inertia, d.rhs)
+
+
+@pytest.mark.parametrize("method", [derive, derive_lagrange])
+def test_seed_example(method):
+    ev = evaluate(method(Robot(3)))
+    p = Params.seed(3)
+    I, Re = ev(p, SEED_THETA, np.zeros(6), np.ones(6))
+    np.testing.assert_allclose(I[0], SEED_I, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(Re[0], SEED_RE_REST, atol=1e-9, rtol=0)
+    _, Re = ev(p, SEED_THETA, SEED_DTHETA, np.ones(6))
+    np.testing.assert_allclose(Re[0], SEED_RE_MOVING, atol=1e-9, rtol=0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_gibbs_appell_equals_lagrange_numerically(rng, n):
+    robot, p = random_case(rng, n)
+    theta, dtheta, u = random_states(rng, p, 60)
+    I_ga, Re_ga = evaluate(derive(robot))(p, theta, dtheta, u)
+    I_la, Re_la = evaluate(derive_lagrange(robot))(p, theta, dtheta, u)
+    assert rel_err(I_ga, I_la) <= 1e-12
+    assert rel_err(Re_ga, Re_la) <= 1e-12
+
+
+def _trig_difference(robot, a, b):
+    """a - b as a polynomial in s_i, c_i reduced modulo s_i^2 + c_i^2 = 1 (0 iff equal)."""
+    sub = {}
+    for i, q in enumerate(robot.q):
+        sub.update({sp.sin(q): robot.sin[i], sp.cos(q): robot.cos[i]})
+    own = {sp.Symbol(s.name): s for s in robot.sin + robot.cos + robot.parameters
+           + robot.theta + robot.dtheta + robot.u}
+    d = sp.sympify(se.expand(se.sympify(a - b.xreplace(sub)))).xreplace(own)
+    if d == 0:
+        return d
+    ideal = [s**2 + c**2 - 1 for s, c in zip(robot.sin, robot.cos)]
+    return sp.reduced(d, ideal, *(robot.sin + robot.cos))[1]
+
+
+@pytest.mark.parametrize("n,alpha", [(1, (0,)), (2, (0, 0)), (2, (0, sp.pi / 2)), (3, (0, 0, 0))])
+def test_gibbs_appell_equals_lagrange_symbolically(n, alpha):
+    robot = Robot(n, alpha)
+    I_ga, Re_ga = derive(robot).expanded()
+    la = to_sympy(derive_lagrange(robot))
+    for a, b in zip(list(I_ga) + list(Re_ga), list(la.inertia) + list(la.rhs)):
+        assert _trig_difference(robot, a, b) == 0
+
+
+def test_symbolic_comparison_detects_a_wrong_term():
+    """The exact comparison can fail: a term too many in Re and it must."""
+    robot = Robot(2)
+    _, Re_ga = derive(robot).expanded()
+    la = to_sympy(derive_lagrange(robot))
+    wrong = robot.L[0] * robot.dq[1] ** 2 * robot.sin[1] ** 2
+    assert _trig_difference(robot, Re_ga[0] + wrong, la.rhs[0]) != 0
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
+def test_gibbs_appell_equals_numeric_reference(rng, n):
+    robot, p = random_case(rng, n, twist=n != 3)  # n = 3 planar, the others twisted
+    theta, dtheta, u = random_states(rng, p, 200)
+    I, Re = evaluate(derive(robot))(p, theta, dtheta, u)
+    assert rel_err(I, reference.mass_matrix(p, theta)) <= 1e-12
+    assert rel_err(Re, reference.rhs(p, theta, dtheta, u)) <= 1e-12
+
+
+def test_anisotropic_J_matters_in_space(rng):
+    """With a twist and a full J the gyroscopic term changes Re: the check is not vacuous."""
+    robot, p = random_case(rng, 2)
+    theta, dtheta, u = random_states(rng, p, 20)
+    _, Re = evaluate(derive(robot))(p, theta, dtheta, u)
+    p_iso = Params(p.L, p.mu, np.tile(np.eye(3) * 1e-3, (2, 1, 1)), p.gravity, p.alpha)
+    assert rel_err(Re, reference.rhs(p_iso, theta, dtheta, u)) > 1e-6
+
+
+@pytest.mark.parametrize("n", [2, 5])
+def test_inertia_symmetric_positive_definite(rng, n):
+    robot, p = random_case(rng, n)
+    theta, dtheta, u = random_states(rng, p, 300)
+    I, _ = evaluate(derive(robot))(p, theta, dtheta, u)
+    np.testing.assert_array_equal(I, np.swapaxes(I, 1, 2))
+    assert np.linalg.eigvalsh(I).min() > 0
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_power_balance(rng, n):
+    """d/dt (T + V) = u . Theta', with Theta'' from the derivation and T, V from the rods."""
+    robot, p = random_case(rng, n)
+    theta, dtheta, u = random_states(rng, p, 30)
+    I, Re = evaluate(derive(robot))(p, theta, dtheta, u)
+    dd = np.linalg.solve(I, Re[..., None])[..., 0]
+    h = 1e-5
+
+    def E(sign):
+        T, V = reference.energy(p, theta + sign * h * dtheta + h * h / 2 * dd, dtheta + sign * h * dd)
+        return T + V
+
+    dE = (E(1) - E(-1)) / (2 * h)
+    power = np.sum(u * dtheta, axis=1)
+    np.testing.assert_allclose(dE, power, rtol=1e-6, atol=1e-6)
+
+
+def test_intermediates_keep_expressions_small():
+    """Naming intermediates: no definition grows with n."""
+    d = derive(Robot(12))
+    assert max(sp.count_ops(e) for _, e in d.definitions) < 60
+    assert all(sp.count_ops(e) < 60 for e in list(d.inertia) + list(d.rhs))
+
+
+@pytest.mark.parametrize("bad", [0, -1, 41, 2.5, "3", True])
+def test_bad_link_count(bad):
+    with pytest.raises(DescriptionError):
+        Robot(bad)
+
+
+def test_bad_twist():
+    with pytest.raises(DescriptionError):
+        Robot(2, (0, "x"))
+    with pytest.raises(DescriptionError):
+        Robot(2, (0,))
