@@ -1,0 +1,99 @@
+"""gen-rp: the command line.
+
+    gen-rp --links 3 [--out DIR] [--prefix NAME] [--real double|float] [--alpha A,B,C]
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import __version__
+from .description import MAX_LINKS, DescriptionError, Robot
+from .cse import OpCount
+from .render import check_prefix, generate, seed_ops, write_files
+
+PROGRESS_FROM = 6  # links; smaller robots generate in well under a second
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit status 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _links(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--links wants a whole number, got {text!r}") from None
+    if not 1 <= n <= MAX_LINKS:
+        raise argparse.ArgumentTypeError(f"--links must be in 1..{MAX_LINKS}, got {n}")
+    return n
+
+
+def _prefix(text: str) -> str:
+    try:
+        return check_prefix(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="gen-rp", description="Generate C for the equations of motion I(Theta) "
+                "Theta'' = Re of an n-link revolute-prismatic arm (recursive Gibbs-Appell).")
+    p.add_argument("--links", "-n", type=_links, required=True, help=f"number of links, 1..{MAX_LINKS}")
+    p.add_argument("--out", "-o", type=Path, help="output directory (default generated/rp<N>)")
+    p.add_argument("--prefix", type=_prefix, help="C name prefix (default rp<N>)")
+    p.add_argument("--real", choices=("double", "float"), default="double", help="C real type")
+    p.add_argument("--alpha", help="twists alpha_i about x_{i-1}, comma-separated radians "
+                   "(e.g. 0,pi/2,0); default all 0, the seed's planar arm")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
+    p.add_argument("--version", action="version", version=f"gen-rp {__version__}")
+    return p
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] == "simulate":
+        from .simulate import main as simulate_main
+        return simulate_main(argv[1:])
+    parser = _parser()
+    args = parser.parse_args(argv)
+    n = args.links
+    try:
+        alpha = None if args.alpha is None else tuple(a.strip() for a in args.alpha.split(","))
+        robot = Robot(n, alpha)
+    except DescriptionError as exc:
+        parser.error(str(exc))
+    prefix = args.prefix or f"rp{n}"
+    out = args.out or Path("generated") / prefix
+    t0 = time.perf_counter()
+    show = n >= PROGRESS_FROM and not args.quiet
+
+    def progress(stage):
+        if show:
+            print(f"  [{time.perf_counter() - t0:6.2f} s] {stage}", file=sys.stderr, flush=True)
+
+    command = " ".join(["gen-rp", "--links", str(n)] + (["--prefix", prefix] if args.prefix else [])
+                       + (["--real", args.real] if args.real != "double" else [])
+                       + (["--alpha", args.alpha] if args.alpha else []))
+    gen = generate(robot, prefix, args.real, command=command, progress=progress)
+    progress("writing files")
+    try:
+        paths = write_files(gen.files, out)
+    except OSError as exc:
+        parser.exit(1, f"gen-rp: error: cannot write to {out}: {exc.strerror}\n")
+    if not args.quiet:
+        total = sum(gen.ops.values(), start=OpCount())
+        for path in paths:
+            print(f"wrote {path}")
+        for name, count in gen.ops.items():
+            print(f"  {name}: {count}")
+        print(f"  arithmetic in both: {total.arithmetic} (the seed's algorithm: {seed_ops(n)}); "
+              f"{time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

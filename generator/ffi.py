@@ -1,0 +1,136 @@
+"""Compile generated C with cffi and call it with numpy arrays (tests, benches, simulate).
+
+    model = load(3)                      # generates rp3 into a cache, builds, loads
+    model.params = Params.seed(3)
+    I = model.mass_matrix(theta)         # (N, N), or (B, N, N) for theta of shape (B, N)
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .description import Robot
+from .reference import Params
+from .render import cdef, generate, write_files
+
+CFLAGS = ["-std=c99", "-O2"]
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("GEN_RP_CACHE", Path.home() / ".cache" / "gen-rp"))
+
+
+def build(c_dir: Path, n: int, prefix: str, real: str, extra_source: str = "", extra_cdef: str = ""):
+    """Build the module for P.c in c_dir (once per content) and import it."""
+    import cffi
+
+    c_dir = Path(c_dir)
+    source = (c_dir / f"{prefix}.c").read_text() + (c_dir / f"{prefix}.h").read_text()
+    key = hashlib.sha256((source + real + extra_source + extra_cdef).encode()).hexdigest()[:16]
+    name = f"_genrp_{prefix}_{key}"
+    if name in sys.modules:
+        return sys.modules[name]
+    out = cache_dir() / "ffi" / name
+    lib_files = list(out.glob(f"{name}*.so")) if out.exists() else []
+    if not lib_files:
+        ffi = cffi.FFI()
+        ffi.cdef(cdef(n, prefix, real) + extra_cdef)
+        ffi.set_source(name, f'#include "{prefix}.h"\n' + extra_source,
+                       sources=[str((c_dir / f"{prefix}.c").resolve())],
+                       include_dirs=[str(c_dir.resolve())], extra_compile_args=CFLAGS)
+        out.mkdir(parents=True, exist_ok=True)
+        lib_files = [Path(ffi.compile(tmpdir=str(out), verbose=False))]
+    spec = importlib.util.spec_from_file_location(name, lib_files[0])
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    sys.modules[name] = module
+    return module
+
+
+class Model:
+    """The generated functions of one robot, over numpy arrays."""
+
+    def __init__(self, module, n: int, prefix: str, real: str):
+        self.ffi, self.lib = module.ffi, module.lib
+        self.n, self.N, self.prefix, self.real = n, 2 * n, prefix, real
+        self.dtype = np.float64 if real == "double" else np.float32
+        self._p = self.ffi.new(f"{prefix}_params *")
+        getattr(self.lib, f"{prefix}_default_params")(self._p)
+        self._mass = getattr(self.lib, f"{prefix}_mass_matrix")
+        self._rhs = getattr(self.lib, f"{prefix}_rhs")
+        self._fd = getattr(self.lib, f"{prefix}_forward_dynamics")
+
+    @property
+    def params(self) -> Params:
+        p, n = self._p, self.n
+        return Params(np.array([p.L[i] for i in range(n)]), np.array([p.mu[i] for i in range(n)]),
+                      np.array([[[p.J[i][a][b] for b in range(3)] for a in range(3)] for i in range(n)]),
+                      np.array([p.gravity[k] for k in range(3)]), np.zeros(n))
+
+    @params.setter
+    def params(self, value: Params):
+        p = self._p
+        for k in range(3):
+            p.gravity[k] = float(value.gravity[k])
+        for i in range(self.n):
+            p.L[i], p.mu[i] = float(value.L[i]), float(value.mu[i])
+            for a in range(3):
+                for b in range(3):
+                    p.J[i][a][b] = float(value.J[i][a][b])
+
+    @property
+    def c_params(self):
+        return self._p
+
+    def _arr(self, x):
+        return np.ascontiguousarray(np.atleast_2d(x), dtype=self.dtype)
+
+    def _ptr(self, a):
+        return self.ffi.cast(f"{self.prefix}_real *", a.ctypes.data)
+
+    def mass_matrix(self, theta):
+        th = self._arr(theta)
+        out = np.zeros((th.shape[0], self.N * self.N), self.dtype)
+        for k in range(th.shape[0]):
+            self._mass(self._p, self._ptr(th[k]), self._ptr(out[k]))
+        out = out.reshape(-1, self.N, self.N)
+        return out[0] if np.ndim(theta) == 1 else out
+
+    def rhs(self, theta, dtheta, u):
+        th, dth, uu = self._arr(theta), self._arr(dtheta), self._arr(u)
+        out = np.zeros((th.shape[0], self.N), self.dtype)
+        for k in range(th.shape[0]):
+            self._rhs(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(uu[k]), self._ptr(out[k]))
+        return out[0] if np.ndim(theta) == 1 else out
+
+    def forward_dynamics(self, theta, dtheta, u, out=None):
+        """(status, ddtheta); status 0 is success, ddtheta is left as it was otherwise."""
+        th, dth, uu = self._arr(theta), self._arr(dtheta), self._arr(u)
+        res = np.zeros((th.shape[0], self.N), self.dtype) if out is None else self._arr(out).copy()
+        status = np.zeros(th.shape[0], int)
+        for k in range(th.shape[0]):
+            status[k] = self._fd(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(uu[k]),
+                                 self._ptr(res[k]))
+        if np.ndim(theta) == 1:
+            return int(status[0]), res[0]
+        return status, res
+
+
+def load(n: int, real: str = "double", alpha=None, directory: Optional[Path] = None,
+         prefix: Optional[str] = None) -> Model:
+    """Generate (unless `directory` holds P.h and P.c already), build and load."""
+    prefix = prefix or f"rp{n}"
+    if directory is None:
+        robot = Robot(n, alpha)
+        files = generate(robot, prefix, real).files
+        key = hashlib.sha256("".join(files.values()).encode()).hexdigest()[:16]
+        directory = cache_dir() / "src" / f"{prefix}_{key}"
+        if not (directory / f"{prefix}.c").exists():
+            write_files(files, directory)
+    return Model(build(Path(directory), n, prefix, real), n, prefix, real)
