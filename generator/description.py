@@ -6,6 +6,7 @@ shape; the twists alpha_i are fixed numbers, known at generation time.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -24,6 +25,28 @@ _J_INDEX = {(0, 0): "xx", (0, 1): "xy", (0, 2): "xz", (1, 1): "yy", (1, 2): "yz"
 
 class DescriptionError(ValueError):
     """A robot description that makes no sense (bad n, twist, parameter)."""
+
+
+_NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
+_ANGLE = re.compile(rf"\s*([+-]?)\s*(?:({_NUMBER})\s*\*?\s*)?(pi)?\s*(?:/\s*({_NUMBER}))?\s*\Z")
+
+
+def parse_angle(text: str) -> sp.Expr:
+    """'0.3', '-pi/2', '2*pi/3', '1e-3' -> an exact or float angle; never evaluates code."""
+    m = _ANGLE.match(text)
+    if not m or not (m.group(2) or m.group(3)):
+        raise DescriptionError(f"twist alpha {text!r} is not a number such as 0.3, pi/2 or -2*pi/3")
+    sign, num, pi, den = m.groups()
+
+    def exact(t):
+        return sp.Rational(t) if re.fullmatch(r"\d+", t) else sp.Float(t, 30)
+
+    v = (exact(num) if num else sp.Integer(1)) * (sp.pi if pi else 1)
+    if den:
+        if float(den) == 0:
+            raise DescriptionError(f"twist alpha {text!r} divides by zero")
+        v = v / exact(den)
+    return -v if sign == "-" else v
 
 
 def _sym(name: str) -> sp.Symbol:
@@ -50,11 +73,8 @@ class Robot:
             raise DescriptionError(f"need {self.n} twists alpha, got {len(alpha)}")
         parsed = []
         for a in alpha:
-            try:
-                v = sp.nsimplify(sp.sympify(a), [sp.pi], rational=False) if isinstance(a, str) else sp.sympify(a)
-            except (sp.SympifyError, TypeError, SyntaxError) as exc:
-                raise DescriptionError(f"twist alpha {a!r} is not a number") from exc
-            if v.free_symbols or not v.is_real or not sp.Abs(v).is_finite:
+            v = parse_angle(a) if isinstance(a, str) else sp.sympify(a)
+            if not isinstance(v, sp.Expr) or v.free_symbols or not v.is_real or not v.is_finite:
                 raise DescriptionError(f"twist alpha {a!r} is not a finite real number")
             parsed.append(v)
         object.__setattr__(self, "alpha", tuple(parsed))

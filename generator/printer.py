@@ -134,11 +134,11 @@ def ldlt_lines(N: int, printer: RpPrinter, ctype: str, fail: str = "return 2;"):
             out.append(f"const {ctype} {W(i, j)} = {w};")
             out.append(f"const {ctype} {L(i, j)} = {W(i, j)}*r{j};")
     for i in range(N):  # L y = b
-        y = f"b[{i}]" + "".join(f" - {L(i, k)}*y{k}" for k in range(i))
-        out.append(f"const {ctype} y{i} = {y};")
+        y = f"b[{i}]" + "".join(f" - {L(i, k)}*sy{k}" for k in range(i))
+        out.append(f"const {ctype} sy{i} = {y};")
     for i in range(N - 1, -1, -1):  # D L^T x = y
-        x = f"y{i}*r{i}" + "".join(f" - {L(k, i)}*x{k}" for k in range(i + 1, N))
-        out.append(f"const {ctype} x{i} = {x};")
+        x = f"sy{i}*r{i}" + "".join(f" - {L(k, i)}*sx{k}" for k in range(i + 1, N))
+        out.append(f"const {ctype} sx{i} = {x};")
     for i in range(N):
-        out.append(f"ddtheta[{i}] = x{i};")
+        out.append(f"ddtheta[{i}] = sx{i};")
     return out

@@ -107,11 +107,11 @@ int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real d1 = a[3] - W1_0*L1_0;
     if (!(d1 > 3.552713678800501e-15*fabs(a[3]))) return rp1_ERR_NOT_SPD;
     const rp1_real r1 = 1.0/d1;
-    const rp1_real y0 = b[0];
-    const rp1_real y1 = b[1] - L1_0*y0;
-    const rp1_real x1 = y1*r1;
-    const rp1_real x0 = y0*r0 - L1_0*x1;
-    ddtheta[0] = x0;
-    ddtheta[1] = x1;
+    const rp1_real sy0 = b[0];
+    const rp1_real sy1 = b[1] - L1_0*sy0;
+    const rp1_real sx1 = sy1*r1;
+    const rp1_real sx0 = sy0*r0 - L1_0*sx1;
+    ddtheta[0] = sx0;
+    ddtheta[1] = sx1;
     return rp1_OK;
 }

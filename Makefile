@@ -1,0 +1,47 @@
+# gen-rp: the two commands of README.md are `make run` and `make test`.
+PY      ?= python3
+VENV    := .venv
+BIN     := $(VENV)/bin
+CC      ?= gcc
+CSTRICT := -std=c99 -O2 -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wdouble-promotion -Werror
+LINKS   ?= 3
+
+.PHONY: run test ctest bench goldens deps clean
+
+# Debian packages the project needs: a C/C++ compiler and Python's venv.
+deps:
+	@command -v gcc >/dev/null && command -v g++ >/dev/null && $(PY) -c 'import venv, ensurepip' 2>/dev/null \
+	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gcc g++ make python3-venv; }
+
+$(BIN)/gen-rp: pyproject.toml | deps
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e ".[test]"
+	@touch $@
+
+# Main job: generate the C for the seed's 3-link arm and show what was written.
+run: $(BIN)/gen-rp
+	$(BIN)/gen-rp --links $(LINKS)
+	@echo; ls -l generated/rp$(LINKS); echo; sed -n '/^#define/,/^int rp$(LINKS)_forward/p' generated/rp$(LINKS)/rp$(LINKS).h
+
+# Everything CI checks: the pytest suite (which also builds and runs tests/c) and ctest.
+test: $(BIN)/gen-rp ctest
+	$(BIN)/pytest -q
+
+# The plain C check of the seed's example, no Python involved.
+ctest: | deps
+	@mkdir -p build
+	$(CC) $(CSTRICT) -Igenerated/rp3 tests/c/test_seed.c generated/rp3/rp3.c -lm -o build/test_seed
+	./build/test_seed
+
+bench: $(BIN)/gen-rp
+	$(BIN)/pip install -q -e ".[bench]"
+	$(BIN)/python bench/bench.py
+
+# Rewrite the checked-in C after an intended change of the generator.
+goldens: $(BIN)/gen-rp
+	for n in 1 2 3; do $(BIN)/gen-rp --links $$n --quiet; done
+	git status --short generated
+
+clean:
+	rm -rf build $(VENV) *.egg-info

@@ -1,0 +1,139 @@
+"""The generated C: compiled strictly, loaded by cffi, compared with independent results."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_THETA, random_case,
+                      random_states, rel_err)
+from gen_rp import reference
+from gen_rp.description import Robot
+from gen_rp.evaluate import evaluator
+from gen_rp.ffi import load
+from gen_rp.lagrange import derive_lagrange
+from gen_rp.reference import Params
+from gen_rp.render import generate, write_files
+
+ROOT = Path(__file__).resolve().parents[1]
+STRICT = ["-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
+          "-Wdouble-promotion", "-Werror"]
+
+
+def _write(tmp_path, n, real, alpha=None):
+    d = tmp_path / f"rp{n}_{real}"
+    write_files(generate(Robot(n, alpha), real=real).files, d)
+    return d
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("n", [1, 3, 5])
+def test_compiles_warning_free_as_c99_and_cxx(tmp_path, n, real):
+    d = _write(tmp_path, n, real, alpha=(0.4,) * n if n == 5 else None)
+    src = d / f"rp{n}.c"
+    for cmd in (["gcc", "-std=c99", *STRICT, "-c", str(src), "-o", str(d / "c.o")],
+                ["g++", "-x", "c++", *STRICT, "-c", str(src), "-o", str(d / "cxx.o")]):
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+    text = src.read_text()
+    assert "pow(" not in text and "malloc" not in text
+    assert "#include <math.h>" in text and text.count("#include") == 2
+    if real == "float":
+        assert "double" not in text.replace("/* ", "")
+
+
+def _check_against_references(model, robot, p, count, rng, tol):
+    model.params = p
+    theta, dtheta, u = random_states(rng, p, count)
+    I = model.mass_matrix(theta)
+    Re = model.rhs(theta, dtheta, u)
+    assert rel_err(I, reference.mass_matrix(p, theta)) <= tol
+    assert rel_err(Re, reference.rhs(p, theta, dtheta, u)) <= tol
+    la = derive_lagrange(robot)
+    I_la, Re_la = evaluator(robot, [], la.inertia, la.rhs)(p, theta, dtheta, u)
+    assert rel_err(I, I_la) <= tol
+    assert rel_err(Re, Re_la) <= tol
+    status, dd = model.forward_dynamics(theta, dtheta, u)
+    assert (status == 0).all()
+    expect = np.linalg.solve(I.astype(float), Re.astype(float)[..., None])[..., 0]
+    assert rel_err(dd, expect) <= tol * 100
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_c_double_matches_reference_and_lagrange(rng, n):
+    robot, p = random_case(rng, n, twist=False)
+    _check_against_references(load(n), robot, p, 200, rng, 1e-12)
+
+
+def test_c_twisted_robot(rng):
+    robot, p = random_case(rng, 3, twist=True)
+    _check_against_references(load(3, alpha=robot.alpha, prefix="rp3t"), robot, p, 200, rng, 1e-12)
+
+
+@pytest.mark.parametrize("n", [1, 3, 5])
+def test_c_float_matches_reference(rng, n):
+    robot, p = random_case(rng, n, twist=False)
+    model = load(n, real="float")
+    assert model.mass_matrix(np.zeros(2 * n)).dtype == np.float32
+    _check_against_references(model, robot, p, 200, rng, 1e-4)
+
+
+def test_checked_in_c_gives_seed_values():
+    model = load(3, directory=ROOT / "generated" / "rp3")
+    I = model.mass_matrix(SEED_THETA)
+    np.testing.assert_allclose(I, SEED_I, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(model.rhs(SEED_THETA, SEED_DTHETA, np.ones(6)), SEED_RE_MOVING,
+                               atol=1e-9, rtol=0)
+    np.testing.assert_allclose(model.params.L, Params.seed(3).L)
+
+
+def test_forward_dynamics_errors_leave_output_untouched():
+    model = load(2)
+    theta, dtheta, u = np.array([0.1, 0.2, 0.5, 0.5]), np.zeros(4), np.ones(4)
+    keep = np.full(4, 7.0)
+    for bad in (np.nan, np.inf):
+        th = theta.copy()
+        th[1] = bad
+        status, out = model.forward_dynamics(th, dtheta, u, out=keep)
+        assert status == 1 and (out == keep).all()
+    p = Params.seed(2)
+    p.mu[1] = 0.0
+    p.J[1] = 0.0
+    model.params = p
+    status, out = model.forward_dynamics(theta, dtheta, u, out=keep)
+    assert status == 2 and (out == keep).all()
+    p.gravity[0] = np.nan
+    p.mu[1] = 2.0
+    model.params = p
+    status, _ = model.forward_dynamics(theta, dtheta, u, out=keep)
+    assert status == 1
+
+
+def test_plain_c_seed_example(tmp_path):
+    """tests/c/test_seed.c against generated/rp3, built like `make ctest` builds it."""
+    exe = tmp_path / "test_seed"
+    gen = ROOT / "generated" / "rp3"
+    subprocess.run(["gcc", "-std=c99", *STRICT, f"-I{gen}", str(ROOT / "tests" / "c" / "test_seed.c"),
+                    str(gen / "rp3.c"), "-lm", "-o", str(exe)], check=True)
+    res = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout
+    assert "1 passed, 0 failed" in res.stdout
+
+
+@pytest.mark.parametrize("n,twist", [(3, False), (4, True)])
+def test_c_matches_pinocchio(rng, n, twist):
+    """An established library, modelled apart (revolute + prismatic joint per link)."""
+    pytest.importorskip("pinocchio")
+    from gen_rp.pin_reference import dynamics
+
+    robot, p = random_case(rng, n, twist=twist)
+    model = load(n, alpha=robot.alpha, prefix=f"rp{n}pin")
+    model.params = p
+    theta, dtheta, u = random_states(rng, p, 50)
+    for k in range(len(theta)):
+        I_pin, Re_pin = dynamics(p, theta[k], dtheta[k], u[k])
+        assert rel_err(model.mass_matrix(theta[k])[None], I_pin[None]) <= 1e-12
+        assert rel_err(model.rhs(theta[k], dtheta[k], u[k])[None], Re_pin[None]) <= 1e-12
