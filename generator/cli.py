@@ -11,7 +11,6 @@ from pathlib import Path
 
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
-from .cse import OpCount
 from .render import check_prefix, generate, seed_ops, write_files
 
 PROGRESS_FROM = 6  # links; smaller robots generate in well under a second
@@ -85,12 +84,12 @@ def main(argv=None) -> int:
     except OSError as exc:
         parser.exit(1, f"gen-rp: error: cannot write to {out}: {exc.strerror}\n")
     if not args.quiet:
-        total = sum(gen.ops.values(), start=OpCount())
+        total = gen.ops[f"{prefix}_mass_matrix"] + gen.ops[f"{prefix}_rhs"]
         for path in paths:
             print(f"wrote {path}")
         for name, count in gen.ops.items():
             print(f"  {name}: {count}")
-        print(f"  arithmetic in both: {total.arithmetic} (the seed's algorithm: {seed_ops(n)}); "
+        print(f"  arithmetic of mass_matrix + rhs: {total.arithmetic} (the seed's algorithm: {seed_ops(n)}); "
               f"{time.perf_counter() - t0:.2f} s")
     return 0
 

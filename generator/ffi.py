@@ -65,6 +65,7 @@ class Model:
         self._mass = getattr(self.lib, f"{prefix}_mass_matrix")
         self._rhs = getattr(self.lib, f"{prefix}_rhs")
         self._fd = getattr(self.lib, f"{prefix}_forward_dynamics")
+        self._dyn = getattr(self.lib, f"{prefix}_dynamics")
 
     @property
     def params(self) -> Params:
@@ -108,6 +109,17 @@ class Model:
         for k in range(th.shape[0]):
             self._rhs(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(uu[k]), self._ptr(out[k]))
         return out[0] if np.ndim(theta) == 1 else out
+
+    def dynamics(self, theta, dtheta, u):
+        """(I, Re) from the fused P_dynamics."""
+        th, dth, uu = self._arr(theta), self._arr(dtheta), self._arr(u)
+        I = np.zeros((th.shape[0], self.N * self.N), self.dtype)
+        Re = np.zeros((th.shape[0], self.N), self.dtype)
+        for k in range(th.shape[0]):
+            self._dyn(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(uu[k]), self._ptr(I[k]),
+                      self._ptr(Re[k]))
+        I = I.reshape(-1, self.N, self.N)
+        return (I[0], Re[0]) if np.ndim(theta) == 1 else (I, Re)
 
     def forward_dynamics(self, theta, dtheta, u, out=None):
         """(status, ddtheta); status 0 is success, ddtheta is left as it was otherwise."""

@@ -69,20 +69,26 @@ def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
     say("common subexpressions of Re")
     reads_Re = reads_I + robot.dtheta + robot.u
     rhs = optimize(d.definitions, list(d.rhs), reads_Re)
+    say("common subexpressions of both")
+    both = optimize(d.definitions, [d.inertia[a, b] for a, b in upper] + list(d.rhs), reads_Re)
 
     say("printing C")
     ctype = f"{P}_real"
     targets = [[f"inertia[{a * N + b}]"] + ([f"inertia[{b * N + a}]"] if a != b else []) for a, b in upper]
     mass_lines, mass_arrays = function_lines(robot, mass, targets, printer, ctype)
-    rhs_lines, rhs_arrays = function_lines(robot, rhs, [[f"Re[{k}]"] for k in range(N)], printer, ctype)
+    rhs_targets = [[f"Re[{k}]"] for k in range(N)]
+    rhs_lines, rhs_arrays = function_lines(robot, rhs, rhs_targets, printer, ctype)
+    both_lines, both_arrays = function_lines(robot, both, targets + rhs_targets, printer, ctype)
     solve = ldlt_lines(N, printer, ctype, fail=f"return {P}_ERR_NOT_SPD;")
 
-    trig = OpCount(calls=sum(1 for line in mass_lines if "= sin" in line or "= cos" in line))
-    trig_rhs = OpCount(calls=sum(1 for line in rhs_lines if "= sin" in line or "= cos" in line))
-    ops = {f"{P}_mass_matrix": mass.ops + trig, f"{P}_rhs": rhs.ops + trig_rhs}
+    def trig(lines):
+        return OpCount(calls=sum(1 for line in lines if "= sin" in line or "= cos" in line))
+
+    ops = {f"{P}_mass_matrix": mass.ops + trig(mass_lines), f"{P}_rhs": rhs.ops + trig(rhs_lines),
+           f"{P}_dynamics": both.ops + trig(both_lines)}
     op_lines = [f"{name}: {c} (sin/cos included in calls)" for name, c in ops.items()]
     total = mass.ops + rhs.ops
-    op_lines.append(f"Total ops of both: {total.arithmetic} (+ {trig.calls + trig_rhs.calls} calls); "
+    op_lines.append(f"Arithmetic of {P}_mass_matrix + {P}_rhs: {total.arithmetic}; "
                     f"the seed's algorithm: {seed_ops(n)}")
 
     lit = printer.literal
@@ -93,7 +99,8 @@ def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
 
     g = dict(n=n, N=N, real=real, version=__version__, alpha=", ".join(str(a) for a in robot.alpha),
              command=command or f"gen-rp --links {n} --prefix {P} --real {real}", op_lines=op_lines,
-             default_lines=defaults, mass_lines=mass_lines, rhs_lines=rhs_lines, solve_lines=solve,
+             default_lines=defaults, zero=lit(0), mass_lines=mass_lines, rhs_lines=rhs_lines, solve_lines=solve,
+             both_lines=both_lines, both_unused=_unused(both_arrays, ["p", "theta", "dtheta", "u"]),
              mass_unused=_unused(mass_arrays, ["p", "theta"]),
              rhs_unused=_unused(rhs_arrays, ["p", "theta", "dtheta", "u"]))
     env = _environment()

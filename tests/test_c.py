@@ -20,7 +20,7 @@ from gen_rp.render import generate, write_files
 
 ROOT = Path(__file__).resolve().parents[1]
 STRICT = ["-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
-          "-Wdouble-promotion", "-Werror"]
+          "-Wdouble-promotion", "-Wfloat-equal", "-Werror"]
 
 
 def _write(tmp_path, n, real, alpha=None):
@@ -56,6 +56,8 @@ def _check_against_references(model, robot, p, count, rng, tol):
     I_la, Re_la = evaluator(robot, [], la.inertia, la.rhs)(p, theta, dtheta, u)
     assert rel_err(I, I_la) <= tol
     assert rel_err(Re, Re_la) <= tol
+    I2, Re2 = model.dynamics(theta, dtheta, u)
+    assert rel_err(I2, I) <= tol and rel_err(Re2, Re) <= tol
     status, dd = model.forward_dynamics(theta, dtheta, u)
     assert (status == 0).all()
     expect = np.linalg.solve(I.astype(float), Re.astype(float)[..., None])[..., 0]

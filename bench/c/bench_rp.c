@@ -21,7 +21,7 @@ int main(void)
     rp3_real inertia[36], Re[6], dd[6];
     volatile rp3_real sink = 0;
     const long reps = 2000000;
-    double best_mr = 1e9, best_fd = 1e9;
+    double best_mr = 1e9, best_fd = 1e9, best_dy = 1e9;
     int run;
     long k;
     rp3_default_params(&p);
@@ -43,8 +43,16 @@ int main(void)
         }
         t1 = now();
         if (t1 - t0 < best_fd) best_fd = t1 - t0;
+        t0 = now();
+        for (k = 0; k < reps; ++k) {
+            theta[0] += 1e-9;
+            rp3_dynamics(&p, theta, dtheta, u, inertia, Re);
+            sink += inertia[7] + Re[3];
+        }
+        t1 = now();
+        if (t1 - t0 < best_dy) best_dy = t1 - t0;
     }
-    printf("mass_matrix+rhs %.1f ns\nforward_dynamics %.1f ns\n", 1e9 * best_mr / (double)reps,
-           1e9 * best_fd / (double)reps);
+    printf("mass_matrix+rhs %.1f ns\ndynamics %.1f ns\nforward_dynamics %.1f ns\n",
+           1e9 * best_mr / (double)reps, 1e9 * best_dy / (double)reps, 1e9 * best_fd / (double)reps);
     return sink == 12345.0;
 }

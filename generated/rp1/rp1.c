@@ -6,7 +6,8 @@
  * Do not edit: change the robot description and regenerate.
  * rp1_mass_matrix: 3 adds, 6 muls, 0 divs, 0 calls (sin/cos included in calls)
  * rp1_rhs: 7 adds, 13 muls, 0 divs, 2 calls (sin/cos included in calls)
- * Total ops of both: 29 (+ 2 calls); the seed's algorithm: 122
+ * rp1_dynamics: 11 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #include "rp1.h"
 
@@ -69,21 +70,60 @@ void rp1_rhs(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     Re[1] = F1 - S1_x;
 }
 
-static int rp1_params_finite(const rp1_params *p)
+void rp1_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF],
+        rp1_real inertia[rp1_NDOF * rp1_NDOF], rp1_real Re[rp1_NDOF])
 {
+    const rp1_real s1 = sin(theta[0]);
+    const rp1_real c1 = cos(theta[0]);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real tau1 = u[0];
+    const rp1_real F1 = u[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real B0_1 = L1*mu1;
+    const rp1_real x0 = -l1;
+    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 - x0);
+    const rp1_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 - x0));
+    const rp1_real B8_1_zz = J1zz*L1;
+    const rp1_real aO1_x = -c1*gx - gy*s1;
+    const rp1_real aO1_y = -c1*gy + gx*s1;
+    const rp1_real S1_x = B0_1*aO1_x - B3_1*(dq1*dq1);
+    const rp1_real T1_z = B3_1*(aO1_y + 2.0*dl1*dq1);
+    inertia[0] = B7_1 + B8_1_zz;
+    inertia[1] = inertia[2] = 0.0;
+    inertia[3] = B0_1;
+    Re[0] = -T1_z + tau1;
+    Re[1] = F1 - S1_x;
+}
+
+/* 1 if every input and parameter is finite: x - x is 0 for finite x, NaN otherwise.
+ * Branch-free, so it costs a few adds; needs IEEE arithmetic (no -ffast-math). */
+static int rp1_all_finite(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF])
+{
+    rp1_real z = 0.0;
     int i, a, b;
+    for (i = 0; i < rp1_NDOF; ++i) {
+        z += (theta[i] - theta[i]) + (dtheta[i] - dtheta[i]) + (u[i] - u[i]);
+    }
     for (a = 0; a < 3; ++a) {
-        if (!isfinite(p->gravity[a])) return 0;
+        z += p->gravity[a] - p->gravity[a];
     }
     for (i = 0; i < rp1_NLINKS; ++i) {
-        if (!isfinite(p->L[i]) || !isfinite(p->mu[i])) return 0;
+        z += (p->L[i] - p->L[i]) + (p->mu[i] - p->mu[i]);
         for (a = 0; a < 3; ++a) {
-            for (b = 0; b < 3; ++b) {
-                if (!isfinite(p->J[i][a][b])) return 0;
+            for (b = a; b < 3; ++b) {
+                z += p->J[i][a][b] - p->J[i][a][b];
             }
         }
     }
-    return 1;
+    return !isnan(z);
 }
 
 /* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
@@ -92,13 +132,8 @@ int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 {
     rp1_real a[rp1_NDOF * rp1_NDOF];
     rp1_real b[rp1_NDOF];
-    int k;
-    for (k = 0; k < rp1_NDOF; ++k) {
-        if (!isfinite(theta[k]) || !isfinite(dtheta[k]) || !isfinite(u[k])) return rp1_ERR_NONFINITE;
-    }
-    if (!rp1_params_finite(p)) return rp1_ERR_NONFINITE;
-    rp1_mass_matrix(p, theta, a);
-    rp1_rhs(p, theta, dtheta, u, b);
+    if (!rp1_all_finite(p, theta, dtheta, u)) return rp1_ERR_NONFINITE;
+    rp1_dynamics(p, theta, dtheta, u, a, b);
     const rp1_real d0 = a[0];
     if (!(d0 > 3.552713678800501e-15*fabs(a[0]))) return rp1_ERR_NOT_SPD;
     const rp1_real r0 = 1.0/d0;

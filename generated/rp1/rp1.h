@@ -6,7 +6,8 @@
  * Do not edit: change the robot description and regenerate.
  * rp1_mass_matrix: 3 adds, 6 muls, 0 divs, 0 calls (sin/cos included in calls)
  * rp1_rhs: 7 adds, 13 muls, 0 divs, 2 calls (sin/cos included in calls)
- * Total ops of both: 29 (+ 2 calls); the seed's algorithm: 122
+ * rp1_dynamics: 11 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #ifndef RP1_H
 #define RP1_H
@@ -27,6 +28,7 @@ extern "C" {
  * theta = [q_1..q_n (rad), l_1..l_n (m)], dtheta its rates, u = [tau_1..tau_n (N m),
  * F_1..F_n (N)].  inertia is row-major N x N, both triangles written.  Only the upper
  * triangle of each J[i] is read.  No allocation, no state, only <math.h>.
+ * rp1_dynamics gives both at once, sharing their common work.
  */
 typedef double rp1_real;
 
@@ -42,6 +44,9 @@ void rp1_mass_matrix(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         rp1_real inertia[rp1_NDOF * rp1_NDOF]);
 void rp1_rhs(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real Re[rp1_NDOF]);
+void rp1_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF],
+        rp1_real inertia[rp1_NDOF * rp1_NDOF], rp1_real Re[rp1_NDOF]);
 int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF]);
 

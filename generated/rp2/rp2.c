@@ -6,7 +6,8 @@
  * Do not edit: change the robot description and regenerate.
  * rp2_mass_matrix: 15 adds, 24 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp2_rhs: 22 adds, 34 muls, 0 divs, 4 calls (sin/cos included in calls)
- * Total ops of both: 95 (+ 6 calls); the seed's algorithm: 751
+ * rp2_dynamics: 37 adds, 54 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * Arithmetic of rp2_mass_matrix + rp2_rhs: 95; the seed's algorithm: 751
  */
 #include "rp2.h"
 
@@ -134,21 +135,107 @@ void rp2_rhs(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     Re[3] = F2 - S2_x;
 }
 
-static int rp2_params_finite(const rp2_params *p)
+void rp2_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF],
+        rp2_real inertia[rp2_NDOF * rp2_NDOF], rp2_real Re[rp2_NDOF])
 {
+    const rp2_real s1 = sin(theta[0]);
+    const rp2_real c1 = cos(theta[0]);
+    const rp2_real l1 = theta[2];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real tau1 = u[0];
+    const rp2_real F1 = u[2];
+    const rp2_real L1 = p->L[0];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real s2 = sin(theta[1]);
+    const rp2_real c2 = cos(theta[1]);
+    const rp2_real l2 = theta[3];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real tau2 = u[1];
+    const rp2_real F2 = u[3];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J2zz = p->J[1][2][2];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real B0_1 = L1*mu1;
+    const rp2_real x0 = -l1;
+    const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 - x0);
+    const rp2_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 - x0));
+    const rp2_real B8_1_zz = J1zz*L1;
+    const rp2_real B0_2 = L2*mu2;
+    const rp2_real x1 = -l2;
+    const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 - x1);
+    const rp2_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 - x1));
+    const rp2_real B8_2_zz = J2zz*L2;
+    const rp2_real aO1_x = -c1*gx - gy*s1;
+    const rp2_real aO1_y = -c1*gy + gx*s1;
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real x2 = (dq1*dq1);
+    const rp2_real aOp2_x = aO1_x - l1*x2;
+    const rp2_real x3 = aO1_y + 2.0*dl1*dq1;
+    const rp2_real aO2_x = aOp2_x*c2 + s2*x3;
+    const rp2_real aO2_y = -aOp2_x*s2 + c2*x3;
+    const rp2_real S1_x = B0_1*aO1_x - B3_1*x2;
+    const rp2_real T1_z = B3_1*x3;
+    const rp2_real S2_x = B0_2*aO2_x - B3_2*(w2_z*w2_z);
+    const rp2_real x4 = 2.0*dl2*w2_z;
+    const rp2_real S2_y = B0_2*aO2_y + B0_2*x4;
+    const rp2_real T2_z = B3_2*(aO2_y + x4);
+    const rp2_real phi1_x = S2_x*c2 - S2_y*s2;
+    const rp2_real phi1_y = S2_x*s2 + S2_y*c2;
+    const rp2_real chi1_z = T1_z + T2_z + l1*phi1_y;
+    const rp2_real x5 = B3_2*c2;
+    const rp2_real x6 = B3_2*s2;
+    const rp2_real mb1 = B0_1 + B0_2;
+    const rp2_real x7 = B7_2 + B8_2_zz;
+    const rp2_real Tb1_zz = B0_2*(l1*l1) + B7_1 + B8_1_zz + 2.0*l1*x5 + x7;
+    const rp2_real fq2_1_x = -x6;
+    const rp2_real mq2_1_z = l1*x5 + x7;
+    const rp2_real fl2_1_x = B0_2*c2;
+    const rp2_real fl2_1_y = B0_2*s2;
+    const rp2_real ml2_1_z = fl2_1_y*l1;
+    inertia[0] = Tb1_zz;
+    inertia[1] = inertia[4] = mq2_1_z;
+    inertia[2] = inertia[8] = -x6;
+    inertia[3] = inertia[12] = ml2_1_z;
+    inertia[5] = x7;
+    inertia[6] = inertia[9] = fq2_1_x;
+    inertia[7] = inertia[13] = 0.0;
+    inertia[10] = mb1;
+    inertia[11] = inertia[14] = fl2_1_x;
+    inertia[15] = B0_2;
+    Re[0] = -chi1_z + tau1;
+    Re[1] = -T2_z + tau2;
+    Re[2] = F1 - S1_x - phi1_x;
+    Re[3] = F2 - S2_x;
+}
+
+/* 1 if every input and parameter is finite: x - x is 0 for finite x, NaN otherwise.
+ * Branch-free, so it costs a few adds; needs IEEE arithmetic (no -ffast-math). */
+static int rp2_all_finite(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF])
+{
+    rp2_real z = 0.0;
     int i, a, b;
+    for (i = 0; i < rp2_NDOF; ++i) {
+        z += (theta[i] - theta[i]) + (dtheta[i] - dtheta[i]) + (u[i] - u[i]);
+    }
     for (a = 0; a < 3; ++a) {
-        if (!isfinite(p->gravity[a])) return 0;
+        z += p->gravity[a] - p->gravity[a];
     }
     for (i = 0; i < rp2_NLINKS; ++i) {
-        if (!isfinite(p->L[i]) || !isfinite(p->mu[i])) return 0;
+        z += (p->L[i] - p->L[i]) + (p->mu[i] - p->mu[i]);
         for (a = 0; a < 3; ++a) {
-            for (b = 0; b < 3; ++b) {
-                if (!isfinite(p->J[i][a][b])) return 0;
+            for (b = a; b < 3; ++b) {
+                z += p->J[i][a][b] - p->J[i][a][b];
             }
         }
     }
-    return 1;
+    return !isnan(z);
 }
 
 /* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
@@ -157,13 +244,8 @@ int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 {
     rp2_real a[rp2_NDOF * rp2_NDOF];
     rp2_real b[rp2_NDOF];
-    int k;
-    for (k = 0; k < rp2_NDOF; ++k) {
-        if (!isfinite(theta[k]) || !isfinite(dtheta[k]) || !isfinite(u[k])) return rp2_ERR_NONFINITE;
-    }
-    if (!rp2_params_finite(p)) return rp2_ERR_NONFINITE;
-    rp2_mass_matrix(p, theta, a);
-    rp2_rhs(p, theta, dtheta, u, b);
+    if (!rp2_all_finite(p, theta, dtheta, u)) return rp2_ERR_NONFINITE;
+    rp2_dynamics(p, theta, dtheta, u, a, b);
     const rp2_real d0 = a[0];
     if (!(d0 > 7.105427357601002e-15*fabs(a[0]))) return rp2_ERR_NOT_SPD;
     const rp2_real r0 = 1.0/d0;

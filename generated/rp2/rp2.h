@@ -6,7 +6,8 @@
  * Do not edit: change the robot description and regenerate.
  * rp2_mass_matrix: 15 adds, 24 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp2_rhs: 22 adds, 34 muls, 0 divs, 4 calls (sin/cos included in calls)
- * Total ops of both: 95 (+ 6 calls); the seed's algorithm: 751
+ * rp2_dynamics: 37 adds, 54 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * Arithmetic of rp2_mass_matrix + rp2_rhs: 95; the seed's algorithm: 751
  */
 #ifndef RP2_H
 #define RP2_H
@@ -27,6 +28,7 @@ extern "C" {
  * theta = [q_1..q_n (rad), l_1..l_n (m)], dtheta its rates, u = [tau_1..tau_n (N m),
  * F_1..F_n (N)].  inertia is row-major N x N, both triangles written.  Only the upper
  * triangle of each J[i] is read.  No allocation, no state, only <math.h>.
+ * rp2_dynamics gives both at once, sharing their common work.
  */
 typedef double rp2_real;
 
@@ -42,6 +44,9 @@ void rp2_mass_matrix(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         rp2_real inertia[rp2_NDOF * rp2_NDOF]);
 void rp2_rhs(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real Re[rp2_NDOF]);
+void rp2_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF],
+        rp2_real inertia[rp2_NDOF * rp2_NDOF], rp2_real Re[rp2_NDOF]);
 int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF]);
 

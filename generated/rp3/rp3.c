@@ -6,7 +6,8 @@
  * Do not edit: change the robot description and regenerate.
  * rp3_mass_matrix: 38 adds, 55 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp3_rhs: 38 adds, 55 muls, 0 divs, 6 calls (sin/cos included in calls)
- * Total ops of both: 186 (+ 10 calls); the seed's algorithm: 2088
+ * rp3_dynamics: 75 adds, 103 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * Arithmetic of rp3_mass_matrix + rp3_rhs: 186; the seed's algorithm: 2088
  */
 #include "rp3.h"
 
@@ -212,21 +213,167 @@ void rp3_rhs(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     Re[5] = F3 - S3_x;
 }
 
-static int rp3_params_finite(const rp3_params *p)
+void rp3_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF],
+        rp3_real inertia[rp3_NDOF * rp3_NDOF], rp3_real Re[rp3_NDOF])
 {
+    const rp3_real s1 = sin(theta[0]);
+    const rp3_real c1 = cos(theta[0]);
+    const rp3_real l1 = theta[3];
+    const rp3_real dq1 = dtheta[0];
+    const rp3_real dl1 = dtheta[3];
+    const rp3_real tau1 = u[0];
+    const rp3_real F1 = u[3];
+    const rp3_real L1 = p->L[0];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real J1zz = p->J[0][2][2];
+    const rp3_real s2 = sin(theta[1]);
+    const rp3_real c2 = cos(theta[1]);
+    const rp3_real l2 = theta[4];
+    const rp3_real dq2 = dtheta[1];
+    const rp3_real dl2 = dtheta[4];
+    const rp3_real tau2 = u[1];
+    const rp3_real F2 = u[4];
+    const rp3_real L2 = p->L[1];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real J2zz = p->J[1][2][2];
+    const rp3_real s3 = sin(theta[2]);
+    const rp3_real c3 = cos(theta[2]);
+    const rp3_real l3 = theta[5];
+    const rp3_real dq3 = dtheta[2];
+    const rp3_real dl3 = dtheta[5];
+    const rp3_real tau3 = u[2];
+    const rp3_real F3 = u[5];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real J3zz = p->J[2][2][2];
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real B0_1 = L1*mu1;
+    const rp3_real x0 = -l1;
+    const rp3_real B3_1 = B0_1*(-(1.0/2.0)*L1 - x0);
+    const rp3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 - x0));
+    const rp3_real B8_1_zz = J1zz*L1;
+    const rp3_real B0_2 = L2*mu2;
+    const rp3_real x1 = -l2;
+    const rp3_real B3_2 = B0_2*(-(1.0/2.0)*L2 - x1);
+    const rp3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 - x1));
+    const rp3_real B8_2_zz = J2zz*L2;
+    const rp3_real B0_3 = L3*mu3;
+    const rp3_real x2 = -l3;
+    const rp3_real B3_3 = B0_3*(-(1.0/2.0)*L3 - x2);
+    const rp3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 - x2));
+    const rp3_real B8_3_zz = J3zz*L3;
+    const rp3_real aO1_x = -c1*gx - gy*s1;
+    const rp3_real aO1_y = -c1*gy + gx*s1;
+    const rp3_real w2_z = dq1 + dq2;
+    const rp3_real x3 = (dq1*dq1);
+    const rp3_real aOp2_x = aO1_x - l1*x3;
+    const rp3_real x4 = aO1_y + 2.0*dl1*dq1;
+    const rp3_real aO2_x = aOp2_x*c2 + s2*x4;
+    const rp3_real aO2_y = -aOp2_x*s2 + c2*x4;
+    const rp3_real w3_z = dq3 + w2_z;
+    const rp3_real x5 = (w2_z*w2_z);
+    const rp3_real aOp3_x = aO2_x - l2*x5;
+    const rp3_real x6 = 2.0*dl2*w2_z;
+    const rp3_real x7 = aO2_y + x6;
+    const rp3_real aO3_x = aOp3_x*c3 + s3*x7;
+    const rp3_real aO3_y = -aOp3_x*s3 + c3*x7;
+    const rp3_real S1_x = B0_1*aO1_x - B3_1*x3;
+    const rp3_real T1_z = B3_1*x4;
+    const rp3_real S2_x = B0_2*aO2_x - B3_2*x5;
+    const rp3_real S2_y = B0_2*aO2_y + B0_2*x6;
+    const rp3_real T2_z = B3_2*x7;
+    const rp3_real S3_x = B0_3*aO3_x - B3_3*(w3_z*w3_z);
+    const rp3_real x8 = 2.0*dl3*w3_z;
+    const rp3_real S3_y = B0_3*aO3_y + B0_3*x8;
+    const rp3_real T3_z = B3_3*(aO3_y + x8);
+    const rp3_real phi2_x = S3_x*c3 - S3_y*s3;
+    const rp3_real phi2_y = S3_x*s3 + S3_y*c3;
+    const rp3_real chi2_z = T2_z + T3_z + l2*phi2_y;
+    const rp3_real x10 = S2_y + phi2_y;
+    const rp3_real x9 = S2_x + phi2_x;
+    const rp3_real phi1_x = c2*x9 - s2*x10;
+    const rp3_real phi1_y = c2*x10 + s2*x9;
+    const rp3_real chi1_z = T1_z + chi2_z + l1*phi1_y;
+    const rp3_real x11 = B3_3*c3;
+    const rp3_real x12 = B3_3*s3;
+    const rp3_real mb2 = B0_2 + B0_3;
+    const rp3_real hb2_x = B0_3*l2 + B3_2 + x11;
+    const rp3_real x13 = B7_3 + B8_3_zz;
+    const rp3_real Tb2_zz = B0_3*(l2*l2) + B7_2 + B8_2_zz + 2.0*l2*x11 + x13;
+    const rp3_real x14 = c2*hb2_x - s2*x12;
+    const rp3_real x15 = c2*x12 + hb2_x*s2;
+    const rp3_real mb1 = B0_1 + mb2;
+    const rp3_real Tb1_zz = B7_1 + B8_1_zz + Tb2_zz + (l1*l1)*mb2 + 2.0*l1*x14;
+    const rp3_real fq2_1_x = -x15;
+    const rp3_real mq2_1_z = Tb2_zz + l1*x14;
+    const rp3_real fl2_1_x = c2*mb2;
+    const rp3_real fl2_1_y = mb2*s2;
+    const rp3_real x16 = -x12;
+    const rp3_real ml2_1_z = fl2_1_y*l1 + x16;
+    const rp3_real fq3_2_x = -x12;
+    const rp3_real mq3_2_z = l2*x11 + x13;
+    const rp3_real fq3_1_x = c2*fq3_2_x - s2*x11;
+    const rp3_real fq3_1_y = c2*x11 + fq3_2_x*s2;
+    const rp3_real mq3_1_z = fq3_1_y*l1 + mq3_2_z;
+    const rp3_real fl3_2_x = B0_3*c3;
+    const rp3_real fl3_2_y = B0_3*s3;
+    const rp3_real ml3_2_z = fl3_2_y*l2;
+    const rp3_real fl3_1_x = c2*fl3_2_x - fl3_2_y*s2;
+    const rp3_real fl3_1_y = c2*fl3_2_y + fl3_2_x*s2;
+    const rp3_real ml3_1_z = fl3_1_y*l1 + ml3_2_z;
+    inertia[0] = Tb1_zz;
+    inertia[1] = inertia[6] = mq2_1_z;
+    inertia[2] = inertia[12] = mq3_1_z;
+    inertia[3] = inertia[18] = -x15;
+    inertia[4] = inertia[24] = ml2_1_z;
+    inertia[5] = inertia[30] = ml3_1_z;
+    inertia[7] = Tb2_zz;
+    inertia[8] = inertia[13] = mq3_2_z;
+    inertia[9] = inertia[19] = fq2_1_x;
+    inertia[10] = inertia[25] = x16;
+    inertia[11] = inertia[31] = ml3_2_z;
+    inertia[14] = x13;
+    inertia[15] = inertia[20] = fq3_1_x;
+    inertia[16] = inertia[26] = fq3_2_x;
+    inertia[17] = inertia[32] = 0.0;
+    inertia[21] = mb1;
+    inertia[22] = inertia[27] = fl2_1_x;
+    inertia[23] = inertia[33] = fl3_1_x;
+    inertia[28] = mb2;
+    inertia[29] = inertia[34] = fl3_2_x;
+    inertia[35] = B0_3;
+    Re[0] = -chi1_z + tau1;
+    Re[1] = -chi2_z + tau2;
+    Re[2] = -T3_z + tau3;
+    Re[3] = F1 - S1_x - phi1_x;
+    Re[4] = F2 - x9;
+    Re[5] = F3 - S3_x;
+}
+
+/* 1 if every input and parameter is finite: x - x is 0 for finite x, NaN otherwise.
+ * Branch-free, so it costs a few adds; needs IEEE arithmetic (no -ffast-math). */
+static int rp3_all_finite(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF])
+{
+    rp3_real z = 0.0;
     int i, a, b;
+    for (i = 0; i < rp3_NDOF; ++i) {
+        z += (theta[i] - theta[i]) + (dtheta[i] - dtheta[i]) + (u[i] - u[i]);
+    }
     for (a = 0; a < 3; ++a) {
-        if (!isfinite(p->gravity[a])) return 0;
+        z += p->gravity[a] - p->gravity[a];
     }
     for (i = 0; i < rp3_NLINKS; ++i) {
-        if (!isfinite(p->L[i]) || !isfinite(p->mu[i])) return 0;
+        z += (p->L[i] - p->L[i]) + (p->mu[i] - p->mu[i]);
         for (a = 0; a < 3; ++a) {
-            for (b = 0; b < 3; ++b) {
-                if (!isfinite(p->J[i][a][b])) return 0;
+            for (b = a; b < 3; ++b) {
+                z += p->J[i][a][b] - p->J[i][a][b];
             }
         }
     }
-    return 1;
+    return !isnan(z);
 }
 
 /* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
@@ -235,13 +382,8 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 {
     rp3_real a[rp3_NDOF * rp3_NDOF];
     rp3_real b[rp3_NDOF];
-    int k;
-    for (k = 0; k < rp3_NDOF; ++k) {
-        if (!isfinite(theta[k]) || !isfinite(dtheta[k]) || !isfinite(u[k])) return rp3_ERR_NONFINITE;
-    }
-    if (!rp3_params_finite(p)) return rp3_ERR_NONFINITE;
-    rp3_mass_matrix(p, theta, a);
-    rp3_rhs(p, theta, dtheta, u, b);
+    if (!rp3_all_finite(p, theta, dtheta, u)) return rp3_ERR_NONFINITE;
+    rp3_dynamics(p, theta, dtheta, u, a, b);
     const rp3_real d0 = a[0];
     if (!(d0 > 1.0658141036401503e-14*fabs(a[0]))) return rp3_ERR_NOT_SPD;
     const rp3_real r0 = 1.0/d0;

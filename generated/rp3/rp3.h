@@ -6,7 +6,8 @@
  * Do not edit: change the robot description and regenerate.
  * rp3_mass_matrix: 38 adds, 55 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp3_rhs: 38 adds, 55 muls, 0 divs, 6 calls (sin/cos included in calls)
- * Total ops of both: 186 (+ 10 calls); the seed's algorithm: 2088
+ * rp3_dynamics: 75 adds, 103 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * Arithmetic of rp3_mass_matrix + rp3_rhs: 186; the seed's algorithm: 2088
  */
 #ifndef RP3_H
 #define RP3_H
@@ -27,6 +28,7 @@ extern "C" {
  * theta = [q_1..q_n (rad), l_1..l_n (m)], dtheta its rates, u = [tau_1..tau_n (N m),
  * F_1..F_n (N)].  inertia is row-major N x N, both triangles written.  Only the upper
  * triangle of each J[i] is read.  No allocation, no state, only <math.h>.
+ * rp3_dynamics gives both at once, sharing their common work.
  */
 typedef double rp3_real;
 
@@ -42,6 +44,9 @@ void rp3_mass_matrix(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         rp3_real inertia[rp3_NDOF * rp3_NDOF]);
 void rp3_rhs(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real Re[rp3_NDOF]);
+void rp3_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF],
+        rp3_real inertia[rp3_NDOF * rp3_NDOF], rp3_real Re[rp3_NDOF]);
 int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF]);
 

@@ -61,7 +61,7 @@ int main(void)
     for (i = 0; i < 3; ++i) p.J[2][i][i] = 0.0;
     dd[0] = 42.0;
     status = rp3_forward_dynamics(&p, theta, moving, u, dd);
-    if (status != rp3_ERR_NOT_SPD || dd[0] != 42.0) {
+    if (status != rp3_ERR_NOT_SPD || fabs(dd[0] - 42.0) > 0.0) {
         printf("FAIL singular I: status %d, ddtheta[0] %g\n", status, dd[0]);
         ++failures;
     }
