@@ -17,7 +17,7 @@ import numpy as np
 
 from .description import Robot
 from .reference import Params
-from .render import cdef, generate, write_files
+from .render import cdef, generate, generate_sim, write_files
 
 CFLAGS = ["-std=c99", "-O2"]
 
@@ -26,13 +26,14 @@ def cache_dir() -> Path:
     return Path(os.environ.get("GEN_RP_CACHE", Path.home() / ".cache" / "gen-rp"))
 
 
-def build(c_dir: Path, n: int, prefix: str, real: str, extra_source: str = "", extra_cdef: str = ""):
-    """Build the module for P.c in c_dir (once per content) and import it."""
+def build(c_dir: Path, n: int, prefix: str, real: str, sim: bool = False):
+    """Build the module for P.c (and P_sim.c) in c_dir, once per content, and import it."""
     import cffi
 
     c_dir = Path(c_dir)
-    source = (c_dir / f"{prefix}.c").read_text() + (c_dir / f"{prefix}.h").read_text()
-    key = hashlib.sha256((source + real + extra_source + extra_cdef).encode()).hexdigest()[:16]
+    stems = [prefix] + ([f"{prefix}_sim"] if sim else [])
+    source = "".join((c_dir / f"{s}.{e}").read_text() for s in stems for e in ("c", "h"))
+    key = hashlib.sha256((source + real + " ".join(CFLAGS)).encode()).hexdigest()[:16]
     name = f"_genrp_{prefix}_{key}"
     if name in sys.modules:
         return sys.modules[name]
@@ -40,9 +41,9 @@ def build(c_dir: Path, n: int, prefix: str, real: str, extra_source: str = "", e
     lib_files = list(out.glob(f"{name}*.so")) if out.exists() else []
     if not lib_files:
         ffi = cffi.FFI()
-        ffi.cdef(cdef(n, prefix, real) + extra_cdef)
-        ffi.set_source(name, f'#include "{prefix}.h"\n' + extra_source,
-                       sources=[str((c_dir / f"{prefix}.c").resolve())],
+        ffi.cdef(cdef(n, prefix, real, sim))
+        ffi.set_source(name, "".join(f'#include "{s}.h"\n' for s in stems),
+                       sources=[str((c_dir / f"{s}.c").resolve()) for s in stems],
                        include_dirs=[str(c_dir.resolve())], extra_compile_args=CFLAGS)
         out.mkdir(parents=True, exist_ok=True)
         lib_files = [Path(ffi.compile(tmpdir=str(out), verbose=False))]
@@ -121,6 +122,20 @@ class Model:
         I = I.reshape(-1, self.N, self.N)
         return (I[0], Re[0]) if np.ndim(theta) == 1 else (I, Re)
 
+    def simulate(self, x, u, dt: float, steps: int, lock=None, trace: bool = True):
+        """Advance x = [theta, dtheta] in place by `steps` RK4 steps in C.
+
+        Returns (status, trace (steps, 2N) or None, lock (n,), stats dict)."""
+        x = np.ascontiguousarray(x, dtype=self.dtype)
+        lock_c = self.ffi.new("int[]", [0] * self.n if lock is None else [int(v) for v in lock])
+        stats = self.ffi.new(f"{self.prefix}_sim_stats *")
+        out = np.zeros((steps, 2 * self.N), self.dtype) if trace else None
+        fn = getattr(self.lib, f"{self.prefix}_simulate")
+        status = fn(self._p, self._ptr(self._arr(u)[0]), dt, steps, self._ptr(x), lock_c,
+                    self._ptr(out) if trace else self.ffi.NULL, stats)
+        return (int(status), out, x, np.array(list(lock_c)),
+                dict(contacts=stats.contacts, releases=stats.releases, substeps=stats.substeps))
+
     def forward_dynamics(self, theta, dtheta, u, out=None):
         """(status, ddtheta); status 0 is success, ddtheta is left as it was otherwise."""
         th, dth, uu = self._arr(theta), self._arr(dtheta), self._arr(u)
@@ -135,14 +150,18 @@ class Model:
 
 
 def load(n: int, real: str = "double", alpha=None, directory: Optional[Path] = None,
-         prefix: Optional[str] = None) -> Model:
-    """Generate (unless `directory` holds P.h and P.c already), build and load."""
+         prefix: Optional[str] = None, sim: bool = False) -> Model:
+    """Generate (unless `directory` holds P.h and P.c already), build and load.
+
+    sim=True adds P_sim.c, the RK4 loop with joint stops (Model.simulate)."""
     prefix = prefix or f"rp{n}"
     if directory is None:
         robot = Robot(n, alpha)
         files = generate(robot, prefix, real).files
+        if sim:
+            files.update(generate_sim(robot, prefix, real))
         key = hashlib.sha256("".join(files.values()).encode()).hexdigest()[:16]
         directory = cache_dir() / "src" / f"{prefix}_{key}"
         if not (directory / f"{prefix}.c").exists():
             write_files(files, directory)
-    return Model(build(Path(directory), n, prefix, real), n, prefix, real)
+    return Model(build(Path(directory), n, prefix, real, sim), n, prefix, real)

@@ -42,11 +42,13 @@ class Generated:
     ops: dict            # function name -> OpCount (sin/cos counted as calls)
 
 
-def _environment() -> jinja2.Environment:
-    return jinja2.Environment(
+def _environment(printer: Optional[RpPrinter] = None) -> jinja2.Environment:
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(resources.files("gen_rp.templates"))),
         undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
         keep_trailing_newline=True, autoescape=False)
+    env.filters["real"] = (printer or RpPrinter()).literal  # 0.5 -> 0.5 or 0.5F
+    return env
 
 
 def _unused(arrays, args):
@@ -111,12 +113,27 @@ def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
     return Generated(files, ops)
 
 
-def cdef(n: int, prefix: str, real: str) -> str:
-    """The declarations for cffi: same template, array sizes as numbers."""
+def generate_sim(robot: Robot, prefix: Optional[str] = None, real: str = "double") -> dict:
+    """P_sim.h and P_sim.c: the RK4 loop with joint stops (templates/sim.*.jinja)."""
+    P = check_prefix(prefix or f"rp{robot.n}")
+    printer = RpPrinter(real)
+    g = dict(n=robot.n, version=__version__, alpha=", ".join(str(a) for a in robot.alpha),
+             command=f"gen-rp simulate --links {robot.n}", op_lines=[], fn=printer.fn)
+    env = _environment(printer)
+    dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NX=f"2 * {P}_NDOF")
+    return {f"{P}_sim.{ext}": env.get_template(f"sim.{ext}.jinja").render(
+        g=dict(g, file_name=f"{P}_sim.{ext}"), P=P, dim=dim) for ext in ("h", "c")}
+
+
+def cdef(n: int, prefix: str, real: str, sim: bool = False) -> str:
+    """The declarations for cffi: same templates, array sizes as numbers."""
     P = check_prefix(prefix)
-    dim = dict(n=n, N=2 * n, NN=4 * n * n)
-    return _environment().get_template("declarations.h.jinja").render(g=dict(real=real), P=P, dim=dim) + \
-        f"#define {P}_NDOF {2 * n}\n"
+    dim = dict(n=n, N=2 * n, NN=4 * n * n, NX=4 * n)
+    env = _environment()
+    text = env.get_template("declarations.h.jinja").render(g=dict(real=real), P=P, dim=dim)
+    if sim:
+        text += env.get_template("sim_declarations.h.jinja").render(P=P, dim=dim)
+    return text + f"#define {P}_NDOF {2 * n}\n"
 
 
 def seed_ops(n: int) -> int:

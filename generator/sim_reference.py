@@ -1,0 +1,104 @@
+"""Pure-Python RK4 with the same joint-stop rules as templates/sim.c.jinja, over the
+numpy reference dynamics: a check of the C loop (slow; for tests)."""
+from __future__ import annotations
+
+import numpy as np
+
+from . import reference
+from .reference import Params
+
+
+def _accel(p: Params, x, u, lock):
+    n, N = p.n, 2 * p.n
+    I = reference.mass_matrix(p, x[:N])[0]
+    Re = reference.rhs(p, x[:N], x[N:], u)[0]
+    free = np.r_[np.ones(n, bool), lock == 0]
+    acc = np.zeros(N)
+    acc[free] = np.linalg.solve(I[np.ix_(free, free)], Re[free])
+    lam = np.where(lock != 0, (I @ acc - Re)[n:], 0.0)
+    return acc, lam
+
+
+def _rk4(p, x, u, lock, h):
+    N = 2 * p.n
+
+    def f(y):
+        return np.r_[y[N:], _accel(p, y, u, lock)[0]]
+
+    k1 = f(x)
+    k2 = f(x + h / 2 * k1)
+    k3 = f(x + h / 2 * k2)
+    k4 = f(x + h * k3)
+    return x + h / 6 * (k1 + 2 * (k2 + k3) + k4)
+
+
+def _catch(p, x, lock, i, side):
+    n, N = p.n, 2 * p.n
+    x[n + i] = 0.0 if side < 0 else p.L[i]
+    lock[i] = side
+    I = reference.mass_matrix(p, x[:N])[0]
+    free = np.r_[np.ones(n, bool), lock == 0]
+    v = x[N:]
+    v[free] += np.linalg.solve(I[np.ix_(free, free)], I[np.ix_(free, ~free)] @ v[~free])
+    v[~free] = 0.0
+
+
+def _contact(l0, v0, l1, v1, h, b):
+    def e(s):
+        return ((2 * s**3 - 3 * s**2 + 1) * l0 + (s**3 - 2 * s**2 + s) * h * v0
+                + (3 * s**2 - 2 * s**3) * l1 + (s**3 - s**2) * h * v1) - b
+
+    lo, hi = 0.0, 1.0
+    for k in range(1, 17):
+        if (e(k / 16) > 0) != (e(0.0) > 0):
+            hi = k / 16
+            break
+        lo = k / 16
+    for _ in range(60):
+        m = (lo + hi) / 2
+        if (e(m) > 0) == (e(0.0) > 0):
+            lo = m
+        else:
+            hi = m
+    return hi
+
+
+def simulate(p: Params, x0, u, dt: float, steps: int):
+    """States after each step, shape (steps, 4n)."""
+    n, N = p.n, 2 * p.n
+    x, lock = np.array(x0, float), np.zeros(n, int)
+    out = np.zeros((steps, 2 * N))
+    for step in range(steps):
+        left = dt
+        for _ in range(4 * n + 8):
+            if left <= 0:
+                break
+            for i in range(n):
+                l, v = x[n + i], x[N + n + i]
+                if lock[i]:
+                    continue
+                if l <= 0 and (l < 0 or v <= 0):
+                    _catch(p, x, lock, i, -1)
+                elif l >= p.L[i] and (l > p.L[i] or v >= 0):
+                    _catch(p, x, lock, i, 1)
+            if lock.any():
+                _, lam = _accel(p, x, u, lock)
+                lock[((lock < 0) & (lam < 0)) | ((lock > 0) & (lam > 0))] = 0
+            xn = _rk4(p, x, u, lock, left)
+            hit, frac, side = -1, 1.0, 0
+            for i in range(n):
+                l1 = xn[n + i]
+                if lock[i] or 0 <= l1 <= p.L[i]:
+                    continue
+                b = 0.0 if l1 < 0 else p.L[i]
+                s = _contact(x[n + i], x[N + n + i], l1, xn[N + n + i], left, b)
+                if s < frac:
+                    hit, frac, side = i, s, (-1 if l1 < 0 else 1)
+            if hit < 0:
+                x, left = xn, 0.0
+                break
+            x = _rk4(p, x, u, lock, frac * left)
+            _catch(p, x, lock, hit, side)
+            left -= frac * left
+        out[step] = x
+    return out

@@ -1,0 +1,129 @@
+"""The RK4 loop in C with joint stops: energy, work, stops, and a pure-Python twin."""
+import numpy as np
+import pytest
+
+from conftest import SEED_THETA
+from gen_rp import reference
+from gen_rp.ffi import load
+from gen_rp.reference import Params
+from gen_rp.sim_reference import simulate as python_simulate
+
+
+def _energy(p, X):
+    N = 2 * p.n
+    T, V = reference.energy(p, X[:, :N], X[:, N:])
+    return T + V
+
+
+def _free_case(brisk=False):
+    """u = 0, no gravity: no extension reaches a stop within 1.5 s (0.5 s if brisk)."""
+    p = Params.seed(3)
+    p.gravity = np.zeros(3)
+    if brisk:
+        return p, np.r_[0.3, -0.5, 0.8, 0.5, 0.5, 0.5, 2.0, -1.5, 1.8, 0.0, -0.3, -0.2]
+    return p, np.r_[0.3, -0.5, 0.8, 0.5, 0.5, 0.5, 0.6, -0.4, 0.5, 0.05, -0.05, 0.02]
+
+
+def _run(model, p, x0, u, dt, t_end):
+    model.params = p
+    steps = int(round(t_end / dt))
+    status, trace, _, lock, stats = model.simulate(x0.copy(), u, dt, steps)
+    assert status == 0
+    return np.vstack([x0, trace]), lock, stats
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load(3, sim=True)
+
+
+def _drift(model, p, x0, dt, t_end):
+    X, _, stats = _run(model, p, x0, np.zeros(6), dt, t_end)
+    assert stats["contacts"] == 0
+    assert (X[:, 3:6] > 0.01).all() and (X[:, 3:6] < 0.99).all()
+    E = _energy(p, X)
+    return np.max(np.abs(E - E[0])) / abs(E[0])
+
+
+def test_energy_conserved(model):
+    p, x0 = _free_case()
+    assert _drift(model, p, x0, 1e-4, 1.5) <= 1e-8
+
+
+def test_fourth_order(model):
+    """Halving dt divides RK4's energy error by about 2^4 = 16."""
+    p, x0 = _free_case(brisk=True)
+    drifts = [_drift(model, p, x0, dt, 0.5) for dt in (0.02, 0.01, 0.005)]
+    for coarse, fine in zip(drifts, drifts[1:]):
+        assert 12 < coarse / fine < 20, drifts
+
+
+def test_work_of_inputs_equals_energy_change(model):
+    p = Params.seed(3)
+    p.gravity = np.zeros(3)
+    u = np.array([12.0, 3.0, 0.5, 2.0, 1.0, 0.5])
+    x0 = np.r_[0.0, 0.2, 0.4, 0.5, 0.5, 0.5, np.zeros(6)]
+    dt = 1e-4
+    X, _, stats = _run(model, p, x0, u, dt, 0.5)
+    assert stats["contacts"] == 0
+    power = X[:, 6:] @ u
+    work = np.concatenate([[0.0], np.cumsum((power[1:] + power[:-1]) / 2 * dt)])
+    E = _energy(p, X)
+    np.testing.assert_allclose(E - E[0], work, atol=1e-7 * max(1.0, np.abs(work).max()))
+    assert np.abs(work).max() > 0.1  # the inputs did real work
+
+
+def test_work_with_gravity(model):
+    """Gravity is in V: the work of u alone balances T + V."""
+    p = Params.seed(3)
+    u = np.array([0.3, -0.2, 0.1, 0.5, 0.4, 0.3])
+    x0 = np.r_[0.0, 0.2, 0.4, 0.5, 0.5, 0.5, np.zeros(6)]
+    dt = 1e-4
+    X, _, stats = _run(model, p, x0, u, dt, 0.5)
+    assert stats["contacts"] == 0
+    power = X[:, 6:] @ u
+    work = np.concatenate([[0.0], np.cumsum((power[1:] + power[:-1]) / 2 * dt)])
+    E = _energy(p, X)
+    np.testing.assert_allclose(E - E[0], work, atol=1e-7 * max(1.0, np.abs(E - E[0]).max()))
+    assert np.abs(E - E[0]).max() > 0.1
+
+
+def test_seed_example_stays_within_stops_and_matches_python(model):
+    p = Params.seed(3)
+    x0 = np.r_[SEED_THETA, np.zeros(6)]
+    dt, steps = 1e-3, 400
+    X, _, stats = _run(model, p, x0, np.ones(6), dt, steps * dt)
+    l = X[:, 3:6]
+    assert (l >= 0).all() and (l <= p.L).all()
+    assert stats["contacts"] >= 1  # link 3 falls onto its lower stop
+    Y = np.vstack([x0, python_simulate(p, x0, np.ones(6), dt, steps)])
+    np.testing.assert_allclose(X, Y, atol=1e-8)
+
+
+def test_stop_holds_while_pushed_and_releases_when_pulled(model):
+    p = Params.seed(1)
+    p.gravity = np.zeros(3)
+    model1 = load(1, sim=True)
+    model1.params = p
+    x = np.array([0.0, 0.5, 0.0, 0.0])
+    status, trace, x, lock, stats = model1.simulate(x, np.array([0.0, 2.0]), 1e-3, 1500)
+    assert status == 0 and lock[0] == 1 and stats["contacts"] == 1
+    hit = np.argmax(trace[:, 1] >= 1.0)
+    assert 0 < hit < 1500
+    np.testing.assert_array_equal(trace[hit:, 1], 1.0)     # held at l = L while pushed
+    np.testing.assert_array_equal(trace[hit:, 3], 0.0)
+    status, trace, x, lock, stats = model1.simulate(x, np.array([0.0, -2.0]), 1e-3, 200, lock=lock)
+    assert status == 0 and lock[0] == 0 and stats["releases"] == 1
+    assert trace[-1, 1] < 1.0 and trace[-1, 3] < 0                   # pulled back off the stop
+    assert (np.diff(trace[:, 1]) <= 0).all()
+
+
+def test_inelastic_contact_loses_energy_and_stops_the_link(model):
+    p = Params.seed(3)
+    p.gravity = np.zeros(3)
+    x0 = np.r_[0.0, 0.0, 0.0, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, -2.0]
+    X, lock, stats = _run(model, p, x0, np.zeros(6), 1e-3, 0.4)
+    assert stats["contacts"] >= 1 and lock[2] == -1
+    assert X[-1, 5] == 0.0 and X[-1, 11] == 0.0
+    E = _energy(p, X)
+    assert E[-1] < E[0] - 1e-3
