@@ -76,3 +76,33 @@ def test_bad_input_one_line_exit_2_no_files(tmp_path, args, word):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and word in lines[0], res.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_simulate_writes_csv_and_png(tmp_path):
+    res = gen_rp("simulate", "--links", "3", "--duration", "0.3", "--csv", str(tmp_path / "s.csv"),
+                 "--png", str(tmp_path / "s.png"))
+    assert res.returncode == 0, res.stderr
+    head = (tmp_path / "s.csv").read_text().splitlines()
+    assert head[0].startswith("t,q1,q2,q3,l1,l2,l3,dq1") and len(head) == 302
+    row = [float(v) for v in head[1].split(",")]
+    assert row[:7] == pytest.approx([0, 0, 0, 1.5707963267949, 0.4, 0.25, 0.25])
+    assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "C loop:" in res.stdout
+
+
+@pytest.mark.parametrize("args,word", [
+    (["--dt", "0"], "--dt"),
+    (["--dt", "nan"], "--dt"),
+    (["--u", "1,2"], "--u"),
+    (["--theta0", "0,0,0,2,0,0"], "--theta0"),
+    (["--L", "1,-1,1"], "--L"),
+    (["--J", "1,2"], "--J"),
+    (["--gravity", "0,x,0"], "--gravity"),
+])
+def test_simulate_bad_input(tmp_path, args, word):
+    res = gen_rp("simulate", "--links", "3", *args, "--csv", str(tmp_path / "s.csv"),
+                 "--png", str(tmp_path / "s.png"))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0], res.stderr
+    assert not (tmp_path / "s.csv").exists()
