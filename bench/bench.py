@@ -42,9 +42,9 @@ def op_counts():
     print("## Arithmetic operations of P_mass_matrix + P_rhs (sin/cos apart)")
     print(f"{'n':>3} {'gen-rp':>8} {'seed':>8} {'seed/ours':>10} {'sin/cos':>8}")
     for n in range(1, 11):
-        gen = generate(Robot(n))
-        ours = sum(c.arithmetic for c in gen.ops.values())
-        calls = sum(c.calls for c in gen.ops.values())
+        ops = generate(Robot(n)).ops
+        both = ops[f"rp{n}_mass_matrix"] + ops[f"rp{n}_rhs"]
+        ours, calls = both.arithmetic, both.calls
         print(f"{n:>3} {ours:>8} {seed_ops(n):>8} {seed_ops(n) / ours:>10.1f} {calls:>8}")
     print()
 
@@ -83,6 +83,7 @@ def c_speed():
             pin = None
     a = dict(line.rsplit(" ", 2)[:2] for line in _run([str(ours)]).splitlines())
     print("## One call at n = 3, -O2, same robot and state, ns (best of 7 runs, same run)")
+    print(f"gen-rp P_dynamics (I and Re fused) {float(a['dynamics']):8.1f}")
     if pin is not None:
         b = dict(line.rsplit(" ", 2)[:2] for line in _run([str(pin)]).splitlines())
         mr, fd = float(a["mass_matrix+rhs"]), float(a["forward_dynamics"])
@@ -116,9 +117,24 @@ def _pin_python(a):
           "(includes Python call overhead)")
 
 
+def simulation():
+    import numpy as np
+
+    from gen_rp.reference import Params
+    from gen_rp.simulate import SEED_MATLAB_SECONDS, run
+
+    p = Params.seed(3)
+    x0 = np.r_[0.0, 0.0, np.pi / 2, 0.4, 0.25, 0.25, np.zeros(6)]
+    best = min(run(p, x0, np.ones(6), 1e-3, 1.5)[3] for _ in range(7))
+    print(f"## The seed's example, 1.5 s at dt = 1 ms (RK4 with stops in C, one cffi call, best of 7): "
+          f"{best * 1e3:.2f} ms; the seed's MATLAB: {SEED_MATLAB_SECONDS} s, "
+          f"{SEED_MATLAB_SECONDS / best:.0f}x\n")
+
+
 if __name__ == "__main__":
     os.chdir(ROOT)
     derivation_times()
     op_counts()
     end_to_end()
+    simulation()
     c_speed()
