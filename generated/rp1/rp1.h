@@ -33,10 +33,10 @@ extern "C" {
 typedef double rp1_real;
 
 typedef struct rp1_params {
-    rp1_real gravity[3];                       /* base frame, m/s^2 */
-    rp1_real L[rp1_NLINKS];                          /* total length of link i, m */
-    rp1_real mu[rp1_NLINKS];                         /* mass per unit length of link i, kg/m */
-    rp1_real J[rp1_NLINKS][3][3];                    /* cross-section inertia per length, frame i, kg m */
+    rp1_real gravity[3];  /* base frame, m/s^2 */
+    rp1_real L[rp1_NLINKS];  /* total length of link i, m */
+    rp1_real mu[rp1_NLINKS];  /* mass per unit length of link i, kg/m */
+    rp1_real J[rp1_NLINKS][3][3];  /* cross-section inertia per unit length, frame i, kg m */
 } rp1_params;
 
 void rp1_default_params(rp1_params *p);

@@ -33,10 +33,10 @@ extern "C" {
 typedef double rp2_real;
 
 typedef struct rp2_params {
-    rp2_real gravity[3];                       /* base frame, m/s^2 */
-    rp2_real L[rp2_NLINKS];                          /* total length of link i, m */
-    rp2_real mu[rp2_NLINKS];                         /* mass per unit length of link i, kg/m */
-    rp2_real J[rp2_NLINKS][3][3];                    /* cross-section inertia per length, frame i, kg m */
+    rp2_real gravity[3];  /* base frame, m/s^2 */
+    rp2_real L[rp2_NLINKS];  /* total length of link i, m */
+    rp2_real mu[rp2_NLINKS];  /* mass per unit length of link i, kg/m */
+    rp2_real J[rp2_NLINKS][3][3];  /* cross-section inertia per unit length, frame i, kg m */
 } rp2_params;
 
 void rp2_default_params(rp2_params *p);

@@ -33,10 +33,10 @@ extern "C" {
 typedef double rp3_real;
 
 typedef struct rp3_params {
-    rp3_real gravity[3];                       /* base frame, m/s^2 */
-    rp3_real L[rp3_NLINKS];                          /* total length of link i, m */
-    rp3_real mu[rp3_NLINKS];                         /* mass per unit length of link i, kg/m */
-    rp3_real J[rp3_NLINKS][3][3];                    /* cross-section inertia per length, frame i, kg m */
+    rp3_real gravity[3];  /* base frame, m/s^2 */
+    rp3_real L[rp3_NLINKS];  /* total length of link i, m */
+    rp3_real mu[rp3_NLINKS];  /* mass per unit length of link i, kg/m */
+    rp3_real J[rp3_NLINKS][3][3];  /* cross-section inertia per unit length, frame i, kg m */
 } rp3_params;
 
 void rp3_default_params(rp3_params *p);
