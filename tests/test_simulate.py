@@ -58,34 +58,23 @@ def test_fourth_order(model):
         assert 12 < coarse / fine < 20, drifts
 
 
-def test_work_of_inputs_equals_energy_change(model):
+@pytest.mark.parametrize("gravity,u", [
+    (0.0, [12.0, 3.0, 0.5, 2.0, 1.0, 0.5]),
+    (10.0, [0.3, -0.2, 0.1, 0.5, 0.4, 0.3]),  # gravity is in V: u alone balances T + V
+])
+def test_work_of_inputs_equals_energy_change(model, gravity, u):
     p = Params.seed(3)
-    p.gravity = np.zeros(3)
-    u = np.array([12.0, 3.0, 0.5, 2.0, 1.0, 0.5])
+    p.gravity = np.array([0.0, -gravity, 0.0])
+    u = np.array(u)
     x0 = np.r_[0.0, 0.2, 0.4, 0.5, 0.5, 0.5, np.zeros(6)]
     dt = 1e-4
     X, _, stats = _run(model, p, x0, u, dt, 0.5)
     assert stats["contacts"] == 0
     power = X[:, 6:] @ u
     work = np.concatenate([[0.0], np.cumsum((power[1:] + power[:-1]) / 2 * dt)])
-    E = _energy(p, X)
-    np.testing.assert_allclose(E - E[0], work, atol=1e-7 * max(1.0, np.abs(work).max()))
-    assert np.abs(work).max() > 0.1  # the inputs did real work
-
-
-def test_work_with_gravity(model):
-    """Gravity is in V: the work of u alone balances T + V."""
-    p = Params.seed(3)
-    u = np.array([0.3, -0.2, 0.1, 0.5, 0.4, 0.3])
-    x0 = np.r_[0.0, 0.2, 0.4, 0.5, 0.5, 0.5, np.zeros(6)]
-    dt = 1e-4
-    X, _, stats = _run(model, p, x0, u, dt, 0.5)
-    assert stats["contacts"] == 0
-    power = X[:, 6:] @ u
-    work = np.concatenate([[0.0], np.cumsum((power[1:] + power[:-1]) / 2 * dt)])
-    E = _energy(p, X)
-    np.testing.assert_allclose(E - E[0], work, atol=1e-7 * max(1.0, np.abs(E - E[0]).max()))
-    assert np.abs(E - E[0]).max() > 0.1
+    dE = _energy(p, X) - _energy(p, X[:1])
+    np.testing.assert_allclose(dE, work, atol=1e-7 * max(1.0, np.abs(dE).max()))
+    assert np.abs(dE).max() > 0.1  # something really happened
 
 
 def test_seed_example_stays_within_stops_and_matches_python(model):
