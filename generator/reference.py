@@ -97,13 +97,10 @@ def mass_matrix(p: Params, theta):
     """I(Theta), shape (B, 2n, 2n): column k is the force needed for Theta''=e_k at rest."""
     theta = np.atleast_2d(np.asarray(theta, float))
     B, N = theta.shape
-    zero = np.zeros_like(theta)
-    cols = []
-    for k in range(N):
-        e = np.zeros_like(theta)
-        e[:, k] = 1.0
-        cols.append(inverse_dynamics(p, theta, zero, e, gravity=False))
-    return np.stack(cols, axis=2)
+    many = np.repeat(theta, N, axis=0)               # every column in one batch
+    unit = np.tile(np.eye(N), (B, 1))
+    cols = inverse_dynamics(p, many, np.zeros_like(many), unit, gravity=False)
+    return np.swapaxes(cols.reshape(B, N, N), 1, 2)
 
 
 def rhs(p: Params, theta, dtheta, u):

@@ -75,7 +75,7 @@ def test_c_twisted_robot(rng):
     _check_against_references(load(3, alpha=robot.alpha, prefix="rp3t"), robot, p, 200, rng, 1e-12)
 
 
-@pytest.mark.parametrize("n", [1, 3, 5])
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
 def test_c_float_matches_reference(rng, n):
     robot, p = random_case(rng, n, twist=False)
     model = load(n, real="float")

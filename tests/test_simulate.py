@@ -80,13 +80,13 @@ def test_work_of_inputs_equals_energy_change(model, gravity, u):
 def test_seed_example_stays_within_stops_and_matches_python(model):
     p = Params.seed(3)
     x0 = np.r_[SEED_THETA, np.zeros(6)]
-    dt, steps = 1e-3, 400
+    dt, steps = 1e-3, 1500  # the seed's 1.5 s
     X, _, stats = _run(model, p, x0, np.ones(6), dt, steps * dt)
     l = X[:, 3:6]
     assert (l >= 0).all() and (l <= p.L).all()
-    assert stats["contacts"] >= 1  # link 3 falls onto its lower stop
+    assert stats["contacts"] >= 3 and stats["releases"] >= 1  # stops hit, and left
     Y = np.vstack([x0, python_simulate(p, x0, np.ones(6), dt, steps)])
-    np.testing.assert_allclose(X, Y, atol=1e-8)
+    np.testing.assert_allclose(X, Y, atol=1e-10)
 
 
 def test_stop_holds_while_pushed_and_releases_when_pulled(model):
