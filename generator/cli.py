@@ -76,7 +76,7 @@ def main(argv=None) -> int:
 
     command = " ".join(["gen-rp", "--links", str(n)] + (["--prefix", prefix] if args.prefix else [])
                        + (["--real", args.real] if args.real != "double" else [])
-                       + (["--alpha", args.alpha] if args.alpha else []))
+                       + (["--alpha", robot.alpha_text(",")] if args.alpha else []))
     gen = generate(robot, prefix, args.real, command=command, progress=progress)
     progress("writing files")
     try:

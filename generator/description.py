@@ -28,20 +28,22 @@ class DescriptionError(ValueError):
 
 
 _NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
-_ANGLE = re.compile(rf"\s*([+-]?)\s*(?:({_NUMBER})\s*\*?\s*)?(pi)?\s*(?:/\s*({_NUMBER}))?\s*\Z")
+_ANGLE = re.compile(rf"\s*([+-])?\s*(?:({_NUMBER})\s*(?:/\s*({_NUMBER}))?"
+                    rf"|(?:({_NUMBER})\s*\*?\s*)?pi\s*(?:/\s*({_NUMBER}))?)\s*\Z")
 
 
 def parse_angle(text: str) -> sp.Expr:
-    """'0.3', '-pi/2', '2*pi/3', '1e-3' -> an exact or float angle; never evaluates code."""
+    """'0.3', '3/4', '-pi/2', '2*pi/3', '1e-3' -> an exact or float angle; never evaluates code."""
     m = _ANGLE.match(text)
-    if not m or not (m.group(2) or m.group(3)):
+    if not m:
         raise DescriptionError(f"twist alpha {text!r} is not a number such as 0.3, pi/2 or -2*pi/3")
-    sign, num, pi, den = m.groups()
+    sign, num, den, coef, pi_den = m.groups()
 
     def exact(t):
         return sp.Rational(t) if re.fullmatch(r"\d+", t) else sp.Float(t, 30)
 
-    v = (exact(num) if num else sp.Integer(1)) * (sp.pi if pi else 1)
+    v = exact(num) if num else (exact(coef) if coef else sp.Integer(1)) * sp.pi
+    den = den or pi_den
     if den:
         if float(den) == 0:
             raise DescriptionError(f"twist alpha {text!r} divides by zero")
@@ -78,6 +80,10 @@ class Robot:
                 raise DescriptionError(f"twist alpha {a!r} is not a finite real number")
             parsed.append(v)
         object.__setattr__(self, "alpha", tuple(parsed))
+
+    def alpha_text(self, sep: str = ", ") -> str:
+        """The twists as short text: 0, pi/2, 0.3 (floats in their shortest exact form)."""
+        return sep.join(repr(float(a)) if isinstance(a, sp.Float) else str(a) for a in self.alpha)
 
     # --- coordinates -----------------------------------------------------------------
     @property

@@ -35,6 +35,12 @@ class Derivation:
     rhs: sp.Matrix
     method: str = "gibbs-appell"
 
+    def substitute(self, values: dict) -> "Derivation":
+        """The same equations with numbers for some symbols (e.g. robot.parameter_values())."""
+        defs = [(s, e.xreplace(values)) for s, e in self.definitions]
+        return Derivation(self.robot, defs, self.inertia.xreplace(values), self.rhs.xreplace(values),
+                          self.method)
+
     def expanded(self):
         """I and Re with every intermediate inlined (for small n and for checks)."""
         flat = substitute_all(self.definitions, list(self.inertia) + list(self.rhs))

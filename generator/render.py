@@ -99,7 +99,7 @@ def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
         defaults += [f"p->L[{i}] = {lit(SEED_L)};", f"p->mu[{i}] = {lit(SEED_MU)};"]
         defaults += [f"p->J[{i}][{a}][{b}] = {lit(SEED_J if a == b else 0)};" for a in range(3) for b in range(3)]
 
-    g = dict(n=n, N=N, real=real, version=__version__, alpha=", ".join(str(a) for a in robot.alpha),
+    g = dict(n=n, N=N, real=real, version=__version__, alpha=robot.alpha_text(),
              command=command or f"gen-rp --links {n} --prefix {P} --real {real}", op_lines=op_lines,
              default_lines=defaults, zero=lit(0), mass_lines=mass_lines, rhs_lines=rhs_lines, solve_lines=solve,
              both_lines=both_lines, both_unused=_unused(both_arrays, ["p", "theta", "dtheta", "u"]),
@@ -108,7 +108,7 @@ def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
     env = _environment()
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NN=f"{P}_NDOF * {P}_NDOF")
     files = {}
-    for name, template, what in ((f"{P}.h", "header.h.jinja", None), (f"{P}.c", "source.c.jinja", None)):
+    for name, template in ((f"{P}.h", "header.h.jinja"), (f"{P}.c", "source.c.jinja")):
         files[name] = env.get_template(template).render(g=dict(g, file_name=name), P=P, dim=dim)
     return Generated(files, ops)
 
@@ -117,7 +117,7 @@ def generate_sim(robot: Robot, prefix: Optional[str] = None, real: str = "double
     """P_sim.h and P_sim.c: the RK4 loop with joint stops (templates/sim.*.jinja)."""
     P = check_prefix(prefix or f"rp{robot.n}")
     printer = RpPrinter(real)
-    g = dict(n=robot.n, version=__version__, alpha=", ".join(str(a) for a in robot.alpha),
+    g = dict(n=robot.n, version=__version__, alpha=robot.alpha_text(),
              command=f"gen-rp simulate --links {robot.n}", op_lines=[], fn=printer.fn)
     env = _environment(printer)
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NX=f"2 * {P}_NDOF")

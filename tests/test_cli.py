@@ -106,3 +106,13 @@ def test_simulate_bad_input(tmp_path, args, word):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and word in lines[0], res.stderr
     assert not (tmp_path / "s.csv").exists()
+
+
+def test_twists_reach_the_c_only_as_parsed_numbers(tmp_path):
+    res = gen_rp("--links", "3", "--alpha", " 0.3, pi/2 ,-2*pi/3", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    head = (tmp_path / "rp3.h").read_text()
+    assert "twists alpha = (0.3, pi/2, -2*pi/3)" in head
+    assert "--alpha 0.3,pi/2,-2*pi/3" in head
+    bad = gen_rp("--links", "2", "--alpha", "2*/3,0", "--out", str(tmp_path / "x"))
+    assert bad.returncode == 2 and not (tmp_path / "x").exists()

@@ -29,6 +29,17 @@ def test_seed_example(method):
     np.testing.assert_allclose(Re[0], SEED_RE_MOVING, atol=1e-9, rtol=0)
 
 
+def test_numbers_substituted_on_request():
+    robot = Robot(3)
+    d = derive(robot).substitute(robot.parameter_values())
+    I, Re = d.expanded()
+    assert not (I.free_symbols | Re.free_symbols) & set(robot.parameters)
+    sub = {robot.sin[i]: sp.sin(SEED_THETA[i]) for i in range(3)}
+    sub.update({robot.cos[i]: sp.cos(SEED_THETA[i]) for i in range(3)})
+    sub.update({robot.l[i]: SEED_THETA[3 + i] for i in range(3)})
+    np.testing.assert_allclose(np.array(I.xreplace(sub), dtype=float), SEED_I, atol=1e-9)
+
+
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
 def test_gibbs_appell_equals_lagrange_numerically(rng, n):
     robot, p = random_case(rng, n)
