@@ -70,6 +70,7 @@ def simulate(p: Params, x0, u, dt: float, steps: int):
     out = np.zeros((steps, 2 * N))
     for step in range(steps):
         left = dt
+        fresh = np.zeros(n, bool)  # released within this step: not held again at rest
         for _ in range(4 * n + 8):
             if left <= 0:
                 break
@@ -77,13 +78,20 @@ def simulate(p: Params, x0, u, dt: float, steps: int):
                 l, v = x[n + i], x[N + n + i]
                 if lock[i]:
                     continue
-                if l <= 0 and (l < 0 or v <= 0):
+                if l < 0 or (l <= 0 and v < 0):
                     _catch(p, x, lock, i, -1)
-                elif l >= p.L[i] and (l > p.L[i] or v >= 0):
+                elif l > p.L[i] or (l >= p.L[i] and v > 0):
                     _catch(p, x, lock, i, 1)
+                elif not fresh[i] and (l <= 0 or l >= p.L[i]):  # at a stop, at rest: held if pushed on
+                    a = _accel(p, x, u, lock)[0][n + i]
+                    if (l <= 0 and a < 0) or (l >= p.L[i] and a > 0):
+                        _catch(p, x, lock, i, -1 if l <= 0 else 1)
             if lock.any():
                 _, lam = _accel(p, x, u, lock)
-                lock[((lock < 0) & (lam < 0)) | ((lock > 0) & (lam > 0))] = 0
+                pulled = ((lock < 0) & (lam < 0)) | ((lock > 0) & (lam > 0))
+                if pulled.any():
+                    lock[pulled] = 0
+                    _, lam = _accel(p, x, u, lock)
             xn = _rk4(p, x, u, lock, left)
             hit, frac, side = -1, 1.0, 0
             for i in range(n):
@@ -94,11 +102,21 @@ def simulate(p: Params, x0, u, dt: float, steps: int):
                 s = _contact(x[n + i], x[N + n + i], l1, xn[N + n + i], left, b)
                 if s < frac:
                     hit, frac, side = i, s, (-1 if l1 < 0 else 1)
+            if lock.any():
+                _, lam1 = _accel(p, xn, u, lock)
+                for i in np.flatnonzero(((lock < 0) & (lam1 < 0)) | ((lock > 0) & (lam1 > 0))):
+                    s = lam[i] / (lam[i] - lam1[i])
+                    if s < frac:
+                        hit, frac, side = i, s, 0
             if hit < 0:
                 x, left = xn, 0.0
                 break
             x = _rk4(p, x, u, lock, frac * left)
-            _catch(p, x, lock, hit, side)
+            if side:
+                _catch(p, x, lock, hit, side)
+            else:
+                lock[hit] = 0
+                fresh[hit] = True
             left -= frac * left
         out[step] = x
     return out

@@ -18,6 +18,7 @@ from .description import MAX_LINKS, SEED_GRAVITY, SEED_J, SEED_L, SEED_MU
 from .reference import Params
 
 SEED_MATLAB_SECONDS = 38.23  # seed section 7: 1.5 s simulated on a Core 2 Duo E7500
+RELEASE_FORCE = 1e-9         # N, adaptive method only
 CHUNK = 20000                # steps per C call; progress is shown between calls
 
 
@@ -53,6 +54,9 @@ def _parser():
                    f"(isotropic) or xx,xy,xz,yy,yz,zz; default {SEED_J}")
     p.add_argument("--gravity", type=_floats, help="gravity vector in the base frame, m/s^2 "
                    "(default 0,-10,0)")
+    p.add_argument("--method", choices=("rk4", "adaptive"), default="rk4",
+                   help="rk4: fixed step in C (default); adaptive: scipy DOP853 over the C "
+                   "dynamics with the stops as located events, output every dt")
     p.add_argument("--real", choices=("double", "float"), default="double")
     p.add_argument("--csv", type=Path, help="CSV of t, Theta, Theta' (default out/sim_rp<N>.csv)")
     p.add_argument("--png", type=Path, help="plot of the four panels (default out/sim_rp<N>.png)")
@@ -132,6 +136,83 @@ def run(p: Params, x0, u, dt: float, duration: float, real="double", progress=No
     return np.arange(len(X)) * dt, X, totals, spent
 
 
+def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rtol=1e-10, atol=1e-12):
+    """The same model by scipy's DOP853 over the compiled P_dynamics, the stops as events.
+
+    Returns (t, X on the grid of dt, stats, seconds); for cross-checks and stiff cases."""
+    from scipy.integrate import solve_ivp
+
+    from .ffi import load
+
+    model = load(p.n, real=real)
+    model.params = p
+    n, N = p.n, 2 * p.n
+    u = np.asarray(u, float)
+    grid = np.arange(int(round(duration / dt)) + 1) * dt
+    lock = np.zeros(n, int)
+    stats = dict(contacts=0, releases=0, substeps=0)
+
+    def accel(x):
+        """Theta'' with the locked extensions held, and the stop forces on them."""
+        I, Re = model.dynamics(x[:N], x[N:], u)
+        free = np.r_[np.ones(n, bool), lock == 0]
+        acc = np.zeros(N)
+        acc[free] = np.linalg.solve(I[np.ix_(free, free)], Re[free])
+        return acc, np.where(lock != 0, (I @ acc - Re)[n:], 0.0)
+
+    def rate(t, x):
+        stats["substeps"] += 1
+        return np.r_[x[N:], accel(x)[0]]
+
+    def events():
+        evs = []
+        for i in range(n):
+            if lock[i] == 0:
+                lo = lambda t, x, i=i: x[n + i]
+                hi = lambda t, x, i=i: x[n + i] - p.L[i]
+                lo.direction, hi.direction = -1, 1
+                evs += [(lo, i, -1), (hi, i, 1)]
+            else:
+                # released once the stop would pull by more than RELEASE_FORCE: the
+                # hysteresis keeps a release from being caught again at once
+                pull = lambda t, x, i=i: accel(x)[1][i] - lock[i] * RELEASE_FORCE
+                pull.direction = lock[i]
+                evs.append((pull, i, 0))
+        for fn, _, _ in evs:
+            fn.terminal = True
+        return evs
+
+    t, x = 0.0, np.array(x0, float)
+    X = [x.copy()]
+    t0 = time.perf_counter()
+    events_left = 10000  # a guard against endless stop-and-release
+    while t < grid[-1] - 1e-12 and events_left:
+        events_left -= 1
+        evs = events()
+        later = grid[grid > t + 1e-12]
+        sol = solve_ivp(rate, (t, grid[-1]), x, method="DOP853", rtol=rtol, atol=atol,
+                        t_eval=later, events=[e for e, _, _ in evs] or None)
+        X += list(np.reshape(sol.y, (2 * N, -1)).T)
+        if sol.status != 1:
+            break
+        which = next(k for k, te in enumerate(sol.t_events) if len(te))
+        t, x = sol.t_events[which][0], sol.y_events[which][0].copy()
+        _, i, side = evs[which]
+        if side:  # a stop reached: inelastic catch (as in sim.c.jinja)
+            x[n + i] = 0.0 if side < 0 else p.L[i]
+            lock[i] = side
+            I = model.mass_matrix(x[:N])
+            free = np.r_[np.ones(n, bool), lock == 0]
+            v = x[N:]
+            v[free] += np.linalg.solve(I[np.ix_(free, free)], I[np.ix_(free, ~free)] @ v[~free])
+            v[~free] = 0.0
+            stats["contacts"] += 1
+        else:
+            lock[i] = 0
+            stats["releases"] += 1
+    return grid[: len(X)], np.array(X), stats, time.perf_counter() - t0
+
+
 def _atomic(path: Path, write):
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
@@ -195,15 +276,20 @@ def main(argv=None) -> int:
             print(f"  {done}/{total} steps ({100 * done / total:.0f} %)", file=sys.stderr, flush=True)
 
     try:
-        t, X, stats, spent = run(p, x0, u, args.dt, args.duration, args.real, progress)
+        if args.method == "adaptive":
+            t, X, stats, spent = run_adaptive(p, x0, u, args.dt, args.duration, args.real)
+        else:
+            t, X, stats, spent = run(p, x0, u, args.dt, args.duration, args.real, progress)
     except RuntimeError as exc:
         parser.exit(1, f"gen-rp simulate: error: {exc}\n")
     write_csv(csv, t, X, n)
     if not args.no_plot:
         plot(png, t, X, n)
     if not args.quiet:
-        print(f"simulated {t[-1]:g} s of the {n}-link arm in {steps} RK4 steps of {args.dt:g} s")
-        print(f"  C loop: {spent * 1e3:.2f} ms wall ({stats['substeps']} substeps, {stats['contacts']} "
+        how = (f"{steps} RK4 steps of {args.dt:g} s" if args.method == "rk4"
+               else f"DOP853 ({stats['substeps']} evaluations), output every {args.dt:g} s")
+        print(f"simulated {t[-1]:g} s of the {n}-link arm by {how}")
+        print(f"  {'C loop' if args.method == 'rk4' else 'integration'}: {spent * 1e3:.2f} ms wall ({stats['substeps']} substeps, {stats['contacts']} "
               f"contacts with a stop, {stats['releases']} releases)")
         if n == 3:
             print(f"  the seed's MATLAB took {SEED_MATLAB_SECONDS} s for 1.5 s: "

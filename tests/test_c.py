@@ -16,7 +16,7 @@ from gen_rp.evaluate import evaluator
 from gen_rp.ffi import load
 from gen_rp.lagrange import derive_lagrange
 from gen_rp.reference import Params
-from gen_rp.render import generate, write_files
+from gen_rp.render import generate, generate_sim, write_files
 
 ROOT = Path(__file__).resolve().parents[1]
 STRICT = ["-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
@@ -25,7 +25,9 @@ STRICT = ["-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
 
 def _write(tmp_path, n, real, alpha=None):
     d = tmp_path / f"rp{n}_{real}"
-    write_files(generate(Robot(n, alpha), real=real).files, d)
+    files = generate(Robot(n, alpha), real=real).files
+    files.update(generate_sim(Robot(n, alpha), real=real))
+    write_files(files, d)
     return d
 
 
@@ -34,10 +36,11 @@ def _write(tmp_path, n, real, alpha=None):
 def test_compiles_warning_free_as_c99_and_cxx(tmp_path, n, real):
     d = _write(tmp_path, n, real, alpha=(0.4,) * n if n == 5 else None)
     src = d / f"rp{n}.c"
-    for cmd in (["gcc", "-std=c99", *STRICT, "-c", str(src), "-o", str(d / "c.o")],
-                ["g++", "-x", "c++", *STRICT, "-c", str(src), "-o", str(d / "cxx.o")]):
-        res = subprocess.run(cmd, capture_output=True, text=True)
-        assert res.returncode == 0, res.stderr
+    for c in (src, d / f"rp{n}_sim.c"):
+        for cmd in (["gcc", "-std=c99", *STRICT, "-c", str(c), "-o", str(d / "c.o")],
+                    ["g++", "-x", "c++", *STRICT, "-c", str(c), "-o", str(d / "cxx.o")]):
+            res = subprocess.run(cmd, capture_output=True, text=True)
+            assert res.returncode == 0, res.stderr
     text = src.read_text()
     assert "pow(" not in text and "malloc" not in text
     assert "#include <math.h>" in text and text.count("#include") == 2

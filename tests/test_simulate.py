@@ -116,3 +116,16 @@ def test_inelastic_contact_loses_energy_and_stops_the_link(model):
     assert X[-1, 5] == 0.0 and X[-1, 11] == 0.0
     E = _energy(p, X)
     assert E[-1] < E[0] - 1e-3
+
+
+def test_adaptive_method_agrees_with_c_rk4():
+    """scipy's DOP853 with the stops as located events, against the C loop."""
+    from gen_rp.simulate import run, run_adaptive
+
+    p = Params.seed(3)
+    x0 = np.r_[SEED_THETA, np.zeros(6)]
+    _, X_rk4, s_rk4, _ = run(p, x0, np.ones(6), 5e-4, 1.5)
+    _, X_ada, s_ada, _ = run_adaptive(p, x0, np.ones(6), 1e-3, 1.5)
+    assert X_ada.shape == (1501, 12)
+    assert (s_rk4["contacts"], s_rk4["releases"]) == (s_ada["contacts"], s_ada["releases"])
+    np.testing.assert_allclose(X_rk4[::2], X_ada, atol=1e-7)
