@@ -118,22 +118,21 @@ def optimize(definitions, outputs, inputs, prefix: str = "x") -> Block:
     sub = dict(replacements)
     assignments, done = [], set(inputs)
 
-    def emit(sym, expr):
+    def emit_needs(expr):  # cse symbols first, in a fixed order
         for dep in sorted(expr.free_symbols - done, key=lambda s: s.name):
             if dep in sub:
                 emit(dep, sub.pop(dep))
+
+    def emit(sym, expr):
+        emit_needs(expr)
         assignments.append((sym, expr))
         done.add(sym)
 
     for (sym, _), expr in zip(defs, reduced[:n_defs]):
         emit(sym, expr)
-    outs = reduced[n_defs:]
-    for expr in outs:
-        for dep in sorted(expr.free_symbols - done, key=lambda s: s.name):
-            if dep in sub:
-                emit(dep, sub.pop(dep))
-    assignments = _inline_trivial(assignments, outs)
-    assignments, outs = assignments
+    for expr in reduced[n_defs:]:
+        emit_needs(expr)
+    assignments, outs = _inline_trivial(assignments, reduced[n_defs:])
     ops = OpCount()
     for _, e in assignments:
         ops += count_ops(e)
@@ -143,11 +142,12 @@ def optimize(definitions, outputs, inputs, prefix: str = "x") -> Block:
 
 
 def _inline_trivial(assignments, outputs):
-    """Replace a symbol defined as a bare symbol or number by its value."""
+    """Replace a symbol defined as a number, a symbol or -symbol by its value: a negation
+    folds into the sums that use it."""
     sub, kept = {}, []
     for s, e in assignments:
         e = e.xreplace(sub)
-        if e.is_Atom:
+        if e.is_Atom or (e.is_Mul and e.args[0] == -1 and len(e.args) == 2 and e.args[1].is_Symbol):
             sub[s] = e
         else:
             kept.append((s, e))

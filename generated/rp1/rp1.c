@@ -6,7 +6,7 @@
  * Do not edit: change the robot description and regenerate.
  * rp1_mass_matrix: 3 adds, 6 muls, 0 divs, 0 calls (sin/cos included in calls)
  * rp1_rhs: 7 adds, 13 muls, 0 divs, 2 calls (sin/cos included in calls)
- * rp1_dynamics: 11 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_dynamics: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #include "rp1.h"
@@ -87,9 +87,8 @@ void rp1_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real gx = p->gravity[0];
     const rp1_real gy = p->gravity[1];
     const rp1_real B0_1 = L1*mu1;
-    const rp1_real x0 = -l1;
-    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 - x0);
-    const rp1_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 - x0));
+    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp1_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
     const rp1_real B8_1_zz = J1zz*L1;
     const rp1_real aO1_x = -c1*gx - gy*s1;
     const rp1_real aO1_y = -c1*gy + gx*s1;

@@ -6,7 +6,7 @@
  * Do not edit: change the robot description and regenerate.
  * rp1_mass_matrix: 3 adds, 6 muls, 0 divs, 0 calls (sin/cos included in calls)
  * rp1_rhs: 7 adds, 13 muls, 0 divs, 2 calls (sin/cos included in calls)
- * rp1_dynamics: 11 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_dynamics: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #ifndef RP1_H
