@@ -88,12 +88,12 @@ def derive(robot: Robot, progress: Optional[Callable[[str], None]] = None) -> De
     S, T = [], []
     for i in range(n):
         wx = name.vec(cross(w[i], X), f"wx{i + 1}")
-        S.append(name.vec(B0[i] * aO[i] + 2 * B0[i] * dl[i] * wx
-                          + B3[i] * (cross(wv[i], X) + cross(w[i], wx)), f"S{i + 1}"))
+        aS = name.vec(aO[i] + 2 * dl[i] * wx, f"aS{i + 1}")  # a_O + Coriolis of the slide
+        S.append(name.vec(B0[i] * aS + B3[i] * (cross(wv[i], X) + cross(w[i], wx)), f"S{i + 1}"))
         # The last term, w x (B8 w), is the gyroscopic part of the cross-section
         # inertia that the seed's eqs. 7, 47 leave out (exact only for isotropic J_i).
         Jw = B8[i] * w[i]
-        T.append(name.vec(B3[i] * cross(X, aO[i] + 2 * dl[i] * wx)
+        T.append(name.vec(B3[i] * cross(X, aS)
                           + B7[i] * cross(X, cross(wv[i], X) + cross(w[i], wx))
                           + B8[i] * wv[i] + cross(w[i], Jw), f"T{i + 1}"))
 

@@ -64,8 +64,9 @@ void rp1_rhs(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
     const rp1_real aO1_x = -c1*gx - gy*s1;
     const rp1_real aO1_y = -c1*gy + gx*s1;
+    const rp1_real aS1_y = aO1_y + 2.0*dl1*dq1;
     const rp1_real S1_x = B0_1*aO1_x - B3_1*(dq1*dq1);
-    const rp1_real T1_z = B3_1*(aO1_y + 2.0*dl1*dq1);
+    const rp1_real T1_z = B3_1*aS1_y;
     Re[0] = -T1_z + tau1;
     Re[1] = F1 - S1_x;
 }
@@ -92,8 +93,9 @@ void rp1_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real B8_1_zz = J1zz*L1;
     const rp1_real aO1_x = -c1*gx - gy*s1;
     const rp1_real aO1_y = -c1*gy + gx*s1;
+    const rp1_real aS1_y = aO1_y + 2.0*dl1*dq1;
     const rp1_real S1_x = B0_1*aO1_x - B3_1*(dq1*dq1);
-    const rp1_real T1_z = B3_1*(aO1_y + 2.0*dl1*dq1);
+    const rp1_real T1_z = B3_1*aS1_y;
     inertia[0] = B7_1 + B8_1_zz;
     inertia[1] = inertia[2] = 0.0;
     inertia[3] = B0_1;
