@@ -11,7 +11,7 @@ from pathlib import Path
 
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
-from .render import check_prefix, generate, seed_ops, write_files
+from .render import check_prefix, generate, generate_sim, seed_ops, write_files
 
 PROGRESS_FROM = 6  # links; smaller robots generate in well under a second
 
@@ -47,6 +47,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--real", choices=("double", "float"), default="double", help="C real type")
     p.add_argument("--alpha", help="twists alpha_i about x_{i-1}, comma-separated radians "
                    "(e.g. 0,pi/2,0); default all 0, the seed's planar arm")
+    p.add_argument("--sim", action="store_true", help="also write <prefix>_sim.h/.c: the RK4 loop "
+                   "with joint stops that `gen-rp simulate` runs")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
     p.add_argument("--version", action="version", version=f"gen-rp {__version__}")
     return p
@@ -78,9 +80,12 @@ def main(argv=None) -> int:
                        + (["--real", args.real] if args.real != "double" else [])
                        + (["--alpha", robot.alpha_text(",")] if args.alpha else []))
     gen = generate(robot, prefix, args.real, command=command, progress=progress)
+    files = dict(gen.files)
+    if args.sim:
+        files.update(generate_sim(robot, prefix, args.real))
     progress("writing files")
     try:
-        paths = write_files(gen.files, out)
+        paths = write_files(files, out)
     except OSError as exc:
         parser.exit(1, f"gen-rp: error: cannot write to {out}: {exc.strerror}\n")
     if not args.quiet:

@@ -52,6 +52,13 @@ def test_prefix_and_float(tmp_path):
     assert "#define arm_NDOF   4" in h
 
 
+def test_sim_files_on_request(tmp_path):
+    res = gen_rp("--links", "2", "--sim", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rp2.c", "rp2.h", "rp2_sim.c", "rp2_sim.h"]
+    assert "int rp2_simulate(" in (tmp_path / "rp2_sim.h").read_text()
+
+
 def test_progress_shown_for_large_robots(tmp_path):
     res = gen_rp("--links", "6", "--out", str(tmp_path))
     assert res.returncode == 0
