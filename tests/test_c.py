@@ -1,8 +1,5 @@
 """The generated C: compiled strictly, loaded by cffi, compared with independent results."""
-import os
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
