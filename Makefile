@@ -13,10 +13,13 @@ deps:
 	@command -v gcc >/dev/null && command -v g++ >/dev/null && $(PY) -c 'import venv, ensurepip' 2>/dev/null \
 	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gcc g++ make python3-venv; }
 
-$(BIN)/gen-rp: pyproject.toml | deps
-	$(PY) -m venv $(VENV)
+SOURCES := pyproject.toml $(wildcard generator/*.py templates/*.jinja templates/*.py)
+
+# A plain (non-editable) install, as users get it; redone when a source changes.
+$(BIN)/gen-rp: $(SOURCES) | deps
+	test -x $(BIN)/pip || $(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e ".[test]"
+	$(BIN)/pip install -q ".[test]"
 	@touch $@
 
 # Main job: generate the C for the seed's 3-link arm and show what was written.
@@ -35,7 +38,7 @@ ctest: | deps
 	./build/test_seed
 
 bench: $(BIN)/gen-rp
-	$(BIN)/pip install -q -e ".[bench]"
+	$(BIN)/pip install -q ".[bench]"
 	$(BIN)/python bench/bench.py
 
 # Rewrite the checked-in C after an intended change of the generator.
