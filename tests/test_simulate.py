@@ -129,3 +129,15 @@ def test_adaptive_method_agrees_with_c_rk4():
     assert X_ada.shape == (1501, 12)
     assert (s_rk4["contacts"], s_rk4["releases"]) == (s_ada["contacts"], s_ada["releases"])
     np.testing.assert_allclose(X_rk4[::2], X_ada, atol=1e-7)
+
+
+def test_float_loop_follows_double():
+    """--real float: the same loop in single precision stays close until the first contact."""
+    p = Params.seed(3)
+    x0 = np.r_[SEED_THETA, np.zeros(6)]
+    m64, m32 = load(3, sim=True), load(3, real="float", sim=True)
+    m64.params = m32.params = p
+    _, a, _, _, _ = m64.simulate(x0.copy(), np.ones(6), 1e-3, 200)
+    status, b, _, _, _ = m32.simulate(x0.astype(np.float32), np.ones(6), 1e-3, 200)
+    assert status == 0 and b.dtype == np.float32
+    np.testing.assert_allclose(b, a, atol=1e-3)
