@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 import jinja2
+import sympy as sp
 
 from . import __version__
 from .cse import OpCount, optimize
@@ -51,8 +52,14 @@ def _environment(printer: Optional[RpPrinter] = None) -> jinja2.Environment:
     return env
 
 
-def _unused(arrays, args):
-    return [a for a in args if a not in arrays]
+def _function(robot, d, outputs, reads, targets, args, printer, ctype):
+    """CSE and print one C function: (body lines, arguments it never reads, OpCount)."""
+    block = optimize(d.definitions, outputs, reads)
+    lines, arrays = function_lines(robot, block, targets, printer, ctype)
+    used = set().union(*(e.free_symbols for _, e in block.assignments),
+                       *(sp.sympify(e).free_symbols for e in block.outputs))
+    trig = OpCount(calls=len(used & set(robot.sin + robot.cos)))  # each sin, cos once
+    return lines, [a for a in args if a not in arrays], block.ops + trig
 
 
 def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
@@ -64,32 +71,25 @@ def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
     d = derivation or derive(robot, progress=say)
     n, N = robot.n, robot.ndof
 
-    say("common subexpressions of I")
-    upper = [(a, b) for a in range(N) for b in range(a, N)]
-    reads_I = robot.sin + robot.cos + robot.l + robot.parameters
-    mass = optimize(d.definitions, [d.inertia[a, b] for a, b in upper], reads_I)
-    say("common subexpressions of Re")
-    reads_Re = reads_I + robot.dtheta + robot.u
-    rhs = optimize(d.definitions, list(d.rhs), reads_Re)
-    say("common subexpressions of both")
-    both = optimize(d.definitions, [d.inertia[a, b] for a, b in upper] + list(d.rhs), reads_Re)
-
-    say("printing C")
     ctype = f"{P}_real"
-    targets = [[f"inertia[{a * N + b}]"] + ([f"inertia[{b * N + a}]"] if a != b else []) for a, b in upper]
-    mass_lines, mass_arrays = function_lines(robot, mass, targets, printer, ctype)
-    rhs_targets = [[f"Re[{k}]"] for k in range(N)]
-    rhs_lines, rhs_arrays = function_lines(robot, rhs, rhs_targets, printer, ctype)
-    both_lines, both_arrays = function_lines(robot, both, targets + rhs_targets, printer, ctype)
+    upper = [(a, b) for a in range(N) for b in range(a, N)]
+    I_out = [d.inertia[a, b] for a, b in upper]
+    I_to = [[f"inertia[{a * N + b}]"] + ([f"inertia[{b * N + a}]"] if a != b else []) for a, b in upper]
+    Re_to = [[f"Re[{k}]"] for k in range(N)]
+    reads_I = robot.sin + robot.cos + robot.l + robot.parameters
+    reads_Re = reads_I + robot.dtheta + robot.u
+    all_args = ["p", "theta", "dtheta", "u"]
+    say("common subexpressions and printing: I")
+    mass = _function(robot, d, I_out, reads_I, I_to, ["p", "theta"], printer, ctype)
+    say("common subexpressions and printing: Re")
+    rhs = _function(robot, d, list(d.rhs), reads_Re, Re_to, all_args, printer, ctype)
+    say("common subexpressions and printing: both")
+    both = _function(robot, d, I_out + list(d.rhs), reads_Re, I_to + Re_to, all_args, printer, ctype)
     solve = ldlt_lines(N, printer, ctype, fail=f"return {P}_ERR_NOT_SPD;")
 
-    def trig(lines):
-        return OpCount(calls=sum(1 for line in lines if "= sin" in line or "= cos" in line))
-
-    ops = {f"{P}_mass_matrix": mass.ops + trig(mass_lines), f"{P}_rhs": rhs.ops + trig(rhs_lines),
-           f"{P}_dynamics": both.ops + trig(both_lines)}
+    ops = {f"{P}_mass_matrix": mass[2], f"{P}_rhs": rhs[2], f"{P}_dynamics": both[2]}
     op_lines = [f"{name}: {c} (sin/cos included in calls)" for name, c in ops.items()]
-    total = mass.ops + rhs.ops
+    total = mass[2] + rhs[2]
     op_lines.append(f"Arithmetic of {P}_mass_matrix + {P}_rhs: {total.arithmetic}; "
                     f"the seed's algorithm: {seed_ops(n)}")
 
@@ -101,10 +101,8 @@ def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
 
     g = dict(n=n, N=N, real=real, version=__version__, alpha=robot.alpha_text(),
              command=command or f"gen-rp --links {n} --prefix {P} --real {real}", op_lines=op_lines,
-             default_lines=defaults, zero=lit(0), mass_lines=mass_lines, rhs_lines=rhs_lines, solve_lines=solve,
-             both_lines=both_lines, both_unused=_unused(both_arrays, ["p", "theta", "dtheta", "u"]),
-             mass_unused=_unused(mass_arrays, ["p", "theta"]),
-             rhs_unused=_unused(rhs_arrays, ["p", "theta", "dtheta", "u"]))
+             default_lines=defaults, zero=lit(0), solve_lines=solve,
+             mass=mass[:2], rhs=rhs[:2], both=both[:2])
     env = _environment()
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NN=f"{P}_NDOF * {P}_NDOF")
     files = {}
