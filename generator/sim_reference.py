@@ -8,15 +8,33 @@ from . import reference
 from .reference import Params
 
 
-def _accel(p: Params, x, u, lock):
-    n, N = p.n, 2 * p.n
-    I = reference.mass_matrix(p, x[:N])[0]
-    Re = reference.rhs(p, x[:N], x[N:], u)[0]
+def reduced_accel(I, Re, lock):
+    """Theta'' with the locked extensions held, and the stop forces on them (numpy)."""
+    n = len(lock)
     free = np.r_[np.ones(n, bool), lock == 0]
-    acc = np.zeros(N)
+    acc = np.zeros(2 * n)
     acc[free] = np.linalg.solve(I[np.ix_(free, free)], Re[free])
-    lam = np.where(lock != 0, (I @ acc - Re)[n:], 0.0)
-    return acc, lam
+    return acc, np.where(lock != 0, (I @ acc - Re)[n:], 0.0)
+
+
+def inelastic_catch(I, x, lock, i, side, L):
+    """Lock extension i at its stop (side -1: l = 0, +1: l = L) and apply the impulse that
+    stops the locked rates with the least change in the kinetic metric, in place."""
+    n, N = len(lock), 2 * len(lock)
+    x[n + i] = 0.0 if side < 0 else L
+    lock[i] = side
+    free = np.r_[np.ones(n, bool), lock == 0]
+    v = x[N:]
+    v[free] += np.linalg.solve(I[np.ix_(free, free)], I[np.ix_(free, ~free)] @ v[~free])
+    v[~free] = 0.0
+
+
+# lock * lam > 0: the stop (-1 at l = 0, +1 at l = L) would have to pull
+
+
+def _accel(p: Params, x, u, lock):
+    N = 2 * p.n
+    return reduced_accel(reference.mass_matrix(p, x[:N])[0], reference.rhs(p, x[:N], x[N:], u)[0], lock)
 
 
 def _rk4(p, x, u, lock, h):
@@ -33,14 +51,9 @@ def _rk4(p, x, u, lock, h):
 
 
 def _catch(p, x, lock, i, side):
-    n, N = p.n, 2 * p.n
-    x[n + i] = 0.0 if side < 0 else p.L[i]
-    lock[i] = side
-    I = reference.mass_matrix(p, x[:N])[0]
-    free = np.r_[np.ones(n, bool), lock == 0]
-    v = x[N:]
-    v[free] += np.linalg.solve(I[np.ix_(free, free)], I[np.ix_(free, ~free)] @ v[~free])
-    v[~free] = 0.0
+    # the impulse uses I at the stop itself
+    x[p.n + i] = 0.0 if side < 0 else p.L[i]
+    inelastic_catch(reference.mass_matrix(p, x[:2 * p.n])[0], x, lock, i, side, p.L[i])
 
 
 def _contact(l0, v0, l1, v1, h, b):
@@ -48,15 +61,16 @@ def _contact(l0, v0, l1, v1, h, b):
         return ((2 * s**3 - 3 * s**2 + 1) * l0 + (s**3 - 2 * s**2 + s) * h * v0
                 + (3 * s**2 - 2 * s**3) * l1 + (s**3 - s**2) * h * v1) - b
 
+    inside_above = l0 - b > 0
     lo, hi = 0.0, 1.0
     for k in range(1, 17):
-        if (e(k / 16) > 0) != (e(0.0) > 0):
+        if (e(k / 16) > 0) != inside_above:
             hi = k / 16
             break
         lo = k / 16
     for _ in range(60):
         m = (lo + hi) / 2
-        if (e(m) > 0) == (e(0.0) > 0):
+        if (e(m) > 0) == inside_above:
             lo = m
         else:
             hi = m
@@ -88,7 +102,7 @@ def simulate(p: Params, x0, u, dt: float, steps: int):
                         _catch(p, x, lock, i, -1 if l <= 0 else 1)
             if lock.any():
                 _, lam = _accel(p, x, u, lock)
-                pulled = ((lock < 0) & (lam < 0)) | ((lock > 0) & (lam > 0))
+                pulled = lock * lam > 0
                 if pulled.any():
                     lock[pulled] = 0
                     _, lam = _accel(p, x, u, lock)
@@ -104,7 +118,7 @@ def simulate(p: Params, x0, u, dt: float, steps: int):
                     hit, frac, side = i, s, (-1 if l1 < 0 else 1)
             if lock.any():
                 _, lam1 = _accel(p, xn, u, lock)
-                for i in np.flatnonzero(((lock < 0) & (lam1 < 0)) | ((lock > 0) & (lam1 > 0))):
+                for i in np.flatnonzero(lock * lam1 > 0):
                     s = lam[i] / (lam[i] - lam1[i])
                     if s < frac:
                         hit, frac, side = i, s, 0

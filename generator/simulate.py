@@ -143,6 +143,7 @@ def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rt
     from scipy.integrate import solve_ivp
 
     from .ffi import load
+    from .sim_reference import inelastic_catch, reduced_accel
 
     model = load(p.n, real=real)
     model.params = p
@@ -153,12 +154,7 @@ def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rt
     stats = dict(contacts=0, releases=0, substeps=0)
 
     def accel(x):
-        """Theta'' with the locked extensions held, and the stop forces on them."""
-        I, Re = model.dynamics(x[:N], x[N:], u)
-        free = np.r_[np.ones(n, bool), lock == 0]
-        acc = np.zeros(N)
-        acc[free] = np.linalg.solve(I[np.ix_(free, free)], Re[free])
-        return acc, np.where(lock != 0, (I @ acc - Re)[n:], 0.0)
+        return reduced_accel(*model.dynamics(x[:N], x[N:], u), lock)
 
     def rate(t, x):
         stats["substeps"] += 1
@@ -200,12 +196,7 @@ def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rt
         _, i, side = evs[which]
         if side:  # a stop reached: inelastic catch (as in sim.c.jinja)
             x[n + i] = 0.0 if side < 0 else p.L[i]
-            lock[i] = side
-            I = model.mass_matrix(x[:N])
-            free = np.r_[np.ones(n, bool), lock == 0]
-            v = x[N:]
-            v[free] += np.linalg.solve(I[np.ix_(free, free)], I[np.ix_(free, ~free)] @ v[~free])
-            v[~free] = 0.0
+            inelastic_catch(model.mass_matrix(x[:N]), x, lock, i, side, p.L[i])
             stats["contacts"] += 1
         else:
             lock[i] = 0
