@@ -90,38 +90,17 @@ class Robot:
     def ndof(self) -> int:
         return 2 * self.n
 
-    @property
-    def q(self):
-        return [_sym(f"q{i}") for i in range(1, self.n + 1)]
+    def _per_link(self, stem: str):
+        return [_sym(f"{stem}{i}") for i in range(1, self.n + 1)]
 
-    @property
-    def l(self):
-        return [_sym(f"l{i}") for i in range(1, self.n + 1)]
-
-    @property
-    def dq(self):
-        return [_sym(f"dq{i}") for i in range(1, self.n + 1)]
-
-    @property
-    def dl(self):
-        return [_sym(f"dl{i}") for i in range(1, self.n + 1)]
-
-    @property
-    def tau(self):
-        return [_sym(f"tau{i}") for i in range(1, self.n + 1)]
-
-    @property
-    def force(self):
-        return [_sym(f"F{i}") for i in range(1, self.n + 1)]
-
-    @property
-    def sin(self):
-        """s_i stands for sin(q_i): the C computes it once."""
-        return [_sym(f"s{i}") for i in range(1, self.n + 1)]
-
-    @property
-    def cos(self):
-        return [_sym(f"c{i}") for i in range(1, self.n + 1)]
+    q = property(lambda self: self._per_link("q"))          # joint angles, rad
+    l = property(lambda self: self._per_link("l"))          # extensions, m
+    dq = property(lambda self: self._per_link("dq"))
+    dl = property(lambda self: self._per_link("dl"))
+    tau = property(lambda self: self._per_link("tau"))      # joint torques, N m
+    force = property(lambda self: self._per_link("F"))      # joint forces, N
+    sin = property(lambda self: self._per_link("s"))        # s_i stands for sin(q_i): computed once
+    cos = property(lambda self: self._per_link("c"))
 
     @property
     def theta(self):
@@ -136,13 +115,8 @@ class Robot:
         return self.tau + self.force
 
     # --- parameters ------------------------------------------------------------------
-    @property
-    def L(self):
-        return [_sym(f"L{i}") for i in range(1, self.n + 1)]
-
-    @property
-    def mu(self):
-        return [_sym(f"mu{i}") for i in range(1, self.n + 1)]
+    L = property(lambda self: self._per_link("L"))          # total link lengths, m
+    mu = property(lambda self: self._per_link("mu"))        # mass per unit length, kg/m
 
     def J(self, i: int) -> sp.Matrix:
         """Symmetric cross-section inertia per unit length of link i (0-based), frame i."""
