@@ -1,17 +1,27 @@
-"""Robot description: n revolute-prismatic links and their symbols (../shared/MODEL.md).
+"""Robot description: the joints in order, their free coordinates, and the parameter table.
 
-Theta = [q_1..q_n, l_1..l_n]; u = [tau_1..tau_n, F_1..F_n].  The physical parameters
-(L_i, mu_i, J_i, gravity) stay symbols so that one derivation serves every robot of that
-shape; the twists alpha_i are fixed numbers, known at generation time.
+One `Robot` drives the whole pipeline (docs/model.md): the derivation reads its symbols,
+the C backend its parameter table and coordinate map, the numpy reference its numbers,
+`simulate` its stops.  Each link i (1-based in names, 0-based in code) has a joint:
+    "RP": q_i and l_i free (the seed's joint),
+    "R":  q_i free, the extension fixed at `extension`,
+    "P":  l_i free, the angle fixed at `angle`.
+Theta holds the free angles in link order, then the free extensions in link order;
+u holds the matching torques tau_i and forces F_i.  The physical parameters (the table
+PARAMETERS) stay symbols, so one derivation serves any numbers; the twists alpha_i and
+the fixed coordinates are numbers known when code is generated.
 """
 from __future__ import annotations
 
+import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Optional
 
 import sympy as sp
 
 MAX_LINKS = 40
+JOINTS = ("RP", "R", "P")
 
 # Seed, section 7, Table 1.
 SEED_L = 1.0
@@ -20,13 +30,92 @@ SEED_J = 0.0008
 SEED_GRAVITY = (0.0, -10.0, 0.0)
 
 J_ENTRIES = ("xx", "xy", "xz", "yy", "yz", "zz")
+_AXES = "xyz"
 _J_INDEX = {(0, 0): "xx", (0, 1): "xy", (0, 2): "xz", (1, 1): "yy", (1, 2): "yz", (2, 2): "zz"}
 
 
 class DescriptionError(ValueError):
-    """A robot description that makes no sense (bad n, twist, parameter)."""
+    """A robot description that makes no sense (bad n, twist, parameter, file)."""
 
 
+# --- the parameter table -----------------------------------------------------------------
+@dataclass(frozen=True)
+class Param:
+    """One field of P_params.  shape () is a scalar, (3,) a vector, (3, 3) a symmetric
+    matrix of which only the upper triangle is read."""
+
+    name: str        # C field, Params attribute, TOML key
+    per_link: bool
+    shape: tuple
+    unit: str
+    meaning: str
+    stem: str        # symbol stem: L -> L1, J -> J1xx, gravity -> gx
+
+    def indices(self):
+        """The entries that are read, as index tuples within one link (or the global)."""
+        if self.shape == ():
+            return [()]
+        if self.shape == (3,):
+            return [(a,) for a in range(3)]
+        return [(a, b) for a in range(3) for b in range(a, 3)]
+
+    def symbol_name(self, link: Optional[int], index: tuple) -> str:
+        link_text = "" if link is None else str(link + 1)
+        if self.shape == ():
+            return f"{self.stem}{link_text}"
+        if self.shape == (3,):
+            return f"{self.stem}{link_text}{_AXES[index[0]]}"
+        return f"{self.stem}{link_text}{_J_INDEX[index]}"
+
+
+# The order of the P_params struct: the seed's contract first, new fields after it.
+PARAMETERS = (
+    Param("gravity", False, (3,), "m/s^2", "gravity in the base frame", "g"),
+    Param("L", True, (), "m", "total length of link i", "L"),
+    Param("mu", True, (), "kg/m", "mass per unit length of link i", "mu"),
+    Param("J", True, (3, 3), "kg m", "cross-section inertia per unit length of link i, frame i", "J"),
+    Param("tip_mass", True, (), "kg", "point mass at the tip O_{i+1} of link i (a payload)", "mt"),
+)
+PARAM = {p.name: p for p in PARAMETERS}
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One number of P_params: parameter, link (None for a global), index, symbol, value."""
+
+    param: Param
+    link: Optional[int]
+    index: tuple
+    symbol: sp.Symbol
+    value: float
+
+
+@dataclass(frozen=True)
+class Coord:
+    """Theta[index] is the angle ("q", rad) or extension ("l", m) of link `link`."""
+
+    index: int
+    link: int
+    kind: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.kind}{self.link + 1}"
+
+    @property
+    def unit(self) -> str:
+        return "rad" if self.kind == "q" else "m"
+
+    @property
+    def force_name(self) -> str:
+        return f"{'tau' if self.kind == 'q' else 'F'}{self.link + 1}"
+
+    @property
+    def force_unit(self) -> str:
+        return "N m" if self.kind == "q" else "N"
+
+
+# --- twists ------------------------------------------------------------------------------
 _NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
 _ANGLE = re.compile(rf"\s*([+-])?\s*(?:({_NUMBER})\s*(?:/\s*({_NUMBER}))?"
                     rf"|(?:({_NUMBER})\s*\*?\s*)?pi\s*(?:/\s*({_NUMBER}))?)\s*\Z")
@@ -51,115 +140,313 @@ def parse_angle(text: str) -> sp.Expr:
     return -v if sign == "-" else v
 
 
+def angle_value(a, what: str = "twist alpha") -> sp.Expr:
+    """A number or the strict angle text as a finite real sympy number."""
+    if isinstance(a, bool):
+        raise DescriptionError(f"{what} {a!r} is not a number")
+    v = parse_angle(a) if isinstance(a, str) else sp.sympify(a)
+    if not isinstance(v, sp.Expr) or v.free_symbols or not v.is_real or not v.is_finite:
+        raise DescriptionError(f"{what} {a!r} is not a finite real number")
+    return v
+
+
+def angle_text(v: sp.Expr) -> str:
+    """Short text of an angle: 0, pi/2, 0.3 (floats in their shortest exact form)."""
+    return repr(float(v)) if isinstance(v, sp.Float) else str(v)
+
+
 def _sym(name: str) -> sp.Symbol:
     return sp.Symbol(name, real=True)
 
 
+def _matrix3(J) -> tuple:
+    """A 3x3 tuple of floats from a number (isotropic), 6 entries (xx,xy,xz,yy,yz,zz) or 3x3."""
+    if isinstance(J, (int, float)):
+        return tuple(tuple(float(J) if a == b else 0.0 for b in range(3)) for a in range(3))
+    J = list(J)
+    if len(J) == 6 and all(isinstance(v, (int, float)) for v in J):
+        xx, xy, xz, yy, yz, zz = (float(v) for v in J)
+        return ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
+    if len(J) == 3 and all(len(row) == 3 for row in J):
+        return tuple(tuple(float(v) for v in row) for row in J)
+    raise DescriptionError("J must be one number, 6 numbers (xx,xy,xz,yy,yz,zz) or a 3x3 matrix")
+
+
+# --- links and robots --------------------------------------------------------------------
 @dataclass(frozen=True)
-class Robot:
-    """A serial chain of n revolute-prismatic links.
+class Link:
+    """One link and its joint.  Numbers in SI units; twist in rad (number or angle text)."""
 
-    alpha: fixed twist of each joint about x_{i-1}, radians (sympy-able: 0, pi/2, 0.3).
-    """
-
-    n: int
-    alpha: tuple = field(default=None)
+    joint: str = "RP"
+    twist: object = 0
+    L: float = SEED_L
+    mu: float = SEED_MU
+    J: tuple = ((SEED_J, 0.0, 0.0), (0.0, SEED_J, 0.0), (0.0, 0.0, SEED_J))
+    tip_mass: float = 0.0
+    angle: Optional[float] = None        # the fixed q_i of a "P" joint, rad
+    extension: Optional[float] = None    # the fixed l_i of an "R" joint, m
+    angle_stops: Optional[tuple] = None  # (lower, upper) of q_i, rad; None: no stops
+    extension_stops: Optional[tuple] = None  # (lower, upper) of l_i, m; default (0, L)
 
     def __post_init__(self):
-        if isinstance(self.n, bool) or not isinstance(self.n, int):
-            raise DescriptionError(f"number of links must be an integer, got {self.n!r}")
-        if not 1 <= self.n <= MAX_LINKS:
-            raise DescriptionError(f"number of links must be in 1..{MAX_LINKS}, got {self.n}")
-        alpha = self.alpha if self.alpha is not None else (0,) * self.n
-        if len(alpha) != self.n:
-            raise DescriptionError(f"need {self.n} twists alpha, got {len(alpha)}")
-        parsed = []
-        for a in alpha:
-            v = parse_angle(a) if isinstance(a, str) else sp.sympify(a)
-            if not isinstance(v, sp.Expr) or v.free_symbols or not v.is_real or not v.is_finite:
-                raise DescriptionError(f"twist alpha {a!r} is not a finite real number")
-            parsed.append(v)
-        object.__setattr__(self, "alpha", tuple(parsed))
+        if not isinstance(self.joint, str) or self.joint not in JOINTS:
+            raise DescriptionError(f"joint must be one of {', '.join(JOINTS)}, got {self.joint!r}")
+        object.__setattr__(self, "joint", str(self.joint))
+        object.__setattr__(self, "twist", angle_value(self.twist))
+        object.__setattr__(self, "J", _matrix3(self.J))
+        for key in ("L", "mu", "tip_mass"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise DescriptionError(f"{key} must be a finite number, got {v!r}")
+            object.__setattr__(self, key, float(v))
+        if self.L <= 0:
+            raise DescriptionError(f"L must be positive, got {self.L}")
+        if self.mu < 0 or self.tip_mass < 0:
+            raise DescriptionError("mu and tip_mass must not be negative")
+        J = self.J
+        if any(not math.isfinite(v) for row in J for v in row):
+            raise DescriptionError("J must be finite")
+        if any(abs(J[a][b] - J[b][a]) > 1e-12 * max(1.0, abs(J[a][b])) for a in range(3) for b in range(3)):
+            raise DescriptionError("J must be symmetric")
+        import numpy as np
+        if np.linalg.eigvalsh(np.array(J)).min() < -1e-12 * max(1.0, np.abs(J).max()):
+            raise DescriptionError("J must be positive semi-definite")
+        self._fixed("angle", self.joint == "P")
+        self._fixed("extension", self.joint == "R")
+        if self.joint == "R" and not 0.0 <= self.extension <= self.L:
+            raise DescriptionError(f"extension {self.extension} of an R joint must lie in [0, L = {self.L}]")
+        for key in ("angle_stops", "extension_stops"):
+            v = getattr(self, key)
+            if v is None:
+                continue
+            try:
+                lo, hi = (float(x) for x in v)
+            except (TypeError, ValueError):
+                raise DescriptionError(f"{key} must be [lower, upper], got {v!r}") from None
+            if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
+                raise DescriptionError(f"{key} must have lower < upper, got {v!r}")
+            object.__setattr__(self, key, (lo, hi))
+
+    def _fixed(self, key, needed):
+        v = getattr(self, key)
+        if needed:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise DescriptionError(f"a {self.joint} joint needs a finite {key}, got {v!r}")
+            object.__setattr__(self, key, float(v))
+        elif v is not None:
+            raise DescriptionError(f"{key} is only for a {'P' if key == 'angle' else 'R'} joint")
+
+    @property
+    def free(self) -> tuple:
+        """The free coordinate kinds of this joint: ("q", "l"), ("q",) or ("l",)."""
+        return {"RP": ("q", "l"), "R": ("q",), "P": ("l",)}[self.joint]
+
+    @property
+    def stops(self) -> dict:
+        """kind -> (lower, upper) of the free coordinates; +-inf where there is none."""
+        out = {}
+        if "q" in self.free:
+            out["q"] = self.angle_stops or (-math.inf, math.inf)
+        if "l" in self.free:
+            out["l"] = self.extension_stops or (0.0, self.L)
+        return out
+
+
+class Robot:
+    """A serial chain of links with their numbers: the one description of the pipeline.
+
+    Robot(3) or Robot(3, alpha=(0, "pi/2", 0)) is the seed's chain with Table 1 numbers;
+    Robot(links=[Link(...), ...], gravity=(0, 0, -9.81), name="arm") any other.
+    """
+
+    def __init__(self, n=None, alpha=None, *, links=None, gravity=SEED_GRAVITY,
+                 name: Optional[str] = None, source: Optional[str] = None,
+                 payload: Optional[bool] = None):
+        if links is None:
+            if isinstance(n, bool) or not isinstance(n, int):
+                raise DescriptionError(f"number of links must be an integer, got {n!r}")
+            if not 1 <= n <= MAX_LINKS:
+                raise DescriptionError(f"number of links must be in 1..{MAX_LINKS}, got {n}")
+            alpha = (0,) * n if alpha is None else tuple(alpha)
+            if len(alpha) != n:
+                raise DescriptionError(f"need {n} twists alpha, got {len(alpha)}")
+            links = [Link(twist=a) for a in alpha]
+        elif n is not None or alpha is not None:
+            raise DescriptionError("give either n (and alpha) or links, not both")
+        links = tuple(links)
+        if not links:
+            raise DescriptionError("a robot needs at least one link")
+        if len(links) > MAX_LINKS:
+            raise DescriptionError(f"at most {MAX_LINKS} links, got {len(links)}")
+        gravity = tuple(float(g) for g in gravity)
+        if len(gravity) != 3 or not all(math.isfinite(g) for g in gravity):
+            raise DescriptionError(f"gravity must be 3 finite numbers, got {gravity!r}")
+        self.links, self.gravity_value = links, gravity
+        self.name = name or f"rp{len(links)}"
+        self.source = source  # where it came from: a file name, or None for built-ins
+        # tip_mass is a field of P_params (and a term of the equations) only for robots
+        # that have payloads: the seed's chain keeps its contract and its op count
+        self.payload = any(ln.tip_mass for ln in links) if payload is None else bool(payload)
+        if not self.payload and any(ln.tip_mass for ln in links):
+            raise DescriptionError("a robot with tip masses needs payload=True")
+        self.n = len(links)
+        self.coords = tuple(Coord(k, i, kind) for k, (i, kind) in enumerate(
+            [(i, "q") for i, ln in enumerate(links) if "q" in ln.free]
+            + [(i, "l") for i, ln in enumerate(links) if "l" in ln.free]))
+        self._coord = {(c.kind, c.link): c for c in self.coords}
+
+    def __repr__(self):
+        return f"Robot(name={self.name!r}, joints={self.joints!r})"
+
+    def with_links(self, **changes) -> "Robot":
+        """The same robot with some fields of every link replaced (e.g. L=...)."""
+        return Robot(links=[replace(ln, **changes) for ln in self.links], gravity=self.gravity_value,
+                     name=self.name, source=self.source, payload=self.payload or None)
+
+    @property
+    def seed_chain(self) -> bool:
+        """Made by Robot(n, alpha): all RP joints with the seed's numbers."""
+        return (self.gravity_value == SEED_GRAVITY
+                and all(replace(ln, twist=0) == Link() for ln in self.links))
+
+    @property
+    def joints(self) -> tuple:
+        return tuple(ln.joint for ln in self.links)
+
+    @property
+    def alpha(self) -> tuple:
+        return tuple(ln.twist for ln in self.links)
 
     def alpha_text(self, sep: str = ", ") -> str:
-        """The twists as short text: 0, pi/2, 0.3 (floats in their shortest exact form)."""
-        return sep.join(repr(float(a)) if isinstance(a, sp.Float) else str(a) for a in self.alpha)
+        return sep.join(angle_text(a) for a in self.alpha)
 
-    # --- coordinates -----------------------------------------------------------------
+    # --- coordinates: Theta = [free q.., free l..] ----------------------------------------
     @property
     def ndof(self) -> int:
-        return 2 * self.n
+        return len(self.coords)
 
-    def _per_link(self, stem: str):
-        return [_sym(f"{stem}{i}") for i in range(1, self.n + 1)]
+    def coord(self, kind: str, link: int) -> Optional[Coord]:
+        """The coordinate of Theta that is `kind` of `link`, or None if it is fixed."""
+        return self._coord.get((kind, link))
 
-    q = property(lambda self: self._per_link("q"))          # joint angles, rad
-    l = property(lambda self: self._per_link("l"))          # extensions, m
-    dq = property(lambda self: self._per_link("dq"))
-    dl = property(lambda self: self._per_link("dl"))
-    tau = property(lambda self: self._per_link("tau"))      # joint torques, N m
-    force = property(lambda self: self._per_link("F"))      # joint forces, N
-    sin = property(lambda self: self._per_link("s"))        # s_i stands for sin(q_i): computed once
-    cos = property(lambda self: self._per_link("c"))
+    def _per_link(self, stem: str, kind: str, fixed):
+        return [_sym(f"{stem}{i + 1}") if (kind, i) in self._coord else fixed(i) for i in range(self.n)]
+
+    def _fixed_angle(self, i):
+        return sp.Float(self.links[i].angle, 17)
+
+    # Per link: the symbol where the coordinate is free, its number (or 0 rate) where fixed.
+    q = property(lambda self: self._per_link("q", "q", self._fixed_angle))          # rad
+    l = property(lambda self: self._per_link("l", "l", lambda i: sp.Float(self.links[i].extension, 17)))
+    dq = property(lambda self: self._per_link("dq", "q", lambda i: sp.S.Zero))
+    dl = property(lambda self: self._per_link("dl", "l", lambda i: sp.S.Zero))
+    ddq = property(lambda self: self._per_link("ddq", "q", lambda i: sp.S.Zero))
+    ddl = property(lambda self: self._per_link("ddl", "l", lambda i: sp.S.Zero))
+    tau = property(lambda self: self._per_link("tau", "q", lambda i: sp.S.Zero))    # N m
+    force = property(lambda self: self._per_link("F", "l", lambda i: sp.S.Zero))    # N
+    # s_i, c_i stand for sin(q_i), cos(q_i): computed once per state
+    sin = property(lambda self: self._per_link("s", "q", lambda i: sp.sin(self._fixed_angle(i))))
+    cos = property(lambda self: self._per_link("c", "q", lambda i: sp.cos(self._fixed_angle(i))))
+
+    def _theta_of(self, per_link) -> list:
+        return [per_link[c.link] for c in self.coords]
+
+    def _kind_list(self, qs, ls) -> list:
+        return [(qs if c.kind == "q" else ls)[c.link] for c in self.coords]
 
     @property
     def theta(self):
-        return self.q + self.l
+        return self._kind_list(self.q, self.l)
 
     @property
     def dtheta(self):
-        return self.dq + self.dl
+        return self._kind_list(self.dq, self.dl)
+
+    @property
+    def ddtheta(self):
+        return self._kind_list(self.ddq, self.ddl)
 
     @property
     def u(self):
-        return self.tau + self.force
+        return self._kind_list(self.tau, self.force)
 
-    # --- parameters ------------------------------------------------------------------
-    L = property(lambda self: self._per_link("L"))          # total link lengths, m
-    mu = property(lambda self: self._per_link("mu"))        # mass per unit length, kg/m
+    @property
+    def angle_coords(self):
+        return [c for c in self.coords if c.kind == "q"]
+
+    @property
+    def trig(self):
+        """(coordinate, s symbol, c symbol) of each free angle."""
+        s, c = self.sin, self.cos
+        return [(k, s[k.link], c[k.link]) for k in self.angle_coords]
+
+    def stops(self):
+        """(lower, upper) per coordinate of Theta; +-inf where there is none."""
+        lo = [self.links[c.link].stops[c.kind][0] for c in self.coords]
+        hi = [self.links[c.link].stops[c.kind][1] for c in self.coords]
+        return lo, hi
+
+    # --- parameters ---------------------------------------------------------------------
+    def entries(self) -> list:
+        """Every number of P_params, in struct order, with its symbol and value."""
+        out = []
+        for prm in self.param_table:
+            for link in (range(self.n) if prm.per_link else [None]):
+                value = self.gravity_value if link is None else getattr(self.links[link], prm.name)
+                for idx in prm.indices():
+                    v = value
+                    for k in idx:
+                        v = v[k]
+                    out.append(Entry(prm, link, idx, _sym(prm.symbol_name(link, idx)), float(v)))
+        return out
+
+    @property
+    def param_table(self) -> tuple:
+        """The rows of PARAMETERS that this robot's P_params has."""
+        return tuple(p for p in PARAMETERS if p.name != "tip_mass" or self.payload)
+
+    @property
+    def parameters(self):
+        """Every parameter symbol, in struct order."""
+        return [e.symbol for e in self.entries()]
+
+    def parameter_values(self) -> dict:
+        """symbol -> number, from the description."""
+        return {e.symbol: e.value for e in self.entries()}
+
+    def param_symbol(self, name: str, link: Optional[int] = None, index: tuple = ()) -> sp.Symbol:
+        return _sym(PARAM[name].symbol_name(link, index))
+
+    L = property(lambda self: [self.param_symbol("L", i) for i in range(self.n)])
+    mu = property(lambda self: [self.param_symbol("mu", i) for i in range(self.n)])
+    tip_mass = property(lambda self: [self.param_symbol("tip_mass", i) for i in range(self.n)])
 
     def J(self, i: int) -> sp.Matrix:
         """Symmetric cross-section inertia per unit length of link i (0-based), frame i."""
-        return sp.Matrix(3, 3, lambda a, b: _sym(f"J{i + 1}{_J_INDEX[(min(a, b), max(a, b))]}"))
+        return sp.Matrix(3, 3, lambda a, b: self.param_symbol("J", i, (min(a, b), max(a, b))))
 
     @property
     def gravity(self) -> sp.Matrix:
-        return sp.Matrix([_sym("gx"), _sym("gy"), _sym("gz")])
+        return sp.Matrix([self.param_symbol("gravity", None, (a,)) for a in range(3)])
 
-    # --- geometry --------------------------------------------------------------------
+    def params(self):
+        """The description's numbers as a numpy reference.Params."""
+        from .reference import Params
+        return Params.from_robot(self)
+
+    # --- geometry ----------------------------------------------------------------------
     def joint_rotation(self, i: int, c=None, s=None) -> sp.Matrix:
         """A_i = ^{i-1}R_i = Rx(alpha_i) Rz(q_i) (0-based i), in the symbols c_i, s_i."""
         c = self.cos[i] if c is None else c
         s = self.sin[i] if s is None else s
-        ca, sa = sp.cos(self.alpha[i]), sp.sin(self.alpha[i])
+        ca, sa = _trig_number(sp.cos, self.alpha[i]), _trig_number(sp.sin, self.alpha[i])
         rz = sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
         rx = sp.Matrix([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
         return rx * rz
 
-    def parameter_values(self, L=None, mu=None, J=None, gravity=None) -> dict:
-        """Numbers for the parameter symbols; defaults are the seed's Table 1."""
-        n = self.n
-        L = [SEED_L] * n if L is None else list(L)
-        mu = [SEED_MU] * n if mu is None else list(mu)
-        if J is None:
-            J = [[[SEED_J if a == b else 0.0 for b in range(3)] for a in range(3)]] * n
-        gravity = SEED_GRAVITY if gravity is None else tuple(gravity)
-        values = {}
-        for i in range(n):
-            values[self.L[i]] = L[i]
-            values[self.mu[i]] = mu[i]
-            Ji = self.J(i)
-            for a in range(3):
-                for b in range(a, 3):
-                    values[Ji[a, b]] = J[i][a][b]
-        values.update(zip(self.gravity, gravity))
-        return values
 
-    @property
-    def parameters(self):
-        """Every parameter symbol, in a fixed order."""
-        out = list(self.L) + list(self.mu)
-        for i in range(self.n):
-            Ji = self.J(i)
-            out += [Ji[a, b] for a in range(3) for b in range(a, 3)]
-        return out + list(self.gravity)
+def _trig_number(fn, a):
+    """sin/cos of a twist: exact where it is rational (pi/2 -> 1), else a 17-digit float,
+    so that no function evaluates cos(3/4) or sqrt(2)/2 at run time."""
+    v = fn(a)
+    return v if v.is_Rational else sp.Float(v.evalf(20), 17)

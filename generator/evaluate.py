@@ -12,21 +12,15 @@ from .reference import Params
 
 def _inputs(robot: Robot, p: Params, theta, dtheta, u) -> dict:
     """Values for every input symbol, as arrays of shape (B,) or scalars."""
-    n = robot.n
     theta, dtheta, u = (np.atleast_2d(np.asarray(a, float)) for a in (theta, dtheta, u))
     vals = {}
-    for i in range(n):
-        vals[robot.q[i]] = theta[:, i]
-        vals[robot.sin[i]] = np.sin(theta[:, i])
-        vals[robot.cos[i]] = np.cos(theta[:, i])
-        vals[robot.l[i]] = theta[:, n + i]
-        vals[robot.dq[i]] = dtheta[:, i]
-        vals[robot.dl[i]] = dtheta[:, n + i]
-        vals[robot.tau[i]] = u[:, i]
-        vals[robot.force[i]] = u[:, n + i]
-    J = [[[float(p.J[i][a][b]) for b in range(3)] for a in range(3)] for i in range(n)]
-    vals.update(robot.parameter_values(list(map(float, p.L)), list(map(float, p.mu)), J,
-                                       list(map(float, p.gravity))))
+    for k, sym in enumerate(robot.theta):
+        vals[sym] = theta[:, k]
+    for k, (sym, dsym, usym) in enumerate(zip(robot.theta, robot.dtheta, robot.u)):
+        vals[dsym], vals[usym] = dtheta[:, k], u[:, k]
+    for c, s, co in robot.trig:
+        vals[s], vals[co] = np.sin(theta[:, c.index]), np.cos(theta[:, c.index])
+    vals.update({e.symbol: p.value(e) for e in robot.entries()})
     return vals
 
 
@@ -50,7 +44,7 @@ def compile_numpy(definitions, outputs, symbols):
 def evaluator(robot: Robot, definitions, inertia: sp.Matrix, rhs: sp.Matrix):
     """f(params, theta, dtheta, u) -> (I (B, N, N), Re (B, N))."""
     N = robot.ndof
-    probe = _inputs(robot, Params.seed(robot.n), np.zeros(N), np.zeros(N), np.zeros(N))
+    probe = _inputs(robot, robot.params(), np.zeros(N), np.zeros(N), np.zeros(N))
     symbols = list(probe)
     if isinstance(inertia, sp.MatrixBase):
         fn = compile_numpy(definitions, list(inertia) + list(rhs), symbols)

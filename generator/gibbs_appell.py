@@ -49,7 +49,11 @@ class Derivation:
 
 
 def derive(robot: Robot, progress: Optional[Callable[[str], None]] = None) -> Derivation:
-    n, N = robot.n, robot.ndof
+    """I and Re of the free coordinates of `robot` (Theta as in robot.coords).
+
+    The recursion runs over every link's angle and extension; a fixed one enters as its
+    number, with zero rate, and its rows and columns are left out at the end."""
+    n = robot.n
     say = progress or (lambda _msg: None)
     name = Namer()
     l, dq, dl = robot.l, robot.dq, robot.dl
@@ -58,13 +62,16 @@ def derive(robot: Robot, progress: Optional[Callable[[str], None]] = None) -> De
     A = [robot.joint_rotation(i) for i in range(n)]
     At = [a.T for a in A]
 
-    # Moments of the rod (eqs. 9, 12, 16, 17).
+    # Moments of the rod (eqs. 9, 12, 16, 17), plus the tip mass m_t at eta = l_i: it moves
+    # as the rod's material point at the tip, so it only adds to B0, B3 and B7.
     B0, B3, B7, B8 = [], [], [], []
     for i in range(n):
         L, mu = robot.L[i], robot.mu[i]
-        B0.append(name(mu * L, f"B0_{i + 1}"))
-        B3.append(name(B0[i] * (l[i] - L / 2), f"B3_{i + 1}"))
-        B7.append(name(B0[i] * (l[i] * (l[i] - L) + L**2 / 3), f"B7_{i + 1}"))
+        mt = robot.tip_mass[i] if robot.payload else 0
+        rod = name(mu * L, f"B0_{i + 1}")  # the rod's mass
+        B0.append(name(rod + mt, f"B0t_{i + 1}"))
+        B3.append(name(rod * (l[i] - L / 2) + mt * l[i], f"B3_{i + 1}"))
+        B7.append(name(rod * (l[i] * (l[i] - L) + L**2 / 3) + mt * l[i]**2, f"B7_{i + 1}"))
         B8.append(name.sym_mat(L * robot.J(i), f"B8_{i + 1}"))
 
     # Step 2: forward recursions for w_i, w'_{v,i}, a_{Ov,i}.  Gravity enters as the
@@ -105,10 +112,11 @@ def derive(robot: Robot, progress: Optional[Callable[[str], None]] = None) -> De
     for j in range(n - 2, -1, -1):
         phi[j] = name.vec(A[j + 1] * (S[j + 1] + phi[j + 1]), f"phi{j + 1}")
         chi[j] = name.vec(T[j] + cross(l[j] * X, phi[j]) + A[j + 1] * chi[j + 1], f"chi{j + 1}")
-    rhs = sp.zeros(N, 1)
+    # Re of each (kind, link), kept for the free coordinates only
+    rhs = {}
     for j in range(n):
-        rhs[j] = robot.tau[j] - chi[j][2]                      # eq. 48
-        rhs[n + j] = robot.force[j] - phi[j][0] - S[j][0]       # eq. 52
+        rhs["q", j] = robot.tau[j] - chi[j][2]                  # eq. 48
+        rhs["l", j] = robot.force[j] - phi[j][0] - S[j][0]       # eq. 52
 
     # Steps 4-5: the inertia sums.  The seed's pairwise sums (eqs. 38-43) are the
     # links beyond max(j, k) seen from O_j: their mass (lambda), first moment
@@ -130,7 +138,7 @@ def derive(robot: Robot, progress: Optional[Callable[[str], None]] = None) -> De
 
     # Step 6: assembly of I (eq. 44), one pseudo-acceleration column at a time.
     say("assembly of I")
-    inertia = sp.zeros(N, N)
+    full = {}  # ((kind, link), (kind, link)) -> entry, both orders
 
     def carry(f, m, k, tag):
         """Fill rows j <= k of column `tag` from force f and moment m about O_k."""
@@ -142,14 +150,21 @@ def derive(robot: Robot, progress: Optional[Callable[[str], None]] = None) -> De
             rows.append((j, m[2], f[0]))
         return rows
 
+    def put(a, b, value):
+        full[a, b] = full[b, a] = value
+
     for k in range(n):
         # unit q_k'': links >= k turn about z_k through O_k (eqs. 35-36)
-        for j, mz, fx in carry(cross(Z, hb[k]), Tb[k] * Z, k, f"q{k + 1}"):
-            inertia[j, k] = inertia[k, j] = mz
-            inertia[n + j, k] = inertia[k, n + j] = fx
+        if robot.coord("q", k):
+            for j, mz, fx in carry(cross(Z, hb[k]), Tb[k] * Z, k, f"q{k + 1}"):
+                put(("q", j), ("q", k), mz)
+                put(("l", j), ("q", k), fx)
         # unit l_k'': links >= k slide along x_k (eq. 37)
-        for j, mz, fx in carry(mb[k] * X, cross(hb[k], X), k, f"l{k + 1}"):
-            if j < k:
-                inertia[j, n + k] = inertia[n + k, j] = mz
-            inertia[n + j, n + k] = inertia[n + k, n + j] = fx
-    return Derivation(robot, name.definitions, inertia, rhs)
+        if robot.coord("l", k):
+            for j, mz, fx in carry(mb[k] * X, cross(hb[k], X), k, f"l{k + 1}"):
+                if j < k:
+                    put(("q", j), ("l", k), mz)
+                put(("l", j), ("l", k), fx)
+    keys = [(c.kind, c.link) for c in robot.coords]
+    inertia = sp.Matrix(len(keys), len(keys), lambda a, b: full[keys[a], keys[b]])
+    return Derivation(robot, name.definitions, inertia, sp.Matrix([rhs[k] for k in keys]))

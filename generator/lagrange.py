@@ -32,7 +32,7 @@ def _se(m):
 def derive_lagrange(robot: Robot) -> Derivation:
     n, N = robot.n, robot.ndof
     q, l = [se.sympify(v) for v in robot.q], [se.sympify(v) for v in robot.l]
-    theta, dtheta = q + l, [se.sympify(v) for v in robot.dtheta]
+    theta, dtheta = [se.sympify(v) for v in robot.theta], [se.sympify(v) for v in robot.dtheta]
     g = _se(robot.gravity)
     T = se.Integer(0)
     V = se.Integer(0)
@@ -52,6 +52,10 @@ def derive_lagrange(robot: Robot) -> Derivation:
         T += mu / 2 * (L * vO.dot(vO) + 2 * s1 * vO.dot(de) + s2 * de.dot(de))
         T += (wb.T * (L * _se(robot.J(i))) * wb)[0] / 2
         V -= mu * g.dot(L * O + s1 * e)   # V_i = -int mu g . p(s) ds
+        if robot.payload:                 # the point mass at the tip O_{i+1}
+            mt = se.sympify(robot.tip_mass[i])
+            T += mt / 2 * vO.dot(vO)
+            V -= mt * g.dot(O)
     momentum = [T.diff(v) for v in dtheta]
     inertia = se.DenseMatrix(N, N, [momentum[a].diff(dtheta[b]) for a in range(N) for b in range(N)])
     rhs = se.DenseMatrix([

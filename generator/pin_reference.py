@@ -16,23 +16,40 @@ def build_model(p: Params):
     import pinocchio as pin
 
     model = pin.Model()
-    parent = 0
+    parent, offset = 0, np.zeros(3)  # offset: O_i in the parent joint's frame
     for i in range(p.n):
         ca, sa = np.cos(p.alpha[i]), np.sin(p.alpha[i])
-        twist = pin.SE3(np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]]), np.zeros(3))
-        parent = model.addJoint(parent, pin.JointModelRZ(), twist, f"R{i + 1}")
-        model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
-        parent = model.addJoint(parent, pin.JointModelPX(), pin.SE3.Identity(), f"P{i + 1}")
+        twist = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+        if p.joints[i] == "P":  # the angle is fixed: fold Rz(angle) into the placement
+            c, s = np.cos(p.angle[i]), np.sin(p.angle[i])
+            twist = twist @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+        placement = pin.SE3(twist, offset)
+        if p.joints[i] != "P":
+            parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"R{i + 1}")
+            model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+            placement = pin.SE3.Identity()
+        if p.joints[i] != "R":
+            parent = model.addJoint(parent, pin.JointModelPX(), placement, f"P{i + 1}")
+            body, offset = pin.SE3.Identity(), np.zeros(3)
+        else:  # the extension is fixed: the rod hangs at O_{i+1} = l_i x_i of the revolute frame
+            offset = np.array([p.extension[i], 0.0, 0.0])
+            body = pin.SE3(np.eye(3), offset)
         m, L = p.mu[i] * p.L[i], p.L[i]
         Ic = m * L**2 / 12 * np.diag([0.0, 1.0, 1.0]) + p.J[i] * L
-        model.appendBodyToJoint(parent, pin.Inertia(m, np.array([-L / 2, 0, 0]), Ic), pin.SE3.Identity())
+        rod = pin.Inertia(m, np.array([-L / 2, 0, 0]), Ic)
+        tip = pin.Inertia(p.tip_mass[i], np.zeros(3), np.zeros((3, 3)))
+        model.appendBodyToJoint(parent, rod + tip, body)
     model.gravity.linear = np.asarray(p.gravity, float)
     return model
 
 
-def order(n: int) -> np.ndarray:
-    """Pinocchio index of each entry of Theta."""
-    return np.array([2 * i for i in range(n)] + [2 * i + 1 for i in range(n)])
+def order(p: Params) -> np.ndarray:
+    """Pinocchio index of each entry of Theta (Pinocchio goes link by link: q_i, l_i)."""
+    chain = [(kind, i) for i in range(p.n) for kind in ("q", "l")
+             if (kind, p.joints[i]) not in (("l", "R"), ("q", "P"))]
+    theta = [("q", i) for i in range(p.n) if p.joints[i] != "P"] + \
+        [("l", i) for i in range(p.n) if p.joints[i] != "R"]
+    return np.array([chain.index(c) for c in theta])
 
 
 def dynamics(p: Params, theta, dtheta, u):
@@ -41,9 +58,10 @@ def dynamics(p: Params, theta, dtheta, u):
 
     model = build_model(p)
     data = model.createData()
-    k = order(p.n)
-    q = np.zeros(2 * p.n)
-    v = np.zeros(2 * p.n)
+    k = order(p)
+    N = len(k)
+    q = np.zeros(N)
+    v = np.zeros(N)
     q[k], v[k] = theta, dtheta
     M = pin.crba(model, data, q)
     M = np.triu(M) + np.triu(M, 1).T

@@ -16,22 +16,77 @@ from .description import SEED_GRAVITY, SEED_J, SEED_L, SEED_MU
 
 @dataclass
 class Params:
-    """L (n,), mu (n,), J (n, 3, 3), gravity (3,), alpha (n,), SI units."""
+    """The numbers of a robot, SI units: the fields of PARAMETERS (description.py) by name,
+    L (n,), mu (n,), J (n, 3, 3), gravity (3,), tip_mass (n,), and its fixed geometry:
+    alpha (n,), joints ("RP" | "R" | "P" per link), angle / extension (n,): the fixed
+    coordinates of P / R joints (ignored elsewhere).  Theta holds the free coordinates,
+    as description.Robot orders them."""
 
     L: np.ndarray
     mu: np.ndarray
     J: np.ndarray
     gravity: np.ndarray
     alpha: np.ndarray
+    tip_mass: np.ndarray = None
+    joints: tuple = None
+    angle: np.ndarray = None
+    extension: np.ndarray = None
+
+    def __post_init__(self):
+        n = len(self.L)
+        self.L, self.mu = np.asarray(self.L, float), np.asarray(self.mu, float)
+        self.J, self.gravity = np.asarray(self.J, float), np.asarray(self.gravity, float)
+        self.alpha = np.zeros(n) if self.alpha is None else np.asarray(self.alpha, float)
+        self.tip_mass = np.zeros(n) if self.tip_mass is None else np.asarray(self.tip_mass, float)
+        self.joints = ("RP",) * n if self.joints is None else tuple(self.joints)
+        self.angle = np.zeros(n) if self.angle is None else np.asarray(self.angle, float)
+        self.extension = np.zeros(n) if self.extension is None else np.asarray(self.extension, float)
 
     @classmethod
     def seed(cls, n: int, alpha=None) -> "Params":
         return cls(np.full(n, SEED_L), np.full(n, SEED_MU), np.tile(np.eye(3) * SEED_J, (n, 1, 1)),
                    np.array(SEED_GRAVITY), np.zeros(n) if alpha is None else np.asarray(alpha, float))
 
+    @classmethod
+    def from_robot(cls, robot) -> "Params":
+        links = robot.links
+        return cls(np.array([ln.L for ln in links]), np.array([ln.mu for ln in links]),
+                   np.array([ln.J for ln in links]), np.array(robot.gravity_value),
+                   np.array([float(ln.twist) for ln in links]), np.array([ln.tip_mass for ln in links]),
+                   robot.joints, np.array([ln.angle or 0.0 for ln in links]),
+                   np.array([ln.extension or 0.0 for ln in links]))
+
+    def value(self, entry) -> float:
+        """The number for one description.Entry (a symbol of the equations)."""
+        v = getattr(self, entry.param.name)
+        v = v if entry.link is None else v[entry.link]
+        for k in entry.index:
+            v = v[k]
+        return float(v)
+
     @property
     def n(self) -> int:
         return len(self.L)
+
+    @property
+    def free(self) -> np.ndarray:
+        """Indices of Theta's coordinates in the full layout [q_1..q_n, l_1..l_n]."""
+        n = self.n
+        return np.array([i for i in range(n) if self.joints[i] != "P"]
+                        + [n + i for i in range(n) if self.joints[i] != "R"], int)
+
+    @property
+    def ndof(self) -> int:
+        return len(self.free)
+
+    def full(self, theta, rates: bool = False):
+        """Free Theta (B, N) -> (B, 2n): fixed coordinates at their values (rates: 0)."""
+        theta = np.atleast_2d(np.asarray(theta, float))
+        out = np.zeros((theta.shape[0], 2 * self.n))
+        if not rates:
+            out[:] = np.r_[self.angle, self.extension]
+        out[:, self.free] = theta
+        return out
 
 
 def _rot(alpha, q):
@@ -47,7 +102,7 @@ def _rot(alpha, q):
 
 def inverse_dynamics(p: Params, theta, dtheta, ddtheta, gravity=True):
     """Generalised forces [tau, F] that produce ddtheta, shape (B, 2n)."""
-    theta, dtheta, ddtheta = (np.atleast_2d(np.asarray(a, float)) for a in (theta, dtheta, ddtheta))
+    theta, dtheta, ddtheta = p.full(theta), p.full(dtheta, True), p.full(ddtheta, True)
     n, B = p.n, theta.shape[0]
     q, l = theta[:, :n], theta[:, n:]
     dq, dl = dtheta[:, :n], dtheta[:, n:]
@@ -78,8 +133,9 @@ def inverse_dynamics(p: Params, theta, dtheta, ddtheta, gravity=True):
         Iw = R @ Ic @ np.swapaxes(R, 1, 2)
         F = m * (a_com - g)
         N = np.einsum("bij,bj->bi", Iw, al) + np.cross(om, np.einsum("bij,bj->bi", Iw, om))
-        forces.append(F)
-        moments.append(np.cross(com, F) + N)  # about the base origin
+        Ft = p.tip_mass[i] * (a_tip - g)  # the payload at O_{i+1}
+        forces.append(F + Ft)
+        moments.append(np.cross(com, F) + N + np.cross(tip, Ft))  # about the base origin
         P, Acc = tip, a_tip
     out = np.zeros((B, 2 * n))
     f_sum = np.zeros((B, 3))
@@ -90,7 +146,7 @@ def inverse_dynamics(p: Params, theta, dtheta, ddtheta, gravity=True):
         Pi, z, x = joints[i]
         out[:, i] = np.einsum("bi,bi->b", z, m_sum - np.cross(Pi, f_sum))
         out[:, n + i] = np.einsum("bi,bi->b", x, f_sum)
-    return out
+    return out[:, p.free]
 
 
 def mass_matrix(p: Params, theta):
@@ -115,7 +171,7 @@ def forward_dynamics(p: Params, theta, dtheta, u):
 
 def energy(p: Params, theta, dtheta):
     """Kinetic and potential energy (T, V), each (B,), integrated over the rods."""
-    theta, dtheta = (np.atleast_2d(np.asarray(a, float)) for a in (theta, dtheta))
+    theta, dtheta = p.full(theta), p.full(dtheta, True)
     n, B = p.n, theta.shape[0]
     R = np.tile(np.eye(3), (B, 1, 1))
     P, V, om = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
@@ -134,5 +190,7 @@ def energy(p: Params, theta, dtheta):
         wb = np.einsum("bji,bj->bi", R, om)  # body-frame angular velocity
         T += 0.5 * m * np.einsum("bi,bi->b", v_com, v_com) + 0.5 * np.einsum("bi,ij,bj->b", wb, Ic, wb)
         U -= m * (tip + h * x) @ p.gravity
+        T += 0.5 * p.tip_mass[i] * np.einsum("bi,bi->b", v_tip, v_tip)
+        U -= p.tip_mass[i] * tip @ p.gravity
         P, V = tip, v_tip
     return T, U
