@@ -1,6 +1,8 @@
 """gen-rp: the command line.
 
-    gen-rp --links 3 [--out DIR] [--prefix NAME] [--real double|float] [--alpha A,B,C]
+    gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
+           [--alpha A,B,C] [--bake] [--sim]
+    gen-rp simulate ...
 """
 from __future__ import annotations
 
@@ -11,7 +13,8 @@ from pathlib import Path
 
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
-from .render import check_prefix, generate, generate_sim, seed_ops, write_files
+from .render import Options, check_prefix, generate, seed_ops, write_files
+from .robot_file import load_robot
 
 PROGRESS_FROM = 6  # links; smaller robots generate in well under a second
 
@@ -41,12 +44,17 @@ def _prefix(text: str) -> str:
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="gen-rp", description="Generate C for the equations of motion I(Theta) "
                 "Theta'' = Re of an n-link revolute-prismatic arm (recursive Gibbs-Appell).")
-    p.add_argument("--links", "-n", type=_links, required=True, help=f"number of links, 1..{MAX_LINKS}")
-    p.add_argument("--out", "-o", type=Path, help="output directory (default generated/rp<N>)")
-    p.add_argument("--prefix", type=_prefix, help="C name prefix (default rp<N>)")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--links", "-n", type=_links, help=f"the seed's chain of N links (Table 1 "
+                       f"numbers), 1..{MAX_LINKS}")
+    which.add_argument("--robot", "-r", type=Path, help="a robot file (TOML, see README)")
+    p.add_argument("--out", "-o", type=Path, help="output directory (default generated/<prefix>)")
+    p.add_argument("--prefix", type=_prefix, help="C name prefix (default rp<N>, or the robot's name)")
     p.add_argument("--real", choices=("double", "float"), default="double", help="C real type")
     p.add_argument("--alpha", help="twists alpha_i about x_{i-1}, comma-separated radians "
                    "(e.g. 0,pi/2,0); default all 0, the seed's planar arm")
+    p.add_argument("--bake", action="store_true", help="fold the description's numbers into the "
+                   "code (fewer operations); P_params is then not read and p may be NULL")
     p.add_argument("--sim", action="store_true", help="also write <prefix>_sim.h/.c: the RK4 loop "
                    "with joint stops that `gen-rp simulate` runs")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
@@ -61,13 +69,18 @@ def main(argv=None) -> int:
         return simulate_main(argv[1:])
     parser = _parser()
     args = parser.parse_args(argv)
-    n = args.links
     try:
-        alpha = None if args.alpha is None else tuple(a.strip() for a in args.alpha.split(","))
-        robot = Robot(n, alpha)
+        if args.robot is not None:
+            if args.alpha is not None:
+                parser.error("--alpha is for --links; a robot file gives each link's twist")
+            robot = load_robot(args.robot)
+        else:
+            alpha = None if args.alpha is None else tuple(a.strip() for a in args.alpha.split(","))
+            robot = Robot(args.links, alpha)
     except DescriptionError as exc:
         parser.error(str(exc))
-    prefix = args.prefix or f"rp{n}"
+    n = robot.n
+    prefix = args.prefix or robot.name
     out = args.out or Path("generated") / prefix
     t0 = time.perf_counter()
     show = n >= PROGRESS_FROM and not args.quiet
@@ -76,13 +89,14 @@ def main(argv=None) -> int:
         if show:
             print(f"  [{time.perf_counter() - t0:6.2f} s] {stage}", file=sys.stderr, flush=True)
 
-    command = " ".join(["gen-rp", "--links", str(n)] + (["--prefix", prefix] if args.prefix else [])
+    source = ["--robot", str(args.robot)] if args.robot is not None else ["--links", str(n)]
+    command = " ".join(["gen-rp"] + source + (["--prefix", prefix] if args.prefix else [])
                        + (["--real", args.real] if args.real != "double" else [])
-                       + (["--alpha", robot.alpha_text(",")] if args.alpha else []))
-    gen = generate(robot, prefix, args.real, command=command, progress=progress)
+                       + (["--alpha", robot.alpha_text(",")] if args.alpha else [])
+                       + (["--bake"] if args.bake else []) + (["--sim"] if args.sim else []))
+    options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, command=command)
+    gen = generate(robot, options, progress=progress)
     files = dict(gen.files)
-    if args.sim:
-        files.update(generate_sim(robot, prefix, args.real))
     progress("writing files")
     try:
         paths = write_files(files, out)
@@ -92,6 +106,7 @@ def main(argv=None) -> int:
         total = gen.ops[f"{prefix}_mass_matrix"] + gen.ops[f"{prefix}_rhs"]
         for path in paths:
             print(f"wrote {path}")
+        print(f"  Theta = [{', '.join(c.name for c in robot.coords)}]")
         for name, count in gen.ops.items():
             print(f"  {name}: {count}")
         print(f"  arithmetic of mass_matrix + rhs: {total.arithmetic} (the seed's algorithm: {seed_ops(n)}); "

@@ -17,7 +17,7 @@ import numpy as np
 
 from .description import Robot
 from .reference import Params
-from .render import cdef, generate, generate_sim, write_files
+from .render import FUNCTIONS, Options, cdef, generate, write_files
 
 CFLAGS = ["-std=c99", "-O2"]
 
@@ -26,7 +26,8 @@ def cache_dir() -> Path:
     return Path(os.environ.get("GEN_RP_CACHE", Path.home() / ".cache" / "gen-rp"))
 
 
-def build(c_dir: Path, n: int, prefix: str, real: str, sim: bool = False):
+def build(c_dir: Path, robot: Robot, prefix: str, real: str, sim: bool = False,
+          functions: tuple = FUNCTIONS):
     """Build the module for P.c (and P_sim.c) in c_dir, once per content, and import it."""
     import cffi
 
@@ -41,7 +42,7 @@ def build(c_dir: Path, n: int, prefix: str, real: str, sim: bool = False):
     lib_files = list(out.glob(f"{name}*.so")) if out.exists() else []
     if not lib_files:
         ffi = cffi.FFI()
-        ffi.cdef(cdef(n, prefix, real, sim))
+        ffi.cdef(cdef(robot, prefix, real, sim, functions))
         ffi.set_source(name, "".join(f'#include "{s}.h"\n' for s in stems),
                        sources=[str((c_dir / f"{s}.c").resolve()) for s in stems],
                        include_dirs=[str(c_dir.resolve())], extra_compile_args=CFLAGS)
@@ -57,9 +58,10 @@ def build(c_dir: Path, n: int, prefix: str, real: str, sim: bool = False):
 class Model:
     """The generated functions of one robot, over numpy arrays."""
 
-    def __init__(self, module, n: int, prefix: str, real: str):
+    def __init__(self, module, robot: Robot, prefix: str, real: str):
         self.ffi, self.lib = module.ffi, module.lib
-        self.n, self.N, self.prefix, self.real = n, 2 * n, prefix, real
+        self.robot = robot
+        self.n, self.N, self.prefix, self.real = robot.n, robot.ndof, prefix, real
         self.dtype = np.float64 if real == "double" else np.float32
         self._p = self.ffi.new(f"{prefix}_params *")
         getattr(self.lib, f"{prefix}_default_params")(self._p)
@@ -70,21 +72,23 @@ class Model:
 
     @property
     def params(self) -> Params:
-        p, n = self._p, self.n
-        return Params(np.array([p.L[i] for i in range(n)]), np.array([p.mu[i] for i in range(n)]),
-                      np.array([[[p.J[i][a][b] for b in range(3)] for a in range(3)] for i in range(n)]),
-                      np.array([p.gravity[k] for k in range(3)]), np.zeros(n))
+        """The numbers in the C struct, with the description's geometry (twists, joints)."""
+        p = Params.from_robot(self.robot)
+        for prm in self.robot.param_table:
+            field = getattr(self._p, prm.name)
+            shape = ((self.n,) if prm.per_link else ()) + prm.shape
+            setattr(p, prm.name, np.array(self.ffi.unpack(self.ffi.cast(
+                f"{self.prefix}_real *", self.ffi.addressof(field)), int(np.prod(shape)))).reshape(shape))
+        return p
 
     @params.setter
     def params(self, value: Params):
-        p = self._p
-        for k in range(3):
-            p.gravity[k] = float(value.gravity[k])
-        for i in range(self.n):
-            p.L[i], p.mu[i] = float(value.L[i]), float(value.mu[i])
-            for a in range(3):
-                for b in range(3):
-                    p.J[i][a][b] = float(value.J[i][a][b])
+        for prm in self.robot.param_table:
+            shape = ((self.n,) if prm.per_link else ()) + prm.shape
+            flat = np.asarray(getattr(value, prm.name), float).reshape(shape).ravel()
+            dst = self.ffi.cast(f"{self.prefix}_real *", self.ffi.addressof(getattr(self._p, prm.name)))
+            for k, v in enumerate(flat):
+                dst[k] = float(v)
 
     @property
     def c_params(self):
@@ -149,19 +153,20 @@ class Model:
         return status, res
 
 
-def load(n: int, real: str = "double", alpha=None, directory: Optional[Path] = None,
-         prefix: Optional[str] = None, sim: bool = False) -> Model:
+def load(robot, real: str = "double", alpha=None, directory: Optional[Path] = None,
+         prefix: Optional[str] = None, sim: bool = False, options: Optional[Options] = None) -> Model:
     """Generate (unless `directory` holds P.h and P.c already), build and load.
 
+    robot: a description.Robot, or n for the seed's chain (with `alpha`, its twists).
     sim=True adds P_sim.c, the RK4 loop with joint stops (Model.simulate)."""
-    prefix = prefix or f"rp{n}"
+    if not isinstance(robot, Robot):
+        robot = Robot(robot, alpha)
+    options = options or Options(prefix=prefix, real=real, sim=sim)
+    prefix, real, sim = options.prefix_for(robot), options.real, options.sim
     if directory is None:
-        robot = Robot(n, alpha)
-        files = generate(robot, prefix, real).files
-        if sim:
-            files.update(generate_sim(robot, prefix, real))
+        files = generate(robot, options).files
         key = hashlib.sha256("".join(files.values()).encode()).hexdigest()[:16]
         directory = cache_dir() / "src" / f"{prefix}_{key}"
         if not (directory / f"{prefix}.c").exists():
             write_files(files, directory)
-    return Model(build(Path(directory), n, prefix, real, sim), n, prefix, real)
+    return Model(build(Path(directory), robot, prefix, real, sim, options.functions), robot, prefix, real)

@@ -7,9 +7,6 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .cse import Block
-from .description import Robot, _J_INDEX
-
 REALS = ("double", "float")
 
 
@@ -65,55 +62,10 @@ class RpPrinter(C99CodePrinter):
     _print_sin = _print_cos = _print_Function
 
 
-def input_sources(robot: Robot) -> dict:
-    """Each input symbol and the C expression that reads it (0-based arrays)."""
-    n = robot.n
-    src = {}
-    for i in range(n):
-        src[robot.sin[i]] = ("sin", f"theta[{i}]")
-        src[robot.cos[i]] = ("cos", f"theta[{i}]")
-        src[robot.l[i]] = (None, f"theta[{n + i}]")
-        src[robot.dq[i]] = (None, f"dtheta[{i}]")
-        src[robot.dl[i]] = (None, f"dtheta[{n + i}]")
-        src[robot.tau[i]] = (None, f"u[{i}]")
-        src[robot.force[i]] = (None, f"u[{n + i}]")
-        src[robot.L[i]] = (None, f"p->L[{i}]")
-        src[robot.mu[i]] = (None, f"p->mu[{i}]")
-        J = robot.J(i)
-        for (a, b) in _J_INDEX:
-            src[J[a, b]] = (None, f"p->J[{i}][{a}][{b}]")
-    for k, g in enumerate(robot.gravity):
-        src[g] = (None, f"p->gravity[{k}]")
-    return src
-
-
-def function_lines(robot: Robot, block: Block, targets, printer: RpPrinter, ctype: str):
-    """C statements of one function body: read inputs, intermediates, outputs.
-
-    targets[k] is the list of C lvalues that output k is stored into.
-    Returns (lines, used_arrays) where used_arrays names the arguments read.
-    """
-    used = set()
-    for _, e in block.assignments:
-        used |= e.free_symbols
-    for e in block.outputs:
-        used |= sp.sympify(e).free_symbols
-    lines, arrays = [], set()
-    for sym, (fn, where) in input_sources(robot).items():  # fixed order
-        if sym in used:
-            arrays.add(where.split("[")[0].split("->")[0])
-            value = f"{fn}{printer.fn}({where})" if fn else where
-            lines.append(f"const {ctype} {sym.name} = {value};")
-    for sym, expr in block.assignments:
-        lines.append(f"const {ctype} {sym.name} = {printer.doprint(expr)};")
-    for lvalues, expr in zip(targets, block.outputs):
-        lines.append(f"{' = '.join(lvalues)} = {printer.doprint(sp.sympify(expr))};")
-    return lines, arrays
-
-
 def ldlt_lines(N: int, printer: RpPrinter, ctype: str, fail: str = "return 2;"):
     """Unrolled LDL^T of the lower triangle of a[N*N], then the solve for b; runs `fail`
-    (before writing anything) if a pivot is not clearly positive."""
+    if a pivot is not clearly positive.  Returns (lines, names of the solution), and
+    writes nothing: the caller checks the solution and stores it."""
     lit = printer.literal
     tol = lit(sp.Float(8 * N * (2.0**-52 if printer.real == "double" else 2.0**-23), 3))
     out = []
@@ -139,6 +91,4 @@ def ldlt_lines(N: int, printer: RpPrinter, ctype: str, fail: str = "return 2;"):
     for i in range(N - 1, -1, -1):  # D L^T x = y
         x = f"sy{i}*r{i}" + "".join(f" - {L(k, i)}*sx{k}" for k in range(i + 1, N))
         out.append(f"const {ctype} sx{i} = {x};")
-    for i in range(N):
-        out.append(f"ddtheta[{i}] = sx{i};")
-    return out
+    return out, [f"sx{i}" for i in range(N)]

@@ -1,11 +1,15 @@
-"""From a derivation to the text of P.h and P.c: CSE per function, printing, templates."""
+"""The C backend: from a robot description and its derivation to the text of P.h and P.c.
+
+The pipeline (docs/model.md): description -> derivation -> CSE and lowering (ir.py)
+-> this backend (C spellings: accessors, lvalues, the solver, defaults) -> templates.
+"""
 from __future__ import annotations
 
 import keyword
 import os
 import re
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Callable, Optional
@@ -14,10 +18,10 @@ import jinja2
 import sympy as sp
 
 from . import __version__
-from .cse import OpCount, optimize
-from .description import SEED_GRAVITY, SEED_J, SEED_L, SEED_MU, Robot
+from .description import Robot
 from .gibbs_appell import Derivation, derive
-from .printer import RpPrinter, function_lines, ldlt_lines
+from .ir import Function, Slot, inertia_slots, lower, vector_slots
+from .printer import RpPrinter, ldlt_lines
 
 C_KEYWORDS = set("""auto break case char const continue default do double else enum extern
 float for goto if inline int long register restrict return short signed sizeof static
@@ -25,6 +29,9 @@ struct switch typedef union unsigned void volatile while _Bool _Complex _Imagina
 bool true false asm class delete new operator private protected public template this
 throw try catch virtual namespace using friend typename mutable explicit""".split())
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}\Z")
+
+FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics")
+METHODS = ("gibbs-appell",)
 
 
 def check_prefix(prefix: str) -> str:
@@ -37,10 +44,48 @@ def check_prefix(prefix: str) -> str:
     return prefix
 
 
+@dataclass(frozen=True)
+class Options:
+    """How to generate, in one place.
+
+    prefix:    C prefix of every public name (default: the robot's name, rp<n> for --links)
+    real:      "double" or "float": the C type of every number
+    functions: which public functions to emit (forward_dynamics brings dynamics along)
+    bake:      fold the description's numbers into the code; P_params is then not read
+    sim:       also emit P_sim.h/.c, the RK4 loop with joint stops
+    command:   the command line recorded in the files' preamble
+    """
+
+    prefix: Optional[str] = None
+    real: str = "double"
+    functions: tuple = FUNCTIONS
+    bake: bool = False
+    sim: bool = False
+    command: Optional[str] = None
+
+    def __post_init__(self):
+        if self.prefix is not None:
+            check_prefix(self.prefix)
+        RpPrinter(self.real)  # validates the real type
+        unknown = set(self.functions) - set(FUNCTIONS)
+        if unknown:
+            raise ValueError(f"unknown function(s): {', '.join(sorted(unknown))}")
+
+    def prefix_for(self, robot: Robot) -> str:
+        return check_prefix(self.prefix or robot.name)
+
+    def wanted(self) -> tuple:
+        want = set(self.functions)
+        if "forward_dynamics" in want:
+            want.add("dynamics")
+        return tuple(f for f in FUNCTIONS if f in want)
+
+
 @dataclass
 class Generated:
     files: dict          # file name -> text
     ops: dict            # function name -> OpCount (sin/cos counted as calls)
+    functions: dict = field(default_factory=dict)  # name -> ir.Function
 
 
 def _environment(printer: Optional[RpPrinter] = None) -> jinja2.Environment:
@@ -52,86 +97,191 @@ def _environment(printer: Optional[RpPrinter] = None) -> jinja2.Environment:
     return env
 
 
-def _function(robot, d, outputs, reads, targets, args, printer, ctype):
-    """CSE and print one C function: (body lines, arguments it never reads, OpCount)."""
-    block = optimize(d.definitions, outputs, reads)
-    lines, arrays = function_lines(robot, block, targets, printer, ctype)
-    used = set().union(*(e.free_symbols for _, e in block.assignments),
-                       *(sp.sympify(e).free_symbols for e in block.outputs))
-    trig = OpCount(calls=len(used & set(robot.sin + robot.cos)))  # each sin, cos once
-    return lines, [a for a in args if a not in arrays], block.ops + trig
+# --- C spellings -------------------------------------------------------------------------
+class CBackend:
+    """Every C spelling of a Function: input reads, output lvalues, checks, the solver."""
+
+    def __init__(self, robot: Robot, P: str, printer: RpPrinter):
+        self.robot, self.P, self.printer = robot, P, printer
+        self.ctype = f"{P}_real"
+        self.N = robot.ndof
+
+    def read(self, src) -> str:
+        if src.arg == "p":
+            name, link, *idx = src.index
+            return f"p->{name}" + ("" if link is None else f"[{link}]") + "".join(f"[{k}]" for k in idx)
+        return f"{src.arg}[{src.index[0]}]"
+
+    def lvalues(self, slot: Slot) -> list:
+        if slot.arg == "inertia":
+            a, b = slot.index
+            return [f"inertia[{a * self.N + b}]"] + ([f"inertia[{b * self.N + a}]"] if a != b else [])
+        return [f"{slot.arg}[{slot.index[0]}]"]
+
+    def nonfinite(self, values) -> str:
+        """One branch-free test of many values (integer ORs reassociate freely)."""
+        return " | ".join(f"{self.P}_nonfinite({v})" for v in values)
+
+    def input_lines(self, fn: Function) -> list:
+        t, lines, trig = self.ctype, [], {}
+        for sym, src in fn.reads:
+            if src.trig:
+                trig.setdefault(src.index[0], {})[src.trig] = sym.name
+        for k in sorted(trig):  # one hook call per angle: sin and cos together
+            s, c = trig[k].get("sin"), trig[k].get("cos")
+            s_name, c_name = s or f"s_unused{k}", c or f"c_unused{k}"
+            lines.append(f"{t} {s_name}, {c_name};")
+            lines.append(f"{self.P}_SINCOS(theta[{k}], {s_name}, {c_name});")
+            lines += [f"(void){v};" for v, used in ((s_name, s), (c_name, c)) if not used]
+        for sym, src in fn.reads:
+            if not src.trig:
+                lines.append(f"const {t} {sym.name} = {self.read(src)};")
+        return lines
+
+    def body(self, fn: Function, store: bool = True) -> list:
+        """Reads, temporaries and (if store) the stores of the outputs."""
+        pr, t = self.printer, self.ctype
+        lines = [f"(void){a};" for a in fn.unused_args]
+        lines += self.input_lines(fn)
+        lines += [f"const {t} {sym.name} = {pr.doprint(expr)};" for sym, expr in fn.temporaries]
+        if store:
+            lines += [f"{' = '.join(self.lvalues(slot))} = {pr.doprint(sp.sympify(e))};"
+                      for slot, e in fn.outputs]
+        return lines
+
+    def checked_inputs(self, fn: Function) -> list:
+        """The distinct input values a function reads, as C expressions."""
+        seen = []
+        for _, src in fn.reads:
+            where = self.read(replace(src, trig=None))
+            if where not in seen:
+                seen.append(where)
+        return seen
+
+    def defaults(self) -> list:
+        """P_default_params: the description's numbers, both triangles of each matrix."""
+        lit, out = self.printer.literal, []
+        for e in self.robot.entries():
+            where = [e.index] + ([e.index[::-1]] if len(e.index) == 2 and e.index[0] != e.index[1] else [])
+            for idx in where:
+                acc = f"p->{e.param.name}" + ("" if e.link is None else f"[{e.link}]")
+                out.append(f"{acc}{''.join(f'[{k}]' for k in idx)} = {lit(e.value)};")
+        return out
 
 
-def generate(robot: Robot, prefix: Optional[str] = None, real: str = "double",
-             derivation: Optional[Derivation] = None, command: Optional[str] = None,
-             progress: Optional[Callable[[str], None]] = None) -> Generated:
+def _struct_fields(robot: Robot, n_dim) -> list:
+    """(C declarator, comment) of each P_params field, from the parameter table."""
+    out = []
+    for prm in robot.param_table:
+        dims = ([f"[{n_dim}]"] if prm.per_link else []) + [f"[{d}]" for d in prm.shape]
+        note = " (upper triangle read)" if prm.shape == (3, 3) else ""
+        out.append((f"{prm.name}{''.join(dims)}", f"{prm.meaning}, {prm.unit}{note}"))
+    return out
+
+
+def _coordinate_lines(robot: Robot) -> list:
+    out = []
+    for c in robot.coords:
+        out.append(f"theta[{c.index}] = {c.name} ({c.unit}), u[{c.index}] = {c.force_name} ({c.force_unit})")
+    return out
+
+
+def _describe(robot: Robot) -> str:
+    joints = ", ".join(robot.joints)
+    return (f"{robot.n} links ({joints}), twists alpha = ({robot.alpha_text()}), "
+            f"Theta = [{', '.join(c.name for c in robot.coords)}]")
+
+
+def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None) -> dict:
+    """The language-neutral functions of the options, from one derivation."""
+    want = options.wanted()
+    bake = options.bake
+    if bake:
+        d = d.substitute(robot.parameter_values())
+    I_out, Re_out = inertia_slots(d.inertia), vector_slots("Re", list(d.rhs))
+    specs = {
+        "mass_matrix": (("p", "theta", "inertia"), I_out),
+        "rhs": (("p", "theta", "dtheta", "u", "Re"), Re_out),
+        "dynamics": (("p", "theta", "dtheta", "u", "inertia", "Re"), I_out + Re_out),
+    }
+    fns = {}
+    for name, (args, outputs) in specs.items():
+        if name in want:
+            say(f"common subexpressions: {name}")
+            fns[name] = lower(robot, name, args, d.definitions, outputs, bake)
+    return fns
+
+
+def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Optional[Derivation] = None,
+             progress: Optional[Callable[[str], None]] = None, **legacy) -> Generated:
+    """P.h and P.c for `robot`.  Keyword shortcuts prefix=, real=, command= fill Options."""
     say = progress or (lambda _m: None)
-    P = check_prefix(prefix or f"rp{robot.n}")
-    printer = RpPrinter(real)
+    if legacy:
+        options = replace(options or Options(), **legacy)
+    options = options or Options()
+    P = options.prefix_for(robot)
+    printer = RpPrinter(options.real)
     d = derivation or derive(robot, progress=say)
-    n, N = robot.n, robot.ndof
-
-    ctype = f"{P}_real"
-    upper = [(a, b) for a in range(N) for b in range(a, N)]
-    I_out = [d.inertia[a, b] for a, b in upper]
-    I_to = [[f"inertia[{a * N + b}]"] + ([f"inertia[{b * N + a}]"] if a != b else []) for a, b in upper]
-    Re_to = [[f"Re[{k}]"] for k in range(N)]
-    reads_I = robot.sin + robot.cos + robot.l + robot.parameters
-    reads_Re = reads_I + robot.dtheta + robot.u
-    all_args = ["p", "theta", "dtheta", "u"]
-    say("common subexpressions and printing: I")
-    mass = _function(robot, d, I_out, reads_I, I_to, ["p", "theta"], printer, ctype)
-    say("common subexpressions and printing: Re")
-    rhs = _function(robot, d, list(d.rhs), reads_Re, Re_to, all_args, printer, ctype)
-    say("common subexpressions and printing: both")
-    both = _function(robot, d, I_out + list(d.rhs), reads_Re, I_to + Re_to, all_args, printer, ctype)
-    solve = ldlt_lines(N, printer, ctype, fail=f"return {P}_ERR_NOT_SPD;")
-
-    ops = {f"{P}_mass_matrix": mass[2], f"{P}_rhs": rhs[2], f"{P}_dynamics": both[2]}
-    op_lines = [f"{name}: {c} (sin/cos included in calls)" for name, c in ops.items()]
-    total = mass[2] + rhs[2]
-    op_lines.append(f"Arithmetic of {P}_mass_matrix + {P}_rhs: {total.arithmetic}; "
-                    f"the seed's algorithm: {seed_ops(n)}")
-
-    lit = printer.literal
-    defaults = [f"p->gravity[{k}] = {lit(v)};" for k, v in enumerate(SEED_GRAVITY)]
-    for i in range(n):
-        defaults += [f"p->L[{i}] = {lit(SEED_L)};", f"p->mu[{i}] = {lit(SEED_MU)};"]
-        defaults += [f"p->J[{i}][{a}][{b}] = {lit(SEED_J if a == b else 0)};" for a in range(3) for b in range(3)]
-
-    g = dict(n=n, N=N, real=real, version=__version__, alpha=robot.alpha_text(),
-             command=command or f"gen-rp --links {n} --prefix {P} --real {real}", op_lines=op_lines,
-             default_lines=defaults, zero=lit(0), solve_lines=solve,
-             mass=mass[:2], rhs=rhs[:2], both=both[:2])
-    env = _environment()
+    fns = lower_all(robot, d, options, say)
+    c = CBackend(robot, P, printer)
+    ops = {f"{P}_{name}": fn.ops for name, fn in fns.items()}
+    op_lines = [f"{name}: {count} (sin/cos included in calls)" for name, count in ops.items()]
+    if "mass_matrix" in fns and "rhs" in fns:
+        total = fns["mass_matrix"].ops + fns["rhs"].ops
+        op_lines.append(f"Arithmetic of {P}_mass_matrix + {P}_rhs: {total.arithmetic}; "
+                        f"the seed's algorithm: {seed_ops(robot.n)}")
+    bodies = {name: c.body(fn) for name, fn in fns.items()}
+    fd = None
+    if "forward_dynamics" in options.wanted():
+        dyn = fns["dynamics"]
+        solve, solution = ldlt_lines(robot.ndof, printer, c.ctype, fail=f"return {P}_ERR_NOT_SPD;")
+        fd = dict(check_inputs=c.nonfinite(c.checked_inputs(dyn)), solve=solve,
+                  check_result=c.nonfinite(solution),
+                  store=[f"ddtheta[{k}] = {v};" for k, v in enumerate(solution)])
+    command = options.command or f"gen-rp --links {robot.n} --prefix {P} --real {options.real}"
+    g = dict(n=robot.n, N=robot.ndof, real=options.real, version=__version__, describe=_describe(robot),
+             command=command, op_lines=op_lines, default_lines=c.defaults(), bodies=bodies,
+             want=options.wanted(), fd=fd, bake=options.bake, fn=printer.fn,
+             coords=_coordinate_lines(robot), fields=_struct_fields(robot, f"{P}_NLINKS"),
+             uint="uint64_t" if options.real == "double" else "uint32_t",
+             exp_shift=52 if options.real == "double" else 23,
+             exp_mask="0x7ffu" if options.real == "double" else "0xffu")
+    env = _environment(printer)
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NN=f"{P}_NDOF * {P}_NDOF")
     files = {}
     for name, template in ((f"{P}.h", "header.h.jinja"), (f"{P}.c", "source.c.jinja")):
         files[name] = env.get_template(template).render(g=dict(g, file_name=name), P=P, dim=dim)
-    return Generated(files, ops)
+    if options.sim:
+        files.update(generate_sim(robot, P, options.real, command=command))
+    return Generated(files, ops, fns)
 
 
-def generate_sim(robot: Robot, prefix: Optional[str] = None, real: str = "double") -> dict:
+def generate_sim(robot: Robot, prefix: Optional[str] = None, real: str = "double",
+                 command: Optional[str] = None) -> dict:
     """P_sim.h and P_sim.c: the RK4 loop with joint stops (templates/sim.*.jinja)."""
-    P = check_prefix(prefix or f"rp{robot.n}")
+    P = check_prefix(prefix or robot.name)
     printer = RpPrinter(real)
-    g = dict(n=robot.n, version=__version__, alpha=robot.alpha_text(),
-             command=f"gen-rp simulate --links {robot.n}", op_lines=[], fn=printer.fn)
+    g = dict(n=robot.n, version=__version__, describe=_describe(robot),
+             command=command or f"gen-rp --links {robot.n} --prefix {P} --real {real} --sim",
+             op_lines=[], fn=printer.fn)
     env = _environment(printer)
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NX=f"2 * {P}_NDOF")
     return {f"{P}_sim.{ext}": env.get_template(f"sim.{ext}.jinja").render(
         g=dict(g, file_name=f"{P}_sim.{ext}"), P=P, dim=dim) for ext in ("h", "c")}
 
 
-def cdef(n: int, prefix: str, real: str, sim: bool = False) -> str:
+def cdef(robot: Robot, prefix: str, real: str, sim: bool = False,
+         functions: tuple = FUNCTIONS) -> str:
     """The declarations for cffi: same templates, array sizes as numbers."""
     P = check_prefix(prefix)
-    dim = dict(n=n, N=2 * n, NN=4 * n * n, NX=4 * n)
+    n, N = robot.n, robot.ndof
+    dim = dict(n=n, N=N, NN=N * N, NX=2 * N)
     env = _environment()
-    text = env.get_template("declarations.h.jinja").render(g=dict(real=real), P=P, dim=dim)
+    g = dict(real=real, fields=_struct_fields(robot, n), want=Options(functions=functions).wanted())
+    text = env.get_template("declarations.h.jinja").render(g=g, P=P, dim=dim)
     if sim:
         text += env.get_template("sim_declarations.h.jinja").render(P=P, dim=dim)
-    return text + f"#define {P}_NDOF {2 * n}\n"
+    return text + f"#define {P}_NDOF {N}\n"
 
 
 def seed_ops(n: int) -> int:

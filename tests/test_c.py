@@ -40,7 +40,9 @@ def test_compiles_warning_free_as_c99_and_cxx(tmp_path, n, real):
             assert res.returncode == 0, res.stderr
     text = src.read_text()
     assert "pow(" not in text and "malloc" not in text
-    assert "#include <math.h>" in text and text.count("#include") == 2
+    # only the header, <math.h> and the freestanding <stdint.h>
+    import re
+    assert re.findall(r"#include (\S+)", text) == [f'"rp{n}.h"', "<math.h>", "<stdint.h>"]
     if real == "float":
         assert "double" not in text.replace("/* ", "")
 
