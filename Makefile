@@ -44,6 +44,7 @@ bench: $(BIN)/gen-rp
 # Rewrite the checked-in C after an intended change of the generator.
 goldens: $(BIN)/gen-rp
 	for n in 1 2 3; do $(BIN)/gen-rp --links $$n --quiet; done
+	$(BIN)/gen-rp --robot examples/mixed.toml --quiet
 	git status --short generated
 
 clean:

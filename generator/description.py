@@ -183,7 +183,7 @@ class Link:
     mu: float = SEED_MU
     J: tuple = ((SEED_J, 0.0, 0.0), (0.0, SEED_J, 0.0), (0.0, 0.0, SEED_J))
     tip_mass: float = 0.0
-    angle: Optional[float] = None        # the fixed q_i of a "P" joint, rad
+    angle: object = None                 # the fixed q_i of a "P" joint, rad (number or text)
     extension: Optional[float] = None    # the fixed l_i of an "R" joint, m
     angle_stops: Optional[tuple] = None  # (lower, upper) of q_i, rad; None: no stops
     extension_stops: Optional[tuple] = None  # (lower, upper) of l_i, m; default (0, L)
@@ -211,7 +211,12 @@ class Link:
         import numpy as np
         if np.linalg.eigvalsh(np.array(J)).min() < -1e-12 * max(1.0, np.abs(J).max()):
             raise DescriptionError("J must be positive semi-definite")
-        self._fixed("angle", self.joint == "P")
+        if self.joint == "P":
+            if self.angle is None:
+                raise DescriptionError("a P joint needs its fixed angle")
+            object.__setattr__(self, "angle", angle_value(self.angle, "angle"))
+        elif self.angle is not None:
+            raise DescriptionError("angle is only for a P joint")
         self._fixed("extension", self.joint == "R")
         if self.joint == "R" and not 0.0 <= self.extension <= self.L:
             raise DescriptionError(f"extension {self.extension} of an R joint must lie in [0, L = {self.L}]")
@@ -333,7 +338,7 @@ class Robot:
         return [_sym(f"{stem}{i + 1}") if (kind, i) in self._coord else fixed(i) for i in range(self.n)]
 
     def _fixed_angle(self, i):
-        return sp.Float(self.links[i].angle, 17)
+        return self.links[i].angle
 
     # Per link: the symbol where the coordinate is free, its number (or 0 rate) where fixed.
     q = property(lambda self: self._per_link("q", "q", self._fixed_angle))          # rad
@@ -345,8 +350,8 @@ class Robot:
     tau = property(lambda self: self._per_link("tau", "q", lambda i: sp.S.Zero))    # N m
     force = property(lambda self: self._per_link("F", "l", lambda i: sp.S.Zero))    # N
     # s_i, c_i stand for sin(q_i), cos(q_i): computed once per state
-    sin = property(lambda self: self._per_link("s", "q", lambda i: sp.sin(self._fixed_angle(i))))
-    cos = property(lambda self: self._per_link("c", "q", lambda i: sp.cos(self._fixed_angle(i))))
+    sin = property(lambda self: self._per_link("s", "q", lambda i: _trig_number(sp.sin, self._fixed_angle(i))))
+    cos = property(lambda self: self._per_link("c", "q", lambda i: _trig_number(sp.cos, self._fixed_angle(i))))
 
     def _theta_of(self, per_link) -> list:
         return [per_link[c.link] for c in self.coords]

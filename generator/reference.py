@@ -53,7 +53,7 @@ class Params:
         return cls(np.array([ln.L for ln in links]), np.array([ln.mu for ln in links]),
                    np.array([ln.J for ln in links]), np.array(robot.gravity_value),
                    np.array([float(ln.twist) for ln in links]), np.array([ln.tip_mass for ln in links]),
-                   robot.joints, np.array([ln.angle or 0.0 for ln in links]),
+                   robot.joints, np.array([float(ln.angle or 0) for ln in links]),
                    np.array([ln.extension or 0.0 for ln in links]))
 
     def value(self, entry) -> float:

@@ -23,7 +23,7 @@ from .description import MAX_LINKS, DescriptionError, Link, Robot
 TOP_KEYS = {"name": "the C prefix", "gravity": "gravity vector, m/s^2", "link": "the links, in order"}
 LINK_KEYS = {"joint", "twist", "L", "mu", "J", "tip_mass", "angle", "extension",
              "angle_stops", "extension_stops"}
-_NUMBER_KEYS = ("L", "mu", "tip_mass", "angle", "extension")
+_NUMBER_KEYS = ("L", "mu", "tip_mass", "extension")
 
 
 def _is_number(v) -> bool:
@@ -42,8 +42,9 @@ def _check_link(where: str, raw: dict) -> dict:
             raise DescriptionError(f"{where}: key {key!r} must be a finite number, got {raw[key]!r}")
     if "joint" in raw and not isinstance(raw["joint"], str):
         raise DescriptionError(f"{where}: key 'joint' must be \"RP\", \"R\" or \"P\", got {raw['joint']!r}")
-    if "twist" in raw and not (isinstance(raw["twist"], str) or _is_number(raw["twist"])):
-        raise DescriptionError(f"{where}: key 'twist' must be a number or text such as \"pi/2\"")
+    for key in ("twist", "angle"):
+        if key in raw and not (isinstance(raw[key], str) or _is_number(raw[key])):
+            raise DescriptionError(f"{where}: key {key!r} must be a number or text such as \"pi/2\"")
     if "J" in raw:
         J = raw["J"]
         ok = (_is_number(J) or (isinstance(J, list) and len(J) == 6 and all(map(_is_number, J)))

@@ -46,3 +46,33 @@ def rel_err(a, b):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
+
+
+def random_robot(rng, n, joints=None, payload=True):
+    """A description.Robot with random joints (RP, R, P), twists, numbers, anisotropic J,
+    tip masses and gravity in any direction."""
+    from gen_rp.description import Link
+
+    links = []
+    for i in range(n):
+        joint = joints[i] if joints else str(rng.choice(["RP", "RP", "R", "P"]))
+        A = rng.normal(size=(3, 3)) * 0.1
+        J = A @ A.T + 1e-3 * np.eye(3)
+        L = float(rng.uniform(0.5, 2.0))
+        kw = {}
+        if joint == "R":
+            kw["extension"] = float(rng.uniform(0, L))
+        if joint == "P":
+            kw["angle"] = float(rng.uniform(-3, 3))
+        links.append(Link(joint=joint, twist=float(rng.uniform(-1.6, 1.6)), L=L,
+                          mu=float(rng.uniform(0.5, 3.0)), J=J.tolist(),
+                          tip_mass=float(rng.uniform(0, 1)) if payload else 0.0, **kw))
+    return Robot(links=links, gravity=tuple(rng.normal(size=3) * 5), name=f"rand{n}",
+                 payload=payload)
+
+
+def robot_states(rng, robot, count):
+    """Random (theta, dtheta, u) for a Robot: angles in [-pi, pi], extensions within [0, L]."""
+    theta = np.array([[rng.uniform(-np.pi, np.pi) if c.kind == "q" else rng.uniform(0, robot.links[c.link].L)
+                       for c in robot.coords] for _ in range(count)])
+    return theta, rng.normal(size=theta.shape), rng.normal(size=theta.shape)

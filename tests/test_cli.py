@@ -24,6 +24,14 @@ def test_goldens_are_byte_identical(tmp_path, n):
             f"{name} differs from the golden: run `make goldens` if the change is intended"
 
 
+def test_robot_file_golden_is_byte_identical(tmp_path):
+    res = gen_rp("--robot", str(ROOT / "examples" / "mixed.toml"), "--out", str(tmp_path), "--quiet")
+    assert res.returncode == 0, res.stderr
+    for name in ("mixed3.h", "mixed3.c"):
+        assert (tmp_path / name).read_bytes() == (ROOT / "generated" / "mixed3" / name).read_bytes(), \
+            f"{name} differs from the golden: run `make goldens` if the change is intended"
+
+
 @pytest.mark.parametrize("seed", ["0", "1", "12345"])
 def test_deterministic_under_hash_seeds(tmp_path, seed):
     env = dict(os.environ, PYTHONHASHSEED=seed)

@@ -1,0 +1,156 @@
+"""Robot descriptions and files: every robot the format can say, checked against Pinocchio,
+Lagrange and the numpy reference; runtime and baked numbers; the errors of bad files."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import random_robot, rel_err, robot_states
+from gen_rp import pin_reference, reference
+from gen_rp.description import DescriptionError, Link, Robot
+from gen_rp.evaluate import evaluator
+from gen_rp.ffi import load
+from gen_rp.lagrange import derive_lagrange
+from gen_rp.render import Options, generate
+from gen_rp.robot_file import load_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+
+
+def _pinocchio(p, theta, dtheta, u):
+    out = [pin_reference.dynamics(p, t, d, f) for t, d, f in zip(theta, dtheta, u)]
+    return np.array([I for I, _ in out]), np.array([Re for _, Re in out])
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
+def test_random_robots_match_pinocchio_and_lagrange_runtime_and_baked(n):
+    rng = np.random.default_rng(100 + n)
+    robot = random_robot(rng, n)
+    p = robot.params()
+    theta, dtheta, u = robot_states(rng, robot, 40)
+    I_pin, Re_pin = _pinocchio(p, theta, dtheta, u)
+    la = derive_lagrange(robot)
+    I_la, Re_la = evaluator(robot, [], la.inertia, la.rhs)(p, theta, dtheta, u)
+    assert rel_err(I_la, I_pin) <= 1e-10 and rel_err(Re_la, Re_pin) <= 1e-10
+    for bake in (False, True):
+        model = load(robot, options=Options(bake=bake))
+        I, Re = model.dynamics(theta, dtheta, u)
+        assert rel_err(I, I_pin) <= 1e-10, (bake, robot.joints)
+        assert rel_err(Re, Re_pin) <= 1e-10, (bake, robot.joints)
+        status, dd = model.forward_dynamics(theta, dtheta, u)
+        assert (status == 0).all()
+        assert rel_err(dd, reference.forward_dynamics(p, theta, dtheta, u)) <= 1e-10
+
+
+def test_mixed_joints_drop_the_fixed_coordinates():
+    robot = Robot(links=[Link(joint="R", extension=0.3), Link(joint="P", angle="pi/2"), Link()])
+    assert [c.name for c in robot.coords] == ["q1", "q3", "l2", "l3"]
+    assert robot.ndof == 4
+    h = generate(robot).files["rp3.h"]
+    assert "#define rp3_NDOF   4" in h
+    assert "theta[2] = l2 (m), u[2] = F2 (N)" in h
+
+
+def test_baked_code_needs_no_params_and_is_smaller():
+    robot = load_robot(ROOT / "examples" / "spatial.toml")
+    runtime, baked = generate(robot).ops, generate(robot, Options(bake=True)).ops
+    for name in runtime:
+        assert baked[name].arithmetic < runtime[name].arithmetic, name
+    model = load(robot, options=Options(bake=True))
+    rng = np.random.default_rng(7)
+    theta, dtheta, u = robot_states(rng, robot, 5)
+    ffi, lib = model.ffi, model.lib
+    out = np.zeros(robot.ndof)
+    status = lib.spatial4_forward_dynamics(ffi.NULL, model._ptr(np.ascontiguousarray(theta[0])),
+                                           model._ptr(np.ascontiguousarray(dtheta[0])),
+                                           model._ptr(np.ascontiguousarray(u[0])), model._ptr(out))
+    assert status == 0
+    np.testing.assert_allclose(out, reference.forward_dynamics(robot.params(), theta[:1], dtheta[:1], u[:1])[0],
+                               rtol=1e-10, atol=1e-10)
+
+
+def test_model_params_are_the_description_numbers():
+    model = load(3, alpha=(0.3, 0.2, 0.1))
+    np.testing.assert_allclose(model.params.alpha, [0.3, 0.2, 0.1])
+    robot = load_robot(ROOT / "examples" / "spatial.toml")
+    p = load(robot).params
+    np.testing.assert_allclose(p.J[2], np.array(robot.links[2].J))
+    np.testing.assert_allclose(p.tip_mass, [0, 0, 0, 0.5])
+    np.testing.assert_allclose(p.gravity, [0, 0, -9.81])
+    np.testing.assert_allclose(p.alpha, [0, np.pi / 2, -np.pi / 2, np.pi / 2])
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_examples_generate_and_match_the_reference(path, tmp_path):
+    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--robot", str(path), "--out", str(tmp_path), "-q"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    robot = load_robot(path)
+    model = load(robot, directory=tmp_path)
+    rng = np.random.default_rng(3)
+    theta, dtheta, u = robot_states(rng, robot, 50)
+    p = robot.params()
+    I_pin, Re_pin = _pinocchio(p, theta, dtheta, u)
+    I, Re = model.dynamics(theta, dtheta, u)
+    assert rel_err(I, I_pin) <= 1e-10 and rel_err(Re, Re_pin) <= 1e-10
+
+
+def test_seed_file_is_the_links_3_chain():
+    a, b = load_robot(ROOT / "examples" / "seed.toml"), Robot(3)
+    assert a.seed_chain and [e.value for e in a.entries()] == [e.value for e in b.entries()]
+    ga, gb = generate(a).ops, generate(b).ops
+    assert [str(v) for v in ga.values()] == [str(v) for v in gb.values()]
+
+
+GOOD = '''name = "arm"
+gravity = [0.0, 0.0, -9.81]
+[[link]]
+L = 1.0
+mu = 2.0
+'''
+BAD_FILES = [
+    ("not toml", "name = = 3", "not valid TOML"),
+    ("unknown top key", GOOD + "colour = 1\n", "unknown key 'colour'"),
+    ("unknown link key", GOOD + "mass = 3\n", "link 1: unknown key 'mass'"),
+    ("wrong type", GOOD.replace("L = 1.0", 'L = "long"'), "key 'L' must be a finite number"),
+    ("bool", GOOD.replace("mu = 2.0", "mu = true"), "key 'mu' must be a finite number"),
+    ("J not symmetric", GOOD + "J = [[1, 2, 0], [0, 1, 0], [0, 0, 1]]\n", "J must be symmetric"),
+    ("J not PSD", GOOD + "J = [[1, 0, 0], [0, -1, 0], [0, 0, 1]]\n", "positive semi-definite"),
+    ("J wrong shape", GOOD + "J = [1, 2]\n", "key 'J' must be"),
+    ("negative mass", GOOD.replace("mu = 2.0", "mu = -2.0"), "must not be negative"),
+    ("negative length", GOOD.replace("L = 1.0", "L = -1.0"), "L must be positive"),
+    ("negative tip mass", GOOD + "tip_mass = -1\n", "must not be negative"),
+    ("keyword name", GOOD.replace('"arm"', '"while"'), "reserved word"),
+    ("bad identifier", GOOD.replace('"arm"', '"3arm"'), "not a C identifier"),
+    ("no links", 'name = "arm"\n', "at least one link"),
+    ("too many links", 'name = "arm"\n' + "[[link]]\nL = 1.0\nmu = 1.0\n" * 41, "at most 40"),
+    ("missing L", 'name = "arm"\n[[link]]\nmu = 1.0\n', "missing key 'L'"),
+    ("bad joint", GOOD + 'joint = "X"\n', "joint must be one of"),
+    ("R without extension", GOOD + 'joint = "R"\n', "needs a finite extension"),
+    ("extension beyond L", GOOD + 'joint = "R"\nextension = 2.0\n', "must lie in [0, L"),
+    ("P without angle", GOOD + 'joint = "P"\n', "needs its fixed angle"),
+    ("angle on RP", GOOD + "angle = 0.3\n", "only for a P joint"),
+    ("bad twist", GOOD + 'twist = "import os"\n', "is not a number such as"),
+    ("bad stops", GOOD + "extension_stops = [0.5, 0.1]\n", "lower < upper"),
+    ("bad gravity", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 1.0]"), "gravity' must be 3 finite numbers"),
+]
+
+
+@pytest.mark.parametrize("label,text,message", BAD_FILES, ids=[b[0] for b in BAD_FILES])
+def test_bad_robot_files_get_one_line_and_write_nothing(tmp_path, label, text, message):
+    f = tmp_path / "arm.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--robot", str(f), "--out", str(out)],
+                         capture_output=True, text=True)
+    assert res.returncode == 2, (label, res.stderr)
+    assert res.stderr.count("\n") == 1 and message in res.stderr and str(f) in res.stderr, res.stderr
+    assert res.stdout == "" and not out.exists()
+
+
+def test_missing_robot_file(tmp_path):
+    with pytest.raises(DescriptionError, match="cannot read"):
+        load_robot(tmp_path / "nope.toml")
