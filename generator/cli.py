@@ -89,7 +89,7 @@ def main(argv=None) -> int:
         if show:
             print(f"  [{time.perf_counter() - t0:6.2f} s] {stage}", file=sys.stderr, flush=True)
 
-    source = ["--robot", str(args.robot)] if args.robot is not None else ["--links", str(n)]
+    source = ["--robot", args.robot.name] if args.robot is not None else ["--links", str(n)]
     command = " ".join(["gen-rp"] + source + (["--prefix", prefix] if args.prefix else [])
                        + (["--real", args.real] if args.real != "double" else [])
                        + (["--alpha", robot.alpha_text(",")] if args.alpha else [])
