@@ -14,7 +14,8 @@ from pathlib import Path
 from gen_rp.description import Robot
 from gen_rp.gibbs_appell import derive
 from gen_rp.lagrange import derive_lagrange
-from gen_rp.render import generate, seed_ops, write_files
+from gen_rp.render import Options, generate, seed_ops, write_files
+from gen_rp.robot_file import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 BUILD = ROOT / "build" / "bench"
@@ -39,13 +40,17 @@ def derivation_times():
 
 
 def op_counts():
-    print("## Arithmetic operations of P_mass_matrix + P_rhs (sin/cos apart)")
-    print(f"{'n':>3} {'gen-rp':>8} {'seed':>8} {'seed/ours':>10} {'sin/cos':>8}")
-    for n in range(1, 11):
-        ops = generate(Robot(n)).ops
-        both = ops[f"rp{n}_mass_matrix"] + ops[f"rp{n}_rhs"]
-        ours, calls = both.arithmetic, both.calls
-        print(f"{n:>3} {ours:>8} {seed_ops(n):>8} {seed_ops(n) / ours:>10.1f} {calls:>8}")
+    print("## Arithmetic operations of P_mass_matrix + P_rhs (sin/cos apart), runtime and --bake")
+    print(f"{'robot':>14} {'gen-rp':>8} {'baked':>8} {'seed':>8} {'seed/ours':>10} {'sin/cos':>8}")
+    robots = [Robot(n) for n in range(1, 11)] + [load_robot(f) for f in sorted((ROOT / "examples").glob("*.toml"))]
+    for robot in robots:
+        P = robot.name
+        ops, baked = generate(robot).ops, generate(robot, Options(bake=True)).ops
+        both = ops[f"{P}_mass_matrix"] + ops[f"{P}_rhs"]
+        bb = baked[f"{P}_mass_matrix"] + baked[f"{P}_rhs"]
+        n = robot.n
+        print(f"{P:>14} {both.arithmetic:>8} {bb.arithmetic:>8} {seed_ops(n):>8} "
+              f"{seed_ops(n) / both.arithmetic:>10.1f} {both.calls:>8}")
     print()
 
 
