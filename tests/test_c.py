@@ -141,3 +141,55 @@ def test_c_matches_pinocchio(rng, n, twist):
         I_pin, Re_pin = dynamics(p, theta[k], dtheta[k], u[k])
         assert rel_err(model.mass_matrix(theta[k])[None], I_pin[None]) <= 1e-12
         assert rel_err(model.rhs(theta[k], dtheta[k], u[k])[None], Re_pin[None]) <= 1e-12
+
+
+def _driver(tmp_path, body, flags=(), n=3, real="double"):
+    """Compile generated rp<n> with a small C main and run it; returns its stdout."""
+    d = _write(tmp_path, n, real)
+    main = tmp_path / "main.c"
+    main.write_text(f'#include <math.h>\n#include <stdio.h>\n#include "rp{n}.h"\n'
+                    f"int hook_calls = 0;\nint main(void) {{\n{body}\nreturn 0;\n}}\n")
+    exe = tmp_path / "a.out"
+    res = subprocess.run(["gcc", "-std=c99", "-O2", *flags, f"-I{d}", str(main), str(d / f"rp{n}.c"),
+                          "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    return subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+
+
+STATE = """rp3_params p; rp3_default_params(&p);
+rp3_real th[6] = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6}, dth[6] = {0}, u[6] = {1, 1, 1, 1, 1, 1};
+rp3_real out[6] = {7, 7, 7, 7, 7, 7}, I[36], Re[6];
+(void)I; (void)Re;"""
+
+
+@pytest.mark.parametrize("flags", [(), ("-ffast-math",), ("-ffinite-math-only",)])
+def test_nonfinite_inputs_and_results_are_refused_even_under_fast_math(tmp_path, flags):
+    body = STATE + """
+    th[2] = NAN;
+    printf("%d ", rp3_forward_dynamics(&p, th, dth, u, out));
+    th[2] = 0.3; p.L[1] = INFINITY;
+    printf("%d ", rp3_forward_dynamics(&p, th, dth, u, out));
+    p.L[1] = 1.0; dth[0] = 1e154;  /* finite input, overflowing result */
+    printf("%d ", rp3_forward_dynamics(&p, th, dth, u, out));
+    printf("%d ", out[0] == 7 && out[5] == 7);  /* untouched by the three failures */
+    dth[0] = 0.5;
+    printf("%d ", rp3_forward_dynamics(&p, th, dth, u, out));
+    printf("%d", out[0] != 7 && isfinite(out[0]));
+    """
+    out = _driver(tmp_path, body, flags)
+    assert out == "1 1 1 1 0 1", out
+
+
+def test_sincos_hook_is_called_once_per_angle(tmp_path):
+    hook = "-Drp3_SINCOS(x,s,c)=(++hook_calls,(s)=sin(x),(c)=cos(x))"
+    inc = tmp_path / "hook.h"
+    inc.write_text("extern int hook_calls;\n")
+    body = STATE + """
+    rp3_dynamics(&p, th, dth, u, I, Re); printf("%d ", hook_calls); hook_calls = 0;
+    rp3_forward_dynamics(&p, th, dth, u, out); printf("%d ", hook_calls); hook_calls = 0;
+    rp3_mass_matrix(&p, th, I); rp3_rhs(&p, th, dth, u, Re); printf("%d", hook_calls);
+    """
+    out = _driver(tmp_path, body, (hook, "-include", str(inc)))
+    # I and Re together: each of the 3 angles once; the pair computes theirs apart (2 + 3:
+    # q1 does not enter I)
+    assert out == "3 3 5", out
