@@ -6,12 +6,21 @@ CC      ?= gcc
 CSTRICT := -std=c99 -O2 -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wdouble-promotion -Werror
 LINKS   ?= 3
 
-.PHONY: run test ctest bench goldens deps clean
+.PHONY: run test ctest bench goldens deps embedded-deps embedded clean
 
 # Debian packages the project needs: a C/C++ compiler and Python's venv.
 deps:
 	@command -v gcc >/dev/null && command -v g++ >/dev/null && $(PY) -c 'import venv, ensurepip' 2>/dev/null \
 	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gcc g++ make python3-venv; }
+
+# The cross toolchain and QEMU for `make embedded` and tests/test_embedded.py.  If they
+# cannot be installed the test skips, except under CI (CI=true), where it fails.
+EMBEDDED_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+embedded-deps:
+	@{ command -v arm-none-eabi-gcc && command -v qemu-system-arm \
+	   && test "$$(arm-none-eabi-gcc -print-file-name=libc.a)" != libc.a; } >/dev/null 2>&1 \
+	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(EMBEDDED_PKGS); } \
+	  || echo "embedded-deps: could not install $(EMBEDDED_PKGS)"
 
 SOURCES := pyproject.toml $(wildcard generator/*.py templates/*.jinja templates/*.py)
 
@@ -28,8 +37,13 @@ run: $(BIN)/gen-rp
 	@echo; ls -l generated/rp$(LINKS); echo; sed -n '/^#define/,/^int rp$(LINKS)_forward/p' generated/rp$(LINKS)/rp$(LINKS).h
 
 # Everything CI checks: the pytest suite (which also builds and runs tests/c) and ctest.
-test: $(BIN)/gen-rp ctest
+test: $(BIN)/gen-rp ctest embedded-deps
 	$(BIN)/pytest -q
+
+# The generated C on Cortex-M4F (float) and Cortex-M3 (double) under QEMU: sizes, stack,
+# undefined symbols, errors against the host's double, instructions per call (embedded/).
+embedded: $(BIN)/gen-rp embedded-deps
+	$(BIN)/python embedded/run.py --out build/embedded
 
 # The plain C check of the seed's example, no Python involved.
 ctest: | deps

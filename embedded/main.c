@@ -1,0 +1,179 @@
+/*
+ * Firmware: evaluates the generated functions at the states of cases.h (written by run.py)
+ * and prints every result as the hex of its bits, so the host compares exact values.
+ * Also measures each function's stack by painting and, by SysTick under QEMU -icount,
+ * how many instructions a call takes.  Build: -DPREFIX=rp3 -DROBOT_H='"rp3.h"'
+ * -DROBOT_SIM_H='"rp3_sim.h"' [-DHAVE_INVERSE_DYNAMICS].
+ */
+#include <stdint.h>
+#include <string.h>
+
+#include ROBOT_H
+#include ROBOT_SIM_H
+#include "semihost.h"
+
+#define CAT_(a, b) a##_##b
+#define CAT(a, b) CAT_(a, b)
+#define F(name) CAT(PREFIX, name)
+
+typedef F(real) real;
+#define NDOF F(NDOF)
+#define NLINKS F(NLINKS)
+
+#include "cases.h"
+
+/* ---- output: one line per result, words in hex ---- */
+static char line[2048];
+static size_t pos;
+
+static void put_str(const char *s)
+{
+    while (*s) line[pos++] = *s++;
+}
+
+static void put_hex(uint32_t w)
+{
+    int shift;
+    for (shift = 28; shift >= 0; shift -= 4) line[pos++] = "0123456789abcdef"[(w >> shift) & 0xFu];
+}
+
+static void put_int(uint32_t v)
+{
+    line[pos++] = ' ';
+    put_hex(v);
+}
+
+/* The bits of each real: 8 hex digits for float, 16 for double (high word first). */
+static void put_reals(const real *v, int count)
+{
+    int i;
+    for (i = 0; i < count; ++i) {
+        uint32_t w[2] = {0u, 0u};
+        memcpy(w, &v[i], sizeof(real));
+        line[pos++] = ' ';
+        if (sizeof(real) > sizeof(uint32_t)) put_hex(w[1]);
+        put_hex(w[0]);
+    }
+}
+
+static void end_line(void)
+{
+    line[pos++] = '\n';
+    line[pos] = '\0';
+    sh_write0(line);
+    pos = 0;
+}
+
+/* ---- stack painting: fill the stack below main's frame, call, find the deepest change ---- */
+#define PAINT_BYTES 16384u
+#define PAINT_WORD 0xC0FFEE55u
+
+static uintptr_t sp_base;
+
+#define READ_SP(v) __asm__ volatile ("mov %0, sp" : "=r"(v))
+
+/* Macros, not functions: a called helper's own frame would lie below sp_base. */
+#define PAINT() do { \
+        volatile uint32_t *w_ = (volatile uint32_t *)(sp_base - PAINT_BYTES); \
+        while ((uintptr_t)w_ < sp_base) *w_++ = PAINT_WORD; \
+    } while (0)
+
+#define DEEPEST(used) do { \
+        const volatile uint32_t *w_ = (const volatile uint32_t *)(sp_base - PAINT_BYTES); \
+        while ((uintptr_t)w_ < sp_base && *w_ == PAINT_WORD) ++w_; \
+        (used) = (uint32_t)(sp_base - (uintptr_t)w_);  /* bytes below main's frame */ \
+    } while (0)
+
+/* ---- SysTick as a counter of QEMU's virtual time; run.py turns ticks into instructions ---- */
+#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+
+static uint32_t t_start;
+
+static void tick_start(void)
+{
+    t_start = SYST_CVR;
+}
+
+static uint32_t tick_stop(void)
+{
+    return (t_start - SYST_CVR) & 0xFFFFFFu;  /* a 24-bit down counter */
+}
+
+/* Exactly 2 instructions per round: the calibration of ticks against instructions. */
+static void spin(uint32_t rounds)
+{
+    __asm__ volatile ("1: subs %0, %0, #1\n\tbne 1b" : "+r"(rounds) : : "cc");
+}
+
+static F(params) prm;
+static real mm[NDOF * NDOF], vec[NDOF], xs[2 * NDOF];
+static int status;
+
+#define MEASURE(tag, call) do { \
+        uint32_t r_, t_, used_; \
+        PAINT(); \
+        call; \
+        DEEPEST(used_); \
+        put_str("stack " tag); put_int(used_); end_line(); \
+        tick_start(); \
+        for (r_ = 0; r_ < TICK_REPS; ++r_) { call; } \
+        t_ = tick_stop(); \
+        put_str("ticks " tag); put_int(TICK_REPS); put_int(t_); end_line(); \
+    } while (0)
+
+int main(void)
+{
+    int k, c;
+    int lock[NLINKS];
+    F(sim_stats) stats;
+    READ_SP(sp_base);
+    SYST_RVR = 0xFFFFFFu;
+    SYST_CVR = 0u;
+    SYST_CSR = 5u;  /* enabled, processor clock, no interrupt */
+
+    F(default_params)(&prm);
+    for (k = 0; k < NCASES; ++k) {
+        F(mass_matrix)(&prm, case_theta[k], mm);
+        put_str("mm"); put_int((uint32_t)k); put_reals(mm, NDOF * NDOF); end_line();
+        F(rhs)(&prm, case_theta[k], case_dtheta[k], case_u[k], vec);
+        put_str("rhs"); put_int((uint32_t)k); put_reals(vec, NDOF); end_line();
+        memset(vec, 0, sizeof vec);
+        status = F(forward_dynamics)(&prm, case_theta[k], case_dtheta[k], case_u[k], vec);
+        put_str("fd"); put_int((uint32_t)k); put_int((uint32_t)status); put_reals(vec, NDOF); end_line();
+#ifdef HAVE_INVERSE_DYNAMICS
+        memset(vec, 0, sizeof vec);
+        status = F(inverse_dynamics)(&prm, case_theta[k], case_dtheta[k], case_ddtheta[k], vec);
+        put_str("id"); put_int((uint32_t)k); put_int((uint32_t)status); put_reals(vec, NDOF); end_line();
+#endif
+    }
+
+    /* RK4 from the seed's initial state, SIM_CHUNKS x SIM_CHUNK steps, before any contact. */
+    memcpy(xs, sim_x0, sizeof xs);
+    for (k = 0; k < NLINKS; ++k) lock[k] = 0;
+    memset(&stats, 0, sizeof stats);
+    for (c = 0; c < SIM_CHUNKS; ++c) {
+        status = F(simulate)(&prm, sim_u, SIM_DT, SIM_CHUNK, xs, lock, NULL, &stats);
+        put_str("sim"); put_int((uint32_t)c); put_int((uint32_t)status); put_int((uint32_t)stats.contacts);
+        put_reals(xs, 2 * NDOF); end_line();
+    }
+
+    tick_start();
+    spin(SPIN_ROUNDS);
+    put_str("ticks spin"); put_int(SPIN_ROUNDS); put_int(tick_stop()); end_line();
+
+    MEASURE("mass_matrix", F(mass_matrix)(&prm, case_theta[0], mm));
+    MEASURE("rhs", F(rhs)(&prm, case_theta[0], case_dtheta[0], case_u[0], vec));
+    MEASURE("dynamics", F(dynamics)(&prm, case_theta[0], case_dtheta[0], case_u[0], mm, vec));
+    MEASURE("forward_dynamics", status = F(forward_dynamics)(&prm, case_theta[0], case_dtheta[0], case_u[0], vec));
+#ifdef HAVE_INVERSE_DYNAMICS
+    MEASURE("inverse_dynamics", status = F(inverse_dynamics)(&prm, case_theta[0], case_dtheta[0], case_ddtheta[0], vec));
+#endif
+    memcpy(xs, sim_x0, sizeof xs);
+    for (k = 0; k < NLINKS; ++k) lock[k] = 0;
+    MEASURE("simulate", status = F(simulate)(&prm, sim_u, SIM_DT, 1, xs, lock, NULL, NULL));
+
+    put_str("done"); end_line();
+    return 0;
+}
