@@ -317,11 +317,11 @@ def float_cost(model_d, model_f, count=FLOAT_STATES, seed=7):
     sf, df = model_f.forward_dynamics(th, dth, u)
     ok = (sd == 0) & (sf == 0)
     e = np.max(np.abs(df.astype(float) - dd), axis=1) / np.max(np.abs(dd), axis=1)
-    e = e[ok]
+    e, cond = e[ok], np.linalg.cond(model_d.mass_matrix(th[ok]))
     worst = int(np.argmax(e))
-    cond = float(np.linalg.cond(model_d.mass_matrix(th[ok][worst])))
     return dict(states=count, failed=int(np.sum(~ok)), median=float(np.median(e)),
-                p99=float(np.quantile(e, 0.99)), worst=float(e[worst]), worst_cond=cond)
+                p99=float(np.quantile(e, 0.99)), worst=float(e[worst]), worst_cond=float(cond[worst]),
+                max_cond=float(cond.max()), max_over_cond=float(np.max(e / (cond * 2.0 ** -24))))
 
 
 # ---- all of it --------------------------------------------------------------------------
@@ -435,7 +435,8 @@ def table(results):
     if fc:
         add(f"\nfloat vs double forward_dynamics, host builds, {fc['states']} random states of the "
             f"seed's robot: median {fc['median']:.1e}, 99% {fc['p99']:.1e}, worst {fc['worst']:.1e} "
-            f"(cond(I) {fc['worst_cond']:.0f} there); {fc['failed']} not solved")
+            f"(cond(I) {fc['worst_cond']:.0f} there); {fc['failed']} not solved;\n  cond(I) up to "
+            f"{fc['max_cond']:.0f}, error / (cond(I) 2^-24) up to {fc['max_over_cond']:.2f}")
     r = next((v for k, v in results.items() if k.startswith("rp3 m4f float -Os") and not v["hook"]), None)
     if r:
         text = r["files"]["rp3.o"][0][0]
