@@ -149,7 +149,7 @@ int main(void)
 #endif
     }
 
-    /* RK4 from the seed's initial state, SIM_CHUNKS x SIM_CHUNK steps, before any contact. */
+    /* RK4 from x0, SIM_CHUNKS x SIM_CHUNK steps, all before the first contact (run.py). */
     memcpy(xs, sim_x0, sizeof xs);
     for (k = 0; k < NLINKS; ++k) lock[k] = 0;
     memset(&stats, 0, sizeof stats);

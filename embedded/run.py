@@ -46,8 +46,8 @@ TARGETS = (
            "mps2-an386", 1e-4),
     Target("m3", "double", ("-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"), "mps2-an385", 1e-12),
 )
-# name -> gen-rp arguments; a robot file example joins here once the CLI reads them.
-ROBOTS = {"rp3": ("--links", "3"),
+# name -> gen-rp arguments (--links N [--alpha ..] or --robot FILE, and --prefix)
+ROBOTS = {"rp3": ("--links", "3", "--prefix", "rp3"),
           "tw3": ("--links", "3", "--alpha", "0,pi/2,-pi/2", "--prefix", "tw3")}
 
 # Goals of issue 10 for rp3 float on the M4F at -Os.
@@ -62,9 +62,9 @@ DOUBLE_LIBM = set("sin cos tan asin acos atan atan2 sinh cosh tanh exp exp2 expm
 
 SEED_THETA = (0.0, 0.0, math.pi / 2, 0.4, 0.25, 0.25)   # seed section 7
 SEED_DTHETA = (0.5, -0.3, 0.8, 0.1, -0.2, 0.3)          # MODEL.md's check of Re
-NCASES = 12           # the seed's state and 11 random ones
+NCASES = 12           # the seed's state and 11 random ones (random only for other robots)
 SIM_DT = 2.0 ** -10   # s; exact in float and double, so both sides step the same time
-SIM_CHUNK, SIM_CHUNKS = 20, 10   # 0.195 s, before the seed's first contact (0.245 s)
+SIM_CHUNK, SIM_CHUNKS = 20, 10   # at most 0.195 s, cut before the first contact (seed: 0.245 s)
 SPIN_ROUNDS = 200000  # calibration loop, 2 instructions a round
 TICK_REPS = 200       # calls per instruction count
 FLOAT_STATES = 20000  # random states for the float-cost statistic
@@ -98,22 +98,33 @@ def _gen_rp():
 
 # ---- the states -------------------------------------------------------------------------
 
-def random_states(rng, count, n, L=1.0, margin=0.0):
-    """q in [-pi, pi], l in [margin, 1 - margin] L, rates in [-1, 1], u in [-2, 2]; all
-    rounded to float so that the float and double sides start from the same numbers."""
-    q = rng.uniform(-np.pi, np.pi, (count, n))
-    ext = rng.uniform(margin * L, (1 - margin) * L, (count, n))
-    f32 = lambda a: a.astype(np.float32).astype(np.float64)
-    return (f32(np.hstack([q, ext])), f32(rng.uniform(-1, 1, (count, 2 * n))),
-            f32(rng.uniform(-2, 2, (count, 2 * n))), f32(rng.uniform(-1, 1, (count, 2 * n))))
+f32 = lambda a: np.asarray(a, np.float32).astype(np.float64)
 
 
-def fixed_cases(n=3):
-    th, dth, u, ddth = random_states(np.random.default_rng(10), NCASES - 1, n, margin=0.05)
-    f32 = lambda v: np.asarray(v, np.float32).astype(np.float64)
-    return dict(theta=np.vstack([f32(SEED_THETA), th]), dtheta=np.vstack([f32(SEED_DTHETA), dth]),
-                u=np.vstack([np.ones(2 * n), u]), ddtheta=np.vstack([np.zeros(2 * n), ddth]),
-                x0=f32(SEED_THETA + (0.0,) * 6), sim_u=np.ones(2 * n))
+def random_states(rng, count, robot, margin=0.0):
+    """Free angles in [-pi, pi], free extensions in [margin, 1 - margin] L_i, rates in
+    [-1, 1], u in [-2, 2]; all rounded to float so that the float and double sides start
+    from the same numbers."""
+    N = robot.ndof
+    theta = np.array([rng.uniform(-np.pi, np.pi, count) if c.kind == "q" else
+                      rng.uniform(margin, 1 - margin, count) * robot.links[c.link].L
+                      for c in robot.coords]).T
+    return (f32(theta), f32(rng.uniform(-1, 1, (count, N))), f32(rng.uniform(-2, 2, (count, N))),
+            f32(rng.uniform(-1, 1, (count, N))))
+
+
+def fixed_cases(robot):
+    """The seed's state (section 7; MODEL.md's rates) for the seed's chain, then random ones;
+    the RK4 stretch starts at the seed's state, or at q = 0, l = L/4 (gen-rp simulate's)."""
+    N = robot.ndof
+    th, dth, u, ddth = random_states(np.random.default_rng(10), NCASES, robot, margin=0.05)
+    if robot.n == 3 and N == 6 and robot.seed_chain:
+        th[0], dth[0], u[0], ddth[0] = f32(SEED_THETA), f32(SEED_DTHETA), np.ones(N), np.zeros(N)
+        x0 = th[0]
+    else:
+        x0 = f32([0.0 if c.kind == "q" else robot.links[c.link].L / 4 for c in robot.coords])
+    return dict(theta=th, dtheta=dth, u=u, ddtheta=ddth, x0=np.concatenate([x0, np.zeros(N)]),
+                sim_u=np.ones(N))
 
 
 def cases_h(cases, real):
@@ -125,7 +136,7 @@ def cases_h(cases, real):
                              + ",\n    ".join(row(r) for r in m) + "\n};\n")
     return ("/* Written by embedded/run.py: the states the firmware evaluates. */\n"
             f"#define NCASES {len(cases['theta'])}\n"
-            f"#define SIM_DT {lit(SIM_DT)}\n#define SIM_CHUNK {SIM_CHUNK}\n#define SIM_CHUNKS {SIM_CHUNKS}\n"
+            f"#define SIM_DT {lit(SIM_DT)}\n#define SIM_CHUNK {SIM_CHUNK}\n#define SIM_CHUNKS {cases['chunks']}\n"
             f"#define SPIN_ROUNDS {SPIN_ROUNDS}u\n#define TICK_REPS {TICK_REPS}u\n"
             + "".join(table(f"case_{k}", cases[k]) for k in ("theta", "dtheta", "u", "ddtheta"))
             + f"static const real sim_x0[2 * NDOF] = {row(cases['x0'])};\n"
@@ -153,11 +164,18 @@ def host_reference(model, cases):
         ref["rhs"].append(model.rhs(th, dth, u))
         ref["fd"].append(model.forward_dynamics(th, dth, u))
         ref["id"].append(_inverse(model, th, dth, cases["ddtheta"][k]))
-    steps = SIM_CHUNK * SIM_CHUNKS
-    status, trace, _, _, stats = model.simulate(cases["x0"].copy(), cases["sim_u"], SIM_DT, steps)
-    if status or stats["contacts"]:
-        raise Failed(f"host RK4 stretch: status {status}, {stats['contacts']} contacts (must be none)")
-    ref["sim"] = [trace[(c + 1) * SIM_CHUNK - 1] for c in range(SIM_CHUNKS)]
+    # chunks of SIM_CHUNK steps, as the firmware runs them, up to the first contact.  The
+    # RK4 loop's stops take Theta = [q_1..q_n, l_1..l_n]: robots with R or P joints skip it.
+    x, ref["sim"] = cases["x0"].copy(), []
+    for _ in range(SIM_CHUNKS if model.N == 2 * model.n else 0):
+        status, _, x_next, _, stats = model.simulate(x.copy(), cases["sim_u"], SIM_DT, SIM_CHUNK, trace=False)
+        if status or stats["contacts"] or stats["releases"]:
+            break
+        x = x_next
+        ref["sim"].append(x.copy())
+    if not ref["sim"] and model.N == 2 * model.n:
+        raise Failed(f"host RK4 stretch: a contact within the first {SIM_CHUNK} steps")
+    cases["chunks"] = len(ref["sim"])
     return ref
 
 
@@ -297,7 +315,10 @@ def compare(got, ref):
     for c, (status, contacts, x) in got["sim"].items():
         if status or contacts:
             raise Failed(f"RK4 chunk {c}: status {status}, {contacts} contacts on the target")
-    err["simulate"] = max(rel(got["sim"][c][2], ref["sim"][c]) for c in range(SIM_CHUNKS))
+    if len(got["sim"]) != len(ref["sim"]):
+        raise Failed(f"RK4: {len(got['sim'])} chunks on the target, {len(ref['sim'])} on the host")
+    if ref["sim"]:
+        err["simulate"] = max(rel(got["sim"][c][2], ref["sim"][c]) for c in range(len(ref["sim"])))
     return err
 
 
@@ -312,7 +333,7 @@ def instructions(got):
 
 def float_cost(model_d, model_f, count=FLOAT_STATES, seed=7):
     """Relative error of forward_dynamics in float vs double at random states (host build)."""
-    th, dth, u, _ = random_states(np.random.default_rng(seed), count, model_d.n)
+    th, dth, u, _ = random_states(np.random.default_rng(seed), count, model_d.robot)
     sd, dd = model_d.forward_dynamics(th, dth, u)
     sf, df = model_f.forward_dynamics(th, dth, u)
     ok = (sd == 0) & (sf == 0)
@@ -326,10 +347,24 @@ def float_cost(model_d, model_f, count=FLOAT_STATES, seed=7):
 
 # ---- all of it --------------------------------------------------------------------------
 
-def generate(out, robot, real):
-    d = out / "src" / f"{robot}-{real}"
-    _run([*_gen_rp(), *ROBOTS[robot], "--real", real, "--sim", "--out", d, "--quiet"])
+def generate(out, name, real):
+    d = out / "src" / f"{name}-{real}"
+    _run([*_gen_rp(), *ROBOTS[name], "--real", real, "--sim", "--out", d, "--quiet"])
     return d
+
+
+def robot_of(args):
+    """The description that gen-rp builds from these arguments, and the prefix."""
+    from gen_rp.description import Robot
+    from gen_rp.robot_file import load_robot
+
+    opt = dict(zip(args[::2], args[1::2]))
+    if "--robot" in opt:
+        robot = load_robot(Path(opt["--robot"]))
+    else:
+        alpha = tuple(a.strip() for a in opt["--alpha"].split(",")) if "--alpha" in opt else None
+        robot = Robot(int(opt["--links"]), alpha)
+    return robot, opt.get("--prefix", robot.name)
 
 
 def run_all(out, robots=tuple(ROBOTS), log=print):
@@ -337,14 +372,14 @@ def run_all(out, robots=tuple(ROBOTS), log=print):
 
     check_tools()
     out = Path(out)
-    cases = fixed_cases()
     results = {}
     hosts = {}
     for robot in robots:
+        desc, prefix = robot_of(ROBOTS[robot])
         src = {t.real: generate(out, robot, t.real) for t in TARGETS}
-        prefix = ROBOTS[robot][ROBOTS[robot].index("--prefix") + 1] if "--prefix" in ROBOTS[robot] else robot
-        host = load(3, "double", directory=src["double"], prefix=prefix, sim=True)
-        hosts[robot] = (host, src, prefix)
+        host = load(desc, "double", directory=src["double"], prefix=prefix, sim=True)
+        hosts[robot] = (host, src, prefix, desc)
+        cases = fixed_cases(desc)
         ref = host_reference(host, cases)
         hook = f"{prefix}_SINCOS" in (src["float"] / f"{prefix}.c").read_text()
         variants = [(t, opt, False) for t in TARGETS for opt in OPTS]
@@ -369,8 +404,8 @@ def run_all(out, robots=tuple(ROBOTS), log=print):
                 stack=stack_usage(objs), measured_stack=got["stack"], instructions=per_call,
                 instr_per_tick=per_tick, errors=compare(got, ref), tol=target.tol)
             log(f"  ran {name}")
-    host, src, prefix = hosts["rp3"]
-    results["float cost"] = float_cost(host, load(3, "float", directory=src["float"], prefix=prefix))
+    host, src, prefix, desc = hosts["rp3"]
+    results["float cost"] = float_cost(host, load(desc, "float", directory=src["float"], prefix=prefix))
     return results
 
 

@@ -37,7 +37,9 @@ def test_every_build_ran_and_matches_the_host_double(results):
     expected = {f"{r} {t.name} {t.real} {o}" for r in emb.ROBOTS for t in emb.TARGETS for o in emb.OPTS}
     assert expected <= set(b)
     for name, r in b.items():
-        assert {"mass_matrix", "rhs", "forward_dynamics", "simulate"} <= set(r["errors"]), name
+        assert {"mass_matrix", "rhs", "forward_dynamics"} <= set(r["errors"]), name
+        if r["robot"] in ("rp3", "tw3"):  # all-RP chains: the RK4 stretch too
+            assert "simulate" in r["errors"], name
         for f, e in r["errors"].items():
             assert e <= r["tol"], f"{name}: {f} relative error {e:.2e} > {r['tol']}"
         if r["target"].real == "float":
@@ -114,5 +116,5 @@ def test_fw_sincos_polynomial_on_the_host(tmp_path):
         mod.lib.fw_sincosf(float(v), s, c)
         got.append((s[0], c[0]))
     got = np.array(got)
-    assert np.max(np.abs(got[:, 0] - np.sin(x.astype(float)))) < 4e-7
-    assert np.max(np.abs(got[:, 1] - np.cos(x.astype(float)))) < 4e-7
+    assert np.max(np.abs(got[:, 0] - np.sin(x.astype(float)))) < 2e-7
+    assert np.max(np.abs(got[:, 1] - np.cos(x.astype(float)))) < 2e-7
