@@ -166,9 +166,11 @@ int main(void)
     MEASURE("mass_matrix", F(mass_matrix)(&prm, case_theta[0], mm));
     MEASURE("rhs", F(rhs)(&prm, case_theta[0], case_dtheta[0], case_u[0], vec));
     MEASURE("dynamics", F(dynamics)(&prm, case_theta[0], case_dtheta[0], case_u[0], mm, vec));
-    MEASURE("forward_dynamics", status = F(forward_dynamics)(&prm, case_theta[0], case_dtheta[0], case_u[0], vec));
+    MEASURE("forward_dynamics",
+            status = F(forward_dynamics)(&prm, case_theta[0], case_dtheta[0], case_u[0], vec));
 #ifdef HAVE_INVERSE_DYNAMICS
-    MEASURE("inverse_dynamics", status = F(inverse_dynamics)(&prm, case_theta[0], case_dtheta[0], case_ddtheta[0], vec));
+    MEASURE("inverse_dynamics",
+            status = F(inverse_dynamics)(&prm, case_theta[0], case_dtheta[0], case_ddtheta[0], vec));
 #endif
     memcpy(xs, sim_x0, sizeof xs);
     for (k = 0; k < NLINKS; ++k) lock[k] = 0;

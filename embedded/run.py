@@ -136,7 +136,8 @@ def cases_h(cases, real):
                              + ",\n    ".join(row(r) for r in m) + "\n};\n")
     return ("/* Written by embedded/run.py: the states the firmware evaluates. */\n"
             f"#define NCASES {len(cases['theta'])}\n"
-            f"#define SIM_DT {lit(SIM_DT)}\n#define SIM_CHUNK {SIM_CHUNK}\n#define SIM_CHUNKS {cases['chunks']}\n"
+            f"#define SIM_DT {lit(SIM_DT)}\n#define SIM_CHUNK {SIM_CHUNK}\n"
+            f"#define SIM_CHUNKS {cases['chunks']}\n"
             f"#define SPIN_ROUNDS {SPIN_ROUNDS}u\n#define TICK_REPS {TICK_REPS}u\n"
             + "".join(table(f"case_{k}", cases[k]) for k in ("theta", "dtheta", "u", "ddtheta"))
             + f"static const real sim_x0[2 * NDOF] = {row(cases['x0'])};\n"
@@ -310,7 +311,9 @@ def compare(got, ref):
         if got["fd"][k][0] != ref["fd"][k][0]:
             raise Failed(f"forward_dynamics case {k}: status {got['fd'][k][0]} vs host {ref['fd'][k][0]}")
     err["forward_dynamics"] = max(rel(got["fd"][k][1], ref["fd"][k][1]) for k in k_all)
-    if got["id"] and ref["id"][0] is not None:
+    if got["id"]:
+        if ref["id"][0] is None:
+            raise Failed("the target has inverse_dynamics, the host's cffi build does not")
         err["inverse_dynamics"] = max(rel(got["id"][k][1], ref["id"][k][1]) for k in k_all)
     for c, (status, contacts, x) in got["sim"].items():
         if status or contacts:
@@ -447,7 +450,8 @@ def table(results):
         add(f"  undefined: {' '.join(r['undefined'])}"
             + (f"   double precision: {r['forbidden'] + r['elf_double_helpers'] or 'none'}"
                if r["target"].real == "float" else ""))
-        add(f"  {'function':<22}{'.text':>6}{'frame':>7}{'path':>7}{'painted':>9}{'instr/call':>12}{'rel.err':>10}")
+        add(f"  {'function':<22}{'.text':>6}{'frame':>7}{'path':>7}{'painted':>9}{'instr/call':>12}"
+            f"{'rel.err':>10}")
         funcs = {}
         for _, f in r["files"].values():
             funcs.update(f)
