@@ -48,7 +48,8 @@ TARGETS = (
 )
 # name -> gen-rp arguments (--links N [--alpha ..] or --robot FILE, and --prefix)
 ROBOTS = {"rp3": ("--links", "3", "--prefix", "rp3"),
-          "tw3": ("--links", "3", "--alpha", "0,pi/2,-pi/2", "--prefix", "tw3")}
+          "tw3": ("--links", "3", "--alpha", "0,pi/2,-pi/2", "--prefix", "tw3"),
+          "spatial4": ("--robot", str(HERE.parent / "examples" / "spatial.toml"), "--prefix", "spatial4")}
 
 # Goals of issue 10 for rp3 float on the M4F at -Os.
 GOAL_TEXT_BYTES = 4096
@@ -400,6 +401,7 @@ def run_all(out, robots=tuple(ROBOTS), log=print):
             elf_syms = {line.split()[-1] for line in _run(["arm-none-eabi-nm", elf]).splitlines()}
             results[name] = dict(
                 robot=robot, target=target, opt=opt, hook=with_hook, prefix=prefix,
+                all_rp=desc.ndof == 2 * desc.n, sim_steps=cases["chunks"] * SIM_CHUNK,
                 files={o.name: sizes(o) for o in objs}, undefined=und,
                 forbidden=forbidden(und) if target.real == "float" else [],
                 elf_double_helpers=sorted(s for s in elf_syms if s.startswith("__aeabi_d"))
@@ -444,9 +446,10 @@ def table(results):
         if name == "float cost":
             continue
         P = r["prefix"]
-        add(f"\n{name}  ({r['target'].machine}; relative tolerance {r['tol']:g})")
+        add(f"\n{name}  ({r['target'].machine}; relative tolerance {r['tol']:g}; "
+            f"{r['sim_steps']} RK4 steps compared)")
         for fname, ((text, data, bss), _) in r["files"].items():
-            add(f"  {fname:<12} .text {text:6d}  .data {data:3d}  .bss {bss:3d}")
+            add(f"  {fname:<16} .text {text:6d}  .data {data:3d}  .bss {bss:3d}")
         add(f"  undefined: {' '.join(r['undefined'])}"
             + (f"   double precision: {r['forbidden'] + r['elf_double_helpers'] or 'none'}"
                if r["target"].real == "float" else ""))

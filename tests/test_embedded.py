@@ -38,8 +38,8 @@ def test_every_build_ran_and_matches_the_host_double(results):
     assert expected <= set(b)
     for name, r in b.items():
         assert {"mass_matrix", "rhs", "forward_dynamics"} <= set(r["errors"]), name
-        if r["robot"] in ("rp3", "tw3"):  # all-RP chains: the RK4 stretch too
-            assert "simulate" in r["errors"], name
+        if r["all_rp"]:  # the RK4 stretch too (its stops take Theta = [q.., l..])
+            assert "simulate" in r["errors"] and r["sim_steps"] >= emb.SIM_CHUNK, name
         for f, e in r["errors"].items():
             assert e <= r["tol"], f"{name}: {f} relative error {e:.2e} > {r['tol']}"
         if r["target"].real == "float":
