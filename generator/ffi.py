@@ -126,19 +126,31 @@ class Model:
         I = I.reshape(-1, self.N, self.N)
         return (I[0], Re[0]) if np.ndim(theta) == 1 else (I, Re)
 
-    def simulate(self, x, u, dt: float, steps: int, lock=None, trace: bool = True):
-        """Advance x = [theta, dtheta] in place by `steps` RK4 steps in C.
+    def simulate(self, x, u, dt: float, steps: int, lock=None, trace: bool = True,
+                 lower=None, upper=None):
+        """Advance x = [theta, dtheta] by `steps` RK4 steps of dt in C (P_simulate).
 
-        Returns (status, trace (steps, 2N) or None, lock (n,), stats dict)."""
-        x = np.ascontiguousarray(x, dtype=self.dtype)
-        lock_c = self.ffi.new("int[]", [0] * self.n if lock is None else [int(v) for v in lock])
+        lower, upper: stops per coordinate of Theta (np.inf: none); None: those of
+        P_sim_default_stops.  lock: (N,) -1/0/+1 held at lower/free/held at upper.
+        Returns (status, trace (steps, 2N) or None, x, lock (N,), stats dict); on a
+        failure status the trace has stats["steps"] valid rows, x is the last good state."""
+        N, real = self.N, f"{self.prefix}_real"
+        x = np.array(x, dtype=self.dtype).reshape(2 * N)
+        lock_c = self.ffi.new("int[]", [0] * N if lock is None else [int(v) for v in lock])
+        stops = self.ffi.new(f"{self.prefix}_sim_stops *")
+        getattr(self.lib, f"{self.prefix}_sim_default_stops")(stops)
+        for name, values in (("lower", lower), ("upper", upper)):
+            if values is not None:
+                getattr(stops, name)[0:N] = [float(v) for v in np.broadcast_to(values, N)]
         stats = self.ffi.new(f"{self.prefix}_sim_stats *")
-        out = np.zeros((steps, 2 * self.N), self.dtype) if trace else None
+        out = np.zeros((max(steps, 0), 2 * N), self.dtype) if trace else None
         fn = getattr(self.lib, f"{self.prefix}_simulate")
-        status = fn(self._p, self._ptr(self._arr(u)[0]), dt, steps, self._ptr(x), lock_c,
+        uu = np.ascontiguousarray(np.broadcast_to(np.asarray(u, self.dtype), N))
+        status = fn(self._p, stops, self._ptr(uu), self.ffi.cast(real, dt), steps, self._ptr(x), lock_c,
                     self._ptr(out) if trace else self.ffi.NULL, stats)
         return (int(status), out, x, np.array(list(lock_c)),
-                dict(contacts=stats.contacts, releases=stats.releases, substeps=stats.substeps))
+                dict(contacts=stats.contacts, releases=stats.releases, substeps=stats.substeps,
+                     steps=stats.steps, t=float(stats.t), min_substep=float(stats.min_substep)))
 
     def forward_dynamics(self, theta, dtheta, u, out=None):
         """(status, ddtheta); status 0 is success, ddtheta is left as it was otherwise."""

@@ -1,5 +1,11 @@
 """Pure-Python RK4 with the same joint-stop rules as templates/sim.c.jinja, over the
-numpy reference dynamics: a check of the C loop (slow; for tests)."""
+numpy reference dynamics: a check of the C loop (slow; for tests).  The helpers for the
+rules (reduced solve, inelastic catch, which coordinates at a stop are held) also serve
+the adaptive runner in simulate.py.
+
+Stops: lower[k] <= Theta_k <= upper[k] per coordinate, +-inf for none; lock[k] = -1 / +1
+held at lower / upper, 0 free.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -7,130 +13,299 @@ import numpy as np
 from . import reference
 from .reference import Params
 
+MAX_EVENTS_PER_N, MAX_EVENTS_BASE = 8, 16  # P_SIM_MAX_EVENTS = 8 N + 16
+RELEASED, HELD_FOR_STEP = 1, 2               # per step: let go; caught again after that
+ROUND_OFF = 1e-10                           # a reaction within this of its terms is 0 (double)
+RELEASE_G, RELEASE_DT = 1e-6, 1e-8          # release root: g against its swing, bracket against h
+HERMITE_DIP = 1e-6                          # an extremum beyond a stop by less: the cubic's error
 
-def reduced_accel(I, Re, lock):
-    """Theta'' with the locked extensions held, and the stop forces on them (numpy)."""
-    n = len(lock)
-    free = np.r_[np.ones(n, bool), lock == 0]
-    acc = np.zeros(2 * n)
+
+class SimError(RuntimeError):
+    """A run that cannot go on: code as in P_sim.h, t where it stopped (s)."""
+
+    def __init__(self, code, t, what):
+        super().__init__(what)
+        self.code, self.t = code, t
+
+
+def default_stops(p: Params):
+    """No stops on the angles, [0, L_i] on the extensions: (lower, upper), each (2n,)."""
+    n = p.n
+    return np.r_[np.full(n, -np.inf), np.zeros(n)], np.r_[np.full(n, np.inf), np.asarray(p.L, float)]
+
+
+def reduced_accel(I, Re, lock, tol=ROUND_OFF):
+    """Theta'' with the held coordinates fixed, and the stop forces on them (row k of
+    I Theta'' - Re; 0 for free ones, and 0 within tol of the size of its terms)."""
+    free = np.asarray(lock) == 0
+    acc = np.zeros(len(Re))
     acc[free] = np.linalg.solve(I[np.ix_(free, free)], Re[free])
-    return acc, np.where(lock != 0, (I @ acc - Re)[n:], 0.0)
+    lam = I @ acc - Re
+    size = np.abs(I * acc).sum(axis=1) + np.abs(Re)
+    return acc, np.where(free | ~(np.abs(lam) > tol * size), 0.0, lam)
 
 
-def inelastic_catch(I, x, lock, i, side, L):
-    """Lock extension i at its stop (side -1: l = 0, +1: l = L) and apply the impulse that
-    stops the locked rates with the least change in the kinetic metric, in place."""
-    n, N = len(lock), 2 * len(lock)
-    x[n + i] = 0.0 if side < 0 else L
-    lock[i] = side
-    free = np.r_[np.ones(n, bool), lock == 0]
+def inelastic_catch(I, x, lock, k, side, bound):
+    """Hold coordinate k at its stop `bound` (side -1 lower, +1 upper) and apply the impulse
+    that stops the held rates with the least change in the kinetic metric, in place."""
+    N = len(lock)
+    x[k] = bound
+    lock[k] = side
+    free = lock == 0
     v = x[N:]
     v[free] += np.linalg.solve(I[np.ix_(free, free)], I[np.ix_(free, ~free)] @ v[~free])
     v[~free] = 0.0
 
 
-# lock * lam > 0: the stop (-1 at l = 0, +1 at l = L) would have to pull
+def pulls(side, lam):
+    """The stop at `side` (-1 lower, +1 upper) would have to pull with force lam."""
+    return side * lam > 0
 
 
-def _accel(p: Params, x, u, lock):
-    N = 2 * p.n
-    return reduced_accel(reference.mass_matrix(p, x[:N])[0], reference.rhs(p, x[:N], x[N:], u)[0], lock)
-
-
-def _rk4(p, x, u, lock, h):
-    N = 2 * p.n
-
-    def f(y):
-        return np.r_[y[N:], _accel(p, y, u, lock)[0]]
-
-    k1 = f(x)
-    k2 = f(x + h / 2 * k1)
-    k3 = f(x + h / 2 * k2)
-    k4 = f(x + h * k3)
-    return x + h / 6 * (k1 + 2 * (k2 + k3) + k4)
-
-
-def _catch(p, x, lock, i, side):
-    # the impulse uses I at the stop itself
-    x[p.n + i] = 0.0 if side < 0 else p.L[i]
-    inelastic_catch(reference.mass_matrix(p, x[:2 * p.n])[0], x, lock, i, side, p.L[i])
-
-
-def _contact(l0, v0, l1, v1, h, b):
-    def e(s):
-        return ((2 * s**3 - 3 * s**2 + 1) * l0 + (s**3 - 2 * s**2 + s) * h * v0
-                + (3 * s**2 - 2 * s**3) * l1 + (s**3 - s**2) * h * v1) - b
-
-    inside_above = l0 - b > 0
-    lo, hi = 0.0, 1.0
-    for k in range(1, 17):
-        if (e(k / 16) > 0) != inside_above:
-            hi = k / 16
-            break
-        lo = k / 16
-    for _ in range(60):
-        m = (lo + hi) / 2
-        if (e(m) > 0) == inside_above:
-            lo = m
+def settle(x, lock, lower, upper, accel, mark=None):
+    """Which coordinates at a stop are held (the contact LCP by Murty's least-index rule):
+    a held one whose stop pulls is let go, a free one at rest on a stop that the motion
+    pushes through is held; mark[k] == HELD_FOR_STEP is left as it is.  accel(x, lock) ->
+    (acc, lam).  x, lock and mark in place; returns (contacts, releases)."""
+    N = len(lock)
+    mark = np.zeros(N, int) if mark is None else mark
+    v = x[N:]
+    at_rest = v == 0
+    if not (lock.any() or (at_rest & ((x[:N] <= lower) | (x[:N] >= upper))).any()):
+        return 0, 0
+    contacts = releases = 0
+    for _ in range(MAX_EVENTS_PER_N * N + MAX_EVENTS_BASE):
+        acc, lam = accel(x, lock)
+        band = ROUND_OFF * np.abs(acc).max()  # an outward acceleration within round-off does not hold
+        flip, side = -1, 0
+        for k in range(N):
+            if mark[k] == HELD_FOR_STEP:
+                continue
+            if lock[k]:
+                if pulls(lock[k], lam[k]):
+                    flip = k
+                    break
+            elif v[k] == 0:
+                if x[k] <= lower[k] and acc[k] < -band:
+                    flip, side = k, -1
+                    break
+                if x[k] >= upper[k] and acc[k] > band:
+                    flip, side = k, 1
+                    break
+        if flip < 0:
+            return contacts, releases
+        if side:
+            x[flip] = lower[flip] if side < 0 else upper[flip]
+            contacts += 1
         else:
-            hi = m
-    return hi
+            mark[flip] = RELEASED
+            releases += 1
+        lock[flip] = side
+    raise SimError(11, None, "the stops did not settle (contact problem not solved)")
 
 
-def simulate(p: Params, x0, u, dt: float, steps: int):
-    """States after each step, shape (steps, 4n)."""
+def hermite_exit(l0, v0, l1, v1, h, lo, hi):
+    """(s, side): the first s in (0, 1] where the cubic Hermite curve of a coordinate over a
+    step of length h leaves [lo, hi] (side -1 below, +1 above), or (None, 0).
+
+    Independent of the C's arithmetic: the extrema from numpy's polynomial roots."""
+    c = np.array([l0, h * v0, 3 * (l1 - l0) - h * (2 * v0 + v1), 2 * (l0 - l1) + h * (v0 + v1)])
+    curve = np.polynomial.Polynomial(c)
+    ext = curve.deriv().roots() if np.any(c[2:]) else []
+    points = sorted(float(r.real) for r in np.atleast_1d(ext) if abs(r.imag) < 1e-300 and 0 < r.real < 1)
+    prev = 0.0
+    dip = HERMITE_DIP * (abs(l1 - l0) + h * (abs(v0) + abs(v1)))  # extrema: beyond by more
+    for s in points + [1.0]:
+        value, d = (l1, 0.0) if s == 1.0 else (curve(s), dip)
+        side = -1 if value < lo - d else (1 if value > hi + d else 0)
+        if side:
+            bound = lo if side < 0 else hi
+            s_in, s_out = prev, s
+            for _ in range(60):
+                m = (s_in + s_out) / 2
+                inside = curve(m) >= bound if side < 0 else curve(m) <= bound
+                s_in, s_out = (m, s_out) if inside else (s_in, m)
+            return s_out, side
+        prev = s
+    return None, 0
+
+
+def rest_exit(l0, a0, l1, v1, h, lo, hi):
+    """hermite_exit for a coordinate at rest on a stop with known acceleration a0: the
+    quartic through l0, 0, a0 at s = 0 and l1, v1 at s = 1, sampled at 32 points."""
+    c2 = h * h * a0 / 2
+    c4 = (h * v1 - 2 * c2) - 3 * (l1 - l0 - c2)
+    curve = np.polynomial.Polynomial([l0, 0.0, c2, l1 - l0 - c2 - c4, c4])
+    dip = HERMITE_DIP * (abs(l1 - l0) + h * abs(v1))
+    prev = 0.0
+    for i in range(1, 33):
+        s = i / 32
+        value, d = (l1, 0.0) if i == 32 else (curve(s), dip)
+        side = -1 if value < lo - d else (1 if value > hi + d else 0)
+        if side:
+            bound = lo if side < 0 else hi
+            s_in, s_out = prev, s
+            for _ in range(60):
+                m = (s_in + s_out) / 2
+                inside = curve(m) >= bound if side < 0 else curve(m) <= bound
+                s_in, s_out = (m, s_out) if inside else (s_in, m)
+            return s_out, side
+        prev = s
+    return None, 0
+
+
+def simulate(p: Params, x0, u, dt: float, steps: int, lower=None, upper=None, lock=None,
+             dynamics=None, log=None):
+    """States after each step, shape (steps, 4n), and (lock, stats) at the end.
+
+    dynamics(theta, dtheta, u) -> (I, Re): default the numpy reference (reference.py);
+    the compiled Model.dynamics makes it fast.  log: a list that gets (t, h) for every
+    sub-step taken.  Raises SimError on a failure, as P_simulate returns it."""
     n, N = p.n, 2 * p.n
-    x, lock = np.array(x0, float), np.zeros(n, int)
+    if lower is None or upper is None:
+        d_lo, d_hi = default_stops(p)
+        lower = d_lo if lower is None else lower
+        upper = d_hi if upper is None else upper
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    u = np.asarray(u, float)
+    x = np.array(x0, float)
+    lock = np.zeros(N, int) if lock is None else np.array(lock, int)
+    stats = dict(contacts=0, releases=0, substeps=0, steps=0, t=0.0, min_substep=0.0)
     out = np.zeros((steps, 2 * N))
+
+    def numpy_dynamics(theta, dtheta, uu):
+        return reference.mass_matrix(p, theta)[0], reference.rhs(p, theta, dtheta, uu)[0]
+
+    dyn = dynamics or numpy_dynamics
+    memo = {}  # the same state and locks are asked for more than once (C: `valid`)
+
+    def accel(y, lk):
+        key = (y.tobytes(), lk.tobytes())
+        if key not in memo:
+            if len(memo) > 8:
+                memo.clear()
+            I, Re = dyn(y[:N], y[N:], u)
+            memo[key] = reduced_accel(np.asarray(I, float), np.asarray(Re, float), lk)
+        return memo[key]
+
+    def rk4(y, h):
+        def f(z):
+            return np.r_[z[N:], accel(z, lock)[0]]
+        k1 = f(y)
+        k2 = f(y + h / 2 * k1)
+        k3 = f(y + h / 2 * k2)
+        k4 = f(y + h * k3)
+        stats["substeps"] += 1
+        return y + h / 6 * (k1 + 2 * (k2 + k3) + k4)
+
+    def catch(k, side):
+        x[k] = lower[k] if side < 0 else upper[k]
+        inelastic_catch(np.asarray(dyn(x[:N], x[N:], u)[0], float), x, lock, k, side, x[k])
+        stats["contacts"] += 1
+
+    def took(h):
+        if log is not None:
+            log.append((t0 + dt - left, h))
+        if h > 0 and (stats["min_substep"] <= 0 or h < stats["min_substep"]):
+            stats["min_substep"] = h
+
+    def check(y, t):
+        if not np.all(np.isfinite(y)):
+            raise SimError(1, t, "non-finite state")
+        if np.abs(y).max() > 1e12:
+            raise SimError(12, t, "state beyond 1e12 (blow-up)")
+
+    def release_point(k, left, g0, g1, y1):
+        # bracketed Illinois on the sub-step length; returns the pulling end (h, state)
+        a, b, fa, fb, kept, yb = 0.0, left, g0, g1, 0, y1
+        scale = g1 - g0
+        for _ in range(60):
+            if not (b - a > RELEASE_DT * left and fb > RELEASE_G * scale):
+                break
+            h = a + (b - a) * (fa / (fa - fb))
+            if not a < h < b:
+                h = (a + b) / 2
+            y = rk4(x, h)
+            g = lock[k] * accel(y, lock)[1][k]
+            if g > 0:
+                b, fb, yb = h, g, y
+                fa, kept = (fa / 2 if kept > 0 else fa), 1
+            else:
+                a, fa = h, g
+                fb, kept = (fb / 2 if kept < 0 else fb), -1
+        return b, yb
+
     for step in range(steps):
+        mark = np.zeros(N, int)
         left = dt
-        fresh = np.zeros(n, bool)  # released within this step: not held again at rest
-        for _ in range(4 * n + 8):
+        t0 = step * dt
+        for it in range(10**9):
+            for k in range(N):  # beyond a stop, or on one and moving out: caught
+                if lock[k]:
+                    continue
+                side = (-1 if x[k] < lower[k] or (x[k] <= lower[k] and x[N + k] < 0) else
+                        1 if x[k] > upper[k] or (x[k] >= upper[k] and x[N + k] > 0) else 0)
+                if side:
+                    catch(k, side)
+                    if mark[k] == RELEASED:
+                        mark[k] = HELD_FOR_STEP
             if left <= 0:
                 break
-            for i in range(n):
-                l, v = x[n + i], x[N + n + i]
-                if lock[i]:
-                    continue
-                if l < 0 or (l <= 0 and v < 0):
-                    _catch(p, x, lock, i, -1)
-                elif l > p.L[i] or (l >= p.L[i] and v > 0):
-                    _catch(p, x, lock, i, 1)
-                elif not fresh[i] and (l <= 0 or l >= p.L[i]):  # at a stop, at rest: held if pushed on
-                    a = _accel(p, x, u, lock)[0][n + i]
-                    if (l <= 0 and a < 0) or (l >= p.L[i] and a > 0):
-                        _catch(p, x, lock, i, -1 if l <= 0 else 1)
-            if lock.any():
-                _, lam = _accel(p, x, u, lock)
-                pulled = lock * lam > 0
-                if pulled.any():
-                    lock[pulled] = 0
-                    _, lam = _accel(p, x, u, lock)
-            xn = _rk4(p, x, u, lock, left)
+            if it >= MAX_EVENTS_PER_N * N + MAX_EVENTS_BASE:
+                raise SimError(11, t0 + dt - left, "too many stop events within one step")
+            c, r = settle(x, lock, lower, upper, accel, mark)
+            stats["contacts"] += c
+            stats["releases"] += r
+            lam = accel(x, lock)[1] if lock.any() else None
+            xn = rk4(x, left)
             hit, frac, side = -1, 1.0, 0
-            for i in range(n):
-                l1 = xn[n + i]
-                if lock[i] or 0 <= l1 <= p.L[i]:
+            for k in range(N):
+                if lock[k] or not (np.isfinite(lower[k]) or np.isfinite(upper[k])):
                     continue
-                b = 0.0 if l1 < 0 else p.L[i]
-                s = _contact(x[n + i], x[N + n + i], l1, xn[N + n + i], left, b)
-                if s < frac:
-                    hit, frac, side = i, s, (-1 if l1 < 0 else 1)
+                if x[N + k] == 0 and (x[k] <= lower[k] or x[k] >= upper[k]):  # at rest on a stop
+                    a0 = accel(x, lock)[0][k]
+                    s, sd = rest_exit(x[k], a0, xn[k], xn[N + k], left, lower[k], upper[k])
+                else:
+                    s, sd = hermite_exit(x[k], x[N + k], xn[k], xn[N + k], left, lower[k], upper[k])
+                if s is not None and s < frac:
+                    hit, frac, side = k, s, sd
             if lock.any():
-                _, lam1 = _accel(p, xn, u, lock)
-                for i in np.flatnonzero(lock * lam1 > 0):
-                    s = lam[i] / (lam[i] - lam1[i])
-                    if s < frac:
-                        hit, frac, side = i, s, 0
+                lam1 = accel(xn, lock)[1]
+                rel, s_rel = -1, 2.0
+                for k in range(N):
+                    if mark[k] == HELD_FOR_STEP or not pulls(lock[k], lam1[k]):
+                        continue
+                    a0, a1 = lock[k] * lam[k], lock[k] * lam1[k]
+                    s = a0 / (a0 - a1) if a0 < 0 else 0.0
+                    if s < s_rel:
+                        rel, s_rel, g0, g1 = k, s, a0, a1
+                if rel >= 0 and s_rel < frac:
+                    h, y = release_point(rel, left, g0, g1, xn)
+                    if hit < 0 or h < frac * left:
+                        check(y, t0 + dt - left)
+                        x[:] = y
+                        took(h)
+                        lock[rel] = 0
+                        mark[rel] = RELEASED
+                        stats["releases"] += 1
+                        left = left - h if h < left else 0.0
+                        continue
             if hit < 0:
-                x, left = xn, 0.0
-                break
-            x = _rk4(p, x, u, lock, frac * left)
-            if side:
-                _catch(p, x, lock, hit, side)
-            else:
-                lock[hit] = 0
-                fresh[hit] = True
-            left -= frac * left
+                check(xn, t0 + dt - left)
+                x[:] = xn
+                took(left)
+                left = 0.0
+                continue
+            h = frac * left
+            y = rk4(x, h)
+            check(y, t0 + dt - left)
+            x[:] = y
+            took(h)
+            catch(hit, side)
+            if mark[hit] == RELEASED:
+                mark[hit] = HELD_FOR_STEP
+            left = left - h if frac < 1 else 0.0
         out[step] = x
-    return out
+        stats["steps"] += 1
+        stats["t"] += dt
+    return out, lock, stats

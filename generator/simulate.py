@@ -1,6 +1,20 @@
 """gen-rp simulate: the seed's section 7 run in C (RK4 with joint stops), CSV and plots.
 
     gen-rp simulate --links 3 [--duration 1.5] [--dt 1e-3] [--u 1,...] [--theta0 ...] ...
+
+Stops: each coordinate k of Theta may have lower[k] <= Theta_k <= upper[k] (P_sim_stops;
++-inf for none).  Here the angles have none and extension i has [0, L_i], following --L.
+The rules (templates/sim.h.jinja): a contact is located within the step and perfectly
+inelastic, then the coordinate is held; which coordinates at a stop are held follows the
+sign of the stops' reactions (held while pushed, let go where the reaction would pull,
+located by root-finding); a coordinate let go and caught again within one step is held
+to that step's end.  Every step ends inside the stops and time only moves forward.
+
+Exit status: 0 done (CSV, and PNG unless --no-plot, both replaced); 2 bad options or an
+output that cannot be written (nothing run, nothing written); 1 the run failed (a line
+naming t and why: non-finite state, I not positive definite, more than 8N+16 stop events
+in one step, or a state beyond 1e12) or the files could not be written, and nothing was
+replaced.  The time grid is 0, dt, 2 dt, ... and duration itself (a shorter last step).
 """
 from __future__ import annotations
 
@@ -16,10 +30,12 @@ import numpy as np
 
 from .description import MAX_LINKS, SEED_GRAVITY, SEED_J, SEED_L, SEED_MU
 from .reference import Params
+from .sim_reference import (MAX_EVENTS_BASE, MAX_EVENTS_PER_N, HELD_FOR_STEP, SimError,
+                            default_stops, inelastic_catch, reduced_accel, settle)
 
 SEED_MATLAB_SECONDS = 38.23  # seed section 7: 1.5 s simulated on a Core 2 Duo E7500
-RELEASE_FORCE = 1e-9         # N, adaptive method only
 CHUNK = 20000                # steps per C call; progress is shown between calls
+MAX_STEPS = 1_000_000        # --duration / --dt at most this (the trace is kept in memory)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,8 +57,10 @@ def _parser():
     p = _Parser(prog="gen-rp simulate", description="Integrate I Theta'' = Re with constant inputs "
                 "by fixed-step RK4 in the generated C, keeping 0 <= l_i <= L_i (inelastic stops).")
     p.add_argument("--links", "-n", type=int, default=3, help="number of links (default 3, the seed's)")
-    p.add_argument("--duration", type=float, default=1.5, help="simulated time, s (default 1.5)")
-    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step, s (default 1e-3)")
+    p.add_argument("--duration", type=float, default=1.5, help="simulated time, s (default 1.5; "
+                   f"at most {MAX_STEPS} steps of dt)")
+    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step and output interval, s "
+                   "(default 1e-3; at most --duration)")
     p.add_argument("--u", type=_floats, help="constant [tau_1..tau_n, F_1..F_n] (N m, N); "
                    "one value for all; default 1 (the seed's)")
     p.add_argument("--theta0", type=_floats, help="initial [q (rad), l (m)]; default the seed's "
@@ -76,6 +94,7 @@ def _sized(parser, name, values, count, default):
 
 
 def setup(args, parser):
+    """(Params, x0, u, lower, upper) from the options; one-line errors, exit 2."""
     n = args.links
     if not 1 <= n <= MAX_LINKS:
         parser.error(f"--links must be in 1..{MAX_LINKS}, got {n}")
@@ -83,6 +102,11 @@ def setup(args, parser):
         parser.error(f"--dt must be a positive number of seconds, got {args.dt}")
     if not (args.duration > 0 and math.isfinite(args.duration)):
         parser.error(f"--duration must be a positive number of seconds, got {args.duration}")
+    if args.dt > args.duration:
+        parser.error(f"--dt {args.dt:g} s is longer than --duration {args.duration:g} s")
+    if len(time_grid(args.dt, args.duration, limit=MAX_STEPS + 1)) > MAX_STEPS + 1:
+        parser.error(f"--duration / --dt asks for more than {MAX_STEPS} steps "
+                     f"({args.duration:g} s / {args.dt:g} s); use a larger --dt")
     N = 2 * n
     L = _sized(parser, "L", args.L, n, [SEED_L] * n)
     mu = _sized(parser, "mu", args.mu, n, [SEED_MU] * n)
@@ -96,65 +120,113 @@ def setup(args, parser):
         J = np.tile(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]), (n, 1, 1))
     else:
         parser.error(f"--J takes 1 or 6 values, got {len(args.J)}")
+    if np.linalg.eigvalsh(J[0]).min() < -1e-12 * max(1.0, np.abs(J[0]).max()):
+        parser.error("--J must be positive semi-definite (a cross-section inertia)")
     gravity = _sized(parser, "gravity", args.gravity, 3, list(SEED_GRAVITY))
     seed_state = [0.0, 0.0, math.pi / 2, 0.4, 0.25, 0.25]
     theta0 = _sized(parser, "theta0", args.theta0, N,
                     seed_state if n == 3 else [0.0] * n + list(L / 4))
-    if ((theta0[n:] < 0) | (theta0[n:] > L)).any():
+    p = Params(L, mu, J, gravity, np.zeros(n))
+    lower, upper = default_stops(p)  # the extension stops follow --L
+    if ((theta0 < lower) | (theta0 > upper)).any():
         parser.error("--theta0: every extension l_i must lie in [0, L_i]")
     dtheta0 = _sized(parser, "dtheta0", args.dtheta0, N, [0.0] * N)
     u = _sized(parser, "u", args.u, N, [1.0] * N)
-    return Params(L, mu, J, gravity, np.zeros(n)), np.r_[theta0, dtheta0], u
+    return p, np.r_[theta0, dtheta0], u, lower, upper
 
 
-def run(p: Params, x0, u, dt: float, duration: float, real="double", progress=None):
-    """(t, X (steps+1, 4n), stats, seconds spent in the C loop)."""
+def time_grid(dt: float, duration: float, limit=None):
+    """0, dt, 2 dt, ... and duration itself: whole steps, then a shorter last one if
+    duration is not a multiple of dt.  With limit, stops counting beyond it."""
+    steps = int(math.floor(duration / dt * (1 + 1e-12)))
+    if limit is not None and steps >= limit:
+        return np.zeros(limit + 1)
+    grid = np.arange(steps + 1) * dt
+    if duration - grid[-1] > 1e-9 * dt:
+        grid = np.r_[grid, duration]
+    else:
+        grid[-1] = duration
+    return grid
+
+
+def failure(code: int, t: float, dt: float) -> str:
+    """One line for a failure status of P_simulate (P_sim.h), naming t."""
+    what = {1: "the state or the dynamics became non-finite (NaN or infinite): RK4 unstable, "
+               "try a smaller --dt",
+            2: "I(Theta) is not positive definite (check --mu and --J)",
+            10: "P_simulate refused its arguments",
+            11: f"more than {MAX_EVENTS_PER_N}N+{MAX_EVENTS_BASE} contacts and releases within one "
+                f"step of {dt:g} s (chatter at a stop); try a smaller --dt",
+            12: "the state grew beyond 1e12 (RK4 blow-up); try a smaller --dt"}
+    return f"the run failed at t = {t:.9g} s: {what.get(code, f'code {code}')}"
+
+
+def run(p: Params, x0, u, dt: float, duration: float, real="double", progress=None,
+        lower=None, upper=None):
+    """RK4 in C: (t, X (len(t), 4n), stats, seconds spent in the C loop).
+
+    t is time_grid(dt, duration); stops lower/upper per coordinate (default_stops(p)).
+    Raises SimError (code, t) when P_simulate fails."""
     from .ffi import load
 
     model = load(p.n, real=real, sim=True)
     model.params = p
-    steps = int(round(duration / dt))
+    d_lo, d_hi = default_stops(p)
+    lower = d_lo if lower is None else np.asarray(lower, float)
+    upper = d_hi if upper is None else np.asarray(upper, float)
+    grid = time_grid(dt, duration)
+    steps = len(grid) - 1 if abs(grid[-1] - grid[-2] - dt) <= 1e-9 * dt else len(grid) - 2
     x, lock = np.array(x0, float), None
     rows, spent = [x.copy()], 0.0
-    totals = dict(contacts=0, releases=0, substeps=0)
-    done = 0
-    while done < steps:
-        k = min(CHUNK, steps - done)
+    totals = dict(contacts=0, releases=0, substeps=0, min_substep=0.0)
+    calls = [(dt, min(CHUNK, steps - k)) for k in range(0, steps, CHUNK)]
+    if steps < len(grid) - 1:
+        calls.append((grid[-1] - grid[-2], 1))  # the shorter last step
+    t_done = 0.0
+    for h, k in calls:
         t0 = time.perf_counter()
-        status, trace, x, lock, stats = model.simulate(x, u, dt, k, lock)
+        status, trace, x, lock, stats = model.simulate(x, u, h, k, lock, lower=lower, upper=upper)
         spent += time.perf_counter() - t0
-        if status:
-            raise RuntimeError(f"the dynamics failed at t = {done * dt:.6g} s (code {status}: "
-                               f"{'non-finite state' if status == 1 else 'I not positive definite'})")
-        rows.append(trace.astype(float))
-        for key in totals:
+        for key in ("contacts", "releases", "substeps"):
             totals[key] += stats[key]
-        done += k
+        if stats["min_substep"] > 0 and not 0 < totals["min_substep"] <= stats["min_substep"]:
+            totals["min_substep"] = stats["min_substep"]
+        if status:
+            raise SimError(status, t_done + stats["t"], failure(status, t_done + stats["t"], dt))
+        rows.append(trace.astype(float))
+        t_done += h * k
         if progress:
-            progress(done, steps)
+            progress(t_done, duration)
     X = np.vstack(rows)
-    return np.arange(len(X)) * dt, X, totals, spent
+    return grid, X, totals, spent
 
 
-def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rtol=1e-10, atol=1e-12):
-    """The same model by scipy's DOP853 over the compiled P_dynamics, the stops as events.
+def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rtol=1e-10,
+                 atol=1e-12, progress=None, lower=None, upper=None):
+    """The same model by scipy's DOP853 over the compiled P_dynamics, the contacts and
+    releases as located events, and the same rule for which coordinates a stop holds
+    (sim_reference.settle: by the sign of the reaction).
 
-    Returns (t, X on the grid of dt, stats, seconds); for cross-checks and stiff cases."""
+    Returns (t = time_grid(dt, duration), X on that grid, stats, seconds); for
+    cross-checks and stiff cases.  Raises SimError on a failure."""
     from scipy.integrate import solve_ivp
 
     from .ffi import load
-    from .sim_reference import inelastic_catch, reduced_accel
 
     model = load(p.n, real=real)
     model.params = p
     n, N = p.n, 2 * p.n
+    d_lo, d_hi = default_stops(p)
+    lower = d_lo if lower is None else np.asarray(lower, float)
+    upper = d_hi if upper is None else np.asarray(upper, float)
     u = np.asarray(u, float)
-    grid = np.arange(int(round(duration / dt)) + 1) * dt
-    lock = np.zeros(n, int)
-    stats = dict(contacts=0, releases=0, substeps=0)
+    grid = time_grid(dt, duration)
+    lock = np.zeros(N, int)
+    stats = dict(contacts=0, releases=0, substeps=0, min_substep=0.0)
+    max_events = MAX_EVENTS_PER_N * N + MAX_EVENTS_BASE
 
-    def accel(x):
-        return reduced_accel(*model.dynamics(x[:N], x[N:], u), lock)
+    def accel(x, lk=None):
+        return reduced_accel(*model.dynamics(x[:N], x[N:], u), lock if lk is None else lk)
 
     def rate(t, x):
         stats["substeps"] += 1
@@ -162,62 +234,102 @@ def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rt
 
     def events():
         evs = []
-        for i in range(n):
-            if lock[i] == 0:
-                lo = lambda t, x, i=i: x[n + i]
-                hi = lambda t, x, i=i: x[n + i] - p.L[i]
-                lo.direction, hi.direction = -1, 1
-                evs += [(lo, i, -1), (hi, i, 1)]
-            else:
-                # released once the stop would pull by more than RELEASE_FORCE: the
-                # hysteresis keeps a release from being caught again at once
-                pull = lambda t, x, i=i: accel(x)[1][i] - lock[i] * RELEASE_FORCE
-                pull.direction = lock[i]
-                evs.append((pull, i, 0))
+        for k in range(N):
+            if lock[k] == 0:
+                if np.isfinite(lower[k]):
+                    lo = lambda t, x, k=k: x[k] - lower[k]
+                    lo.direction = -1
+                    evs.append((lo, k, -1))
+                if np.isfinite(upper[k]):
+                    hi = lambda t, x, k=k: x[k] - upper[k]
+                    hi.direction = 1
+                    evs.append((hi, k, 1))
+            else:  # released when the reaction turns to pull, as in sim.c.jinja
+                pull = lambda t, x, k=k: lock[k] * accel(x)[1][k]
+                pull.direction = 1
+                evs.append((pull, k, 0))
         for fn, _, _ in evs:
             fn.terminal = True
         return evs
 
+    def settle_here(x, t, mark=None):
+        c, r = settle(x, lock, lower, upper, accel, mark)
+        stats["contacts"] += c
+        stats["releases"] += r
+
     t, x = 0.0, np.array(x0, float)
     X = [x.copy()]
     t0 = time.perf_counter()
-    events_left = 10000  # a guard against endless stop-and-release
-    while t < grid[-1] - 1e-12 and events_left:
-        events_left -= 1
+    settle_here(x, t)
+    segment = max(dt, duration / 50)  # progress after each
+    burst, burst_t = 0, -1.0  # events within one output interval
+    while t < grid[-1] - 1e-12 * duration:
+        end = min(grid[-1], t + segment)
+        end = grid[np.searchsorted(grid, end - 1e-12 * duration)]
         evs = events()
-        later = grid[grid > t + 1e-12]
-        sol = solve_ivp(rate, (t, grid[-1]), x, method="DOP853", rtol=rtol, atol=atol,
+        later = grid[(grid > t + 1e-12 * duration) & (grid <= end)]
+        sol = solve_ivp(rate, (t, end), x, method="DOP853", rtol=rtol, atol=atol,
                         t_eval=later, events=[e for e, _, _ in evs] or None)
         X += list(np.reshape(sol.y, (2 * N, -1)).T)
-        if sol.status != 1:
-            break
-        which = next(k for k, te in enumerate(sol.t_events) if len(te))
-        t, x = sol.t_events[which][0], sol.y_events[which][0].copy()
-        _, i, side = evs[which]
-        if side:  # a stop reached: inelastic catch (as in sim.c.jinja)
-            x[n + i] = 0.0 if side < 0 else p.L[i]
-            inelastic_catch(model.mass_matrix(x[:N]), x, lock, i, side, p.L[i])
-            stats["contacts"] += 1
+        if sol.status < 0:
+            raise SimError(1, t, failure(1, t, dt))
+        if sol.status == 0:
+            t, x = end, np.array(sol.y[:, -1]) if sol.y.size else x
+            if progress:
+                progress(t, duration)
         else:
-            lock[i] = 0
-            stats["releases"] += 1
+            which = next(k for k, te in enumerate(sol.t_events) if len(te))
+            t, x = sol.t_events[which][0], sol.y_events[which][0].copy()
+            _, k, side = evs[which]
+            interval = np.searchsorted(grid, t)
+            burst = burst + 1 if interval == burst_t else 1
+            burst_t = interval
+            if burst > max_events:
+                raise SimError(11, t, failure(11, t, dt))
+            if side:  # a stop reached: inelastic catch (as in sim.c.jinja)
+                bound = lower[k] if side < 0 else upper[k]
+                x[k] = bound
+                inelastic_catch(model.mass_matrix(x[:N]), x, lock, k, side, bound)
+                stats["contacts"] += 1
+                settle_here(x, t)
+            else:  # its reaction is zero here: let go, and do not hold it again at once
+                lock[k] = 0
+                stats["releases"] += 1
+                mark = np.zeros(N, int)
+                mark[k] = HELD_FOR_STEP  # settle leaves it as it is: free
+                settle_here(x, t, mark)
+        if not np.all(np.isfinite(x)) or np.abs(x).max() > 1e12:
+            code = 1 if not np.all(np.isfinite(x)) else 12
+            raise SimError(code, t, failure(code, t, dt))
     return grid[: len(X)], np.array(X), stats, time.perf_counter() - t0
 
 
-def _atomic(path: Path, write):
+def _stage(path: Path, write):
+    """Write to a temporary file beside path; returns its name (os.replace it to commit)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     os.close(fd)
     try:
         write(tmp)
         os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)
         raise
+    return tmp
 
 
-def write_csv(path: Path, t, X, n: int):
+def _writable(path: Path) -> bool:
+    """path could be created or replaced: not a directory, nearest existing parent writable."""
+    if path.is_dir():
+        return False
+    parent = path.parent.resolve()
+    while not parent.exists():
+        parent = parent.parent
+    return parent.is_dir() and os.access(parent, os.W_OK | os.X_OK)
+
+
+def write_csv(path: Path, t, X, n: int) -> str:
+    """Stage the CSV of t, Theta, Theta' beside path; returns the temporary name."""
     names = ([f"q{i}" for i in range(1, n + 1)] + [f"l{i}" for i in range(1, n + 1)]
              + [f"dq{i}" for i in range(1, n + 1)] + [f"dl{i}" for i in range(1, n + 1)])
 
@@ -225,10 +337,11 @@ def write_csv(path: Path, t, X, n: int):
         np.savetxt(tmp, np.column_stack([t, X]), delimiter=",", fmt="%.12g",
                    header=",".join(["t"] + names), comments="")
 
-    _atomic(path, write)
+    return _stage(path, write)
 
 
-def plot(path: Path, t, X, n: int):
+def plot(path: Path, t, X, n: int, dt: float) -> str:
+    """Stage the PNG of the seed's Figs. 3-6 beside path; returns the temporary name."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -246,44 +359,72 @@ def plot(path: Path, t, X, n: int):
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
     axes[0, 0].legend()
-    fig.suptitle(f"{n}-link revolute-prismatic arm, RK4 dt = {t[1] - t[0]:g} s, stops 0 <= l_i <= L_i")
+    fig.suptitle(f"{n}-link revolute-prismatic arm, dt = {dt:g} s, stops 0 <= l_i <= L_i")
     fig.tight_layout()
-    _atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
-    plt.close(fig)
+    try:
+        return _stage(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+    finally:
+        plt.close(fig)
+
+
+def write_outputs(items) -> list:
+    """items: (path, stage function) pairs.  Every file or none: all are staged first,
+    then renamed into place."""
+    staged = []
+    try:
+        for path, stage in items:
+            staged.append((stage(), path))
+    except BaseException:
+        for tmp, _ in staged:
+            os.unlink(tmp)
+        raise
+    for tmp, path in staged:
+        os.replace(tmp, path)
+    return [path for _, path in staged]
 
 
 def main(argv=None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    p, x0, u = setup(args, parser)
+    p, x0, u, lower, upper = setup(args, parser)
     n = args.links
     csv = args.csv or Path("out") / f"sim_rp{n}.csv"
-    png = args.png or Path("out") / f"sim_rp{n}.png"
-    steps = int(round(args.duration / args.dt))
-    show = steps > 5 * CHUNK and not args.quiet
+    png = None if args.no_plot else (args.png or Path("out") / f"sim_rp{n}.png")
+    for opt, path in (("--csv", csv), ("--png", png)):
+        if path is not None and not _writable(path):
+            parser.error(f"{opt} {path}: cannot write there")
+    t_start, shown = time.perf_counter(), [0.0]
 
-    def progress(done, total):
-        if show:
-            print(f"  {done}/{total} steps ({100 * done / total:.0f} %)", file=sys.stderr, flush=True)
+    def progress(t, total):  # at most once a second, from a second on
+        now = time.perf_counter() - t_start
+        if not args.quiet and t < total and now - shown[0] >= 1.0:
+            shown[0] = now
+            print(f"  t = {t:.6g} of {total:g} s ({100 * t / total:.0f} %), {now:.0f} s so far",
+                  file=sys.stderr, flush=True)
 
     try:
-        if args.method == "adaptive":
-            t, X, stats, spent = run_adaptive(p, x0, u, args.dt, args.duration, args.real)
-        else:
-            t, X, stats, spent = run(p, x0, u, args.dt, args.duration, args.real, progress)
-    except RuntimeError as exc:
+        runner = run_adaptive if args.method == "adaptive" else run
+        t, X, stats, spent = runner(p, x0, u, args.dt, args.duration, args.real, progress=progress,
+                                    lower=lower, upper=upper)
+    except SimError as exc:
         parser.exit(1, f"gen-rp simulate: error: {exc}\n")
-    write_csv(csv, t, X, n)
-    if not args.no_plot:
-        plot(png, t, X, n)
+    items = [(csv, lambda: write_csv(csv, t, X, n))]
+    if png is not None:
+        items.append((png, lambda: plot(png, t, X, n, args.dt)))
+    try:
+        write_outputs(items)
+    except OSError as exc:
+        parser.exit(1, f"gen-rp simulate: error: cannot write {exc.filename or csv}: {exc.strerror}\n")
     if not args.quiet:
-        how = (f"{steps} RK4 steps of {args.dt:g} s" if args.method == "rk4"
+        how = (f"{len(t) - 1} RK4 steps of {args.dt:g} s" if args.method == "rk4"
                else f"DOP853 ({stats['substeps']} evaluations), output every {args.dt:g} s")
         print(f"simulated {t[-1]:g} s of the {n}-link arm by {how}")
-        print(f"  {'C loop' if args.method == 'rk4' else 'integration'}: {spent * 1e3:.2f} ms wall ({stats['substeps']} substeps, {stats['contacts']} "
+        smallest = f", smallest {stats['min_substep']:.3g} s" if args.method == "rk4" else ""
+        print(f"  {'C loop' if args.method == 'rk4' else 'integration'}: {spent * 1e3:.2f} ms wall "
+              f"({stats['substeps']} substeps{smallest}; {stats['contacts']} "
               f"contacts with a stop, {stats['releases']} releases)")
         if n == 3:
             print(f"  the seed's MATLAB took {SEED_MATLAB_SECONDS} s for 1.5 s: "
-                  f"{SEED_MATLAB_SECONDS * (t[-1] / 1.5) / spent:.0f}x faster here")
-        print(f"wrote {csv}" + ("" if args.no_plot else f"\nwrote {png}"))
+                  f"{SEED_MATLAB_SECONDS * (t[-1] / 1.5) / spent:.3g}x faster here")
+        print(f"wrote {csv}" + ("" if png is None else f"\nwrote {png}"))
     return 0

@@ -85,7 +85,7 @@ def test_seed_example_stays_within_stops_and_matches_python(model):
     l = X[:, 3:6]
     assert (l >= 0).all() and (l <= p.L).all()
     assert stats["contacts"] >= 3 and stats["releases"] >= 1  # stops hit, and left
-    Y = np.vstack([x0, python_simulate(p, x0, np.ones(6), dt, steps)])
+    Y = np.vstack([x0, python_simulate(p, x0, np.ones(6), dt, steps)[0]])
     np.testing.assert_allclose(X, Y, atol=1e-10)
 
 
@@ -96,13 +96,13 @@ def test_stop_holds_while_pushed_and_releases_when_pulled(model):
     model1.params = p
     x = np.array([0.0, 0.5, 0.0, 0.0])
     status, trace, x, lock, stats = model1.simulate(x, np.array([0.0, 2.0]), 1e-3, 1500)
-    assert status == 0 and lock[0] == 1 and stats["contacts"] == 1
+    assert status == 0 and lock[1] == 1 and stats["contacts"] == 1
     hit = np.argmax(trace[:, 1] >= 1.0)
     assert 0 < hit < 1500
     np.testing.assert_array_equal(trace[hit:, 1], 1.0)     # held at l = L while pushed
     np.testing.assert_array_equal(trace[hit:, 3], 0.0)
     status, trace, x, lock, stats = model1.simulate(x, np.array([0.0, -2.0]), 1e-3, 200, lock=lock)
-    assert status == 0 and lock[0] == 0 and stats["releases"] == 1
+    assert status == 0 and lock[1] == 0 and stats["releases"] == 1
     assert trace[-1, 1] < 1.0 and trace[-1, 3] < 0                   # pulled back off the stop
     assert (np.diff(trace[:, 1]) <= 0).all()
 
@@ -112,7 +112,7 @@ def test_inelastic_contact_loses_energy_and_stops_the_link(model):
     p.gravity = np.zeros(3)
     x0 = np.r_[0.0, 0.0, 0.0, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, -2.0]
     X, lock, stats = _run(model, p, x0, np.zeros(6), 1e-3, 0.4)
-    assert stats["contacts"] >= 1 and lock[2] == -1
+    assert stats["contacts"] >= 1 and lock[5] == -1
     assert X[-1, 5] == 0.0 and X[-1, 11] == 0.0
     E = _energy(p, X)
     assert E[-1] < E[0] - 1e-3
