@@ -29,9 +29,12 @@ class SimError(RuntimeError):
 
 
 def default_stops(p: Params):
-    """No stops on the angles, [0, L_i] on the extensions: (lower, upper), each (2n,)."""
-    n = p.n
-    return np.r_[np.full(n, -np.inf), np.zeros(n)], np.r_[np.full(n, np.inf), np.asarray(p.L, float)]
+    """(lower, upper) per coordinate of Theta, each (N,): none on the angles, [0, L_i] on
+    the extensions (a robot file's own stops: description.Robot.stops())."""
+    n, free = p.n, p.free
+    lower = np.where(free < n, -np.inf, 0.0)
+    upper = np.where(free < n, np.inf, np.asarray(p.L, float)[np.maximum(free - n, 0)])
+    return lower, upper
 
 
 def reduced_accel(I, Re, lock, tol=ROUND_OFF):
@@ -161,7 +164,7 @@ def simulate(p: Params, x0, u, dt: float, steps: int, lower=None, upper=None, lo
     dynamics(theta, dtheta, u) -> (I, Re): default the numpy reference (reference.py);
     the compiled Model.dynamics makes it fast.  log: a list that gets (t, h) for every
     sub-step taken.  Raises SimError on a failure, as P_simulate returns it."""
-    n, N = p.n, 2 * p.n
+    N = p.ndof
     if lower is None or upper is None:
         d_lo, d_hi = default_stops(p)
         lower = d_lo if lower is None else lower

@@ -215,7 +215,7 @@ def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rt
 
     model = load(p.n, real=real)
     model.params = p
-    n, N = p.n, 2 * p.n
+    N = p.ndof
     d_lo, d_hi = default_stops(p)
     lower = d_lo if lower is None else np.asarray(lower, float)
     upper = d_hi if upper is None else np.asarray(upper, float)

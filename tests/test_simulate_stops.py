@@ -185,7 +185,9 @@ def test_stops_on_an_angle_and_on_the_extension_from_the_robot():
 
 @pytest.mark.parametrize("lower,upper,word", [
     ([None, 0.0], [None, 0.0], "lower < upper"),
-    ([None, 0.0], [None, math.inf], "None for no stop"),
+    ([None, 0.0], [None, math.nan], "None for no stop"),
+    ([None, 0.0], [None, -math.inf], "None for no stop"),
+    ([math.inf, 0.0], [None, 1.0], "None for no stop"),
     ([None], [None], "need 2"),
 ])
 def test_generate_sim_refuses_bad_stops(lower, upper, word):
@@ -253,3 +255,30 @@ def test_float_loop_keeps_the_stops():
                                                     lower=lower, upper=upper)
         assert _within(trace[:stats["steps"]], lower.astype(np.float32), upper.astype(np.float32))
         assert status == 0 or status in (1, 2, STALL, BLOWUP)
+
+
+def test_robot_file_stops_reach_the_c():
+    """A robot file's angle_stops / extension_stops become P_sim_default_stops (Theta =
+    [q1, q2, l2] here: an R joint, then an RP one), and hold over random starts."""
+    from gen_rp.robot_file import robot_from_dict
+
+    robot = robot_from_dict({"name": "stops2", "link": [
+        {"joint": "R", "extension": 0.3, "angle_stops": [-0.4, 0.5], "L": 1.0, "mu": 2.0},
+        {"joint": "RP", "extension_stops": [0.1, 0.8], "twist": 0.3, "L": 1.0, "mu": 1.0}]})
+    lower, upper = (np.array(v) for v in robot.stops())
+    np.testing.assert_array_equal(lower, [-0.4, -np.inf, 0.1])
+    model = load(robot, sim=True)
+    p = model.params
+    rng = np.random.default_rng(14)
+    held = 0
+    for trial in range(300):
+        theta = np.r_[rng.choice([-0.4, 0.5, 0.0]), rng.uniform(-3, 3), rng.choice([0.1, 0.8, 0.45])]
+        x0 = np.r_[theta, rng.normal(size=3) * rng.choice([0.0, 1.0, 3.0])]
+        u = rng.normal(size=3) * 5
+        status, trace, _, lock, stats = model.simulate(x0, u, 2e-3, 25)  # the rendered stops
+        assert status == 0 and _within(trace, lower, upper), (trial, x0, u)
+        held += int(lock[0] != 0)
+        if trial < 20:
+            Y, _, _ = python_simulate(p, x0, u, 2e-3, 25, lower, upper, dynamics=model.dynamics)
+            np.testing.assert_allclose(Y, trace, atol=1e-8)
+    assert held > 30  # the angle stop really held
