@@ -126,7 +126,7 @@ static int status;
 int main(void)
 {
     int k, c;
-    int lock[NLINKS];
+    int lock[NDOF];
     F(sim_stats) stats;
     READ_SP(sp_base);
     SYST_RVR = 0xFFFFFFu;
@@ -151,10 +151,10 @@ int main(void)
 
     /* RK4 from x0, SIM_CHUNKS x SIM_CHUNK steps, all before the first contact (run.py). */
     memcpy(xs, sim_x0, sizeof xs);
-    for (k = 0; k < NLINKS; ++k) lock[k] = 0;
+    for (k = 0; k < NDOF; ++k) lock[k] = 0;
     memset(&stats, 0, sizeof stats);
     for (c = 0; c < SIM_CHUNKS; ++c) {
-        status = F(simulate)(&prm, sim_u, SIM_DT, SIM_CHUNK, xs, lock, NULL, &stats);
+        status = F(simulate)(&prm, NULL, sim_u, SIM_DT, SIM_CHUNK, xs, lock, NULL, &stats);
         put_str("sim"); put_int((uint32_t)c); put_int((uint32_t)status); put_int((uint32_t)stats.contacts);
         put_reals(xs, 2 * NDOF); end_line();
     }
@@ -173,8 +173,8 @@ int main(void)
             status = F(inverse_dynamics)(&prm, case_theta[0], case_dtheta[0], case_ddtheta[0], vec));
 #endif
     memcpy(xs, sim_x0, sizeof xs);
-    for (k = 0; k < NLINKS; ++k) lock[k] = 0;
-    MEASURE("simulate", status = F(simulate)(&prm, sim_u, SIM_DT, 1, xs, lock, NULL, NULL));
+    for (k = 0; k < NDOF; ++k) lock[k] = 0;
+    MEASURE("simulate", status = F(simulate)(&prm, NULL, sim_u, SIM_DT, 1, xs, lock, NULL, NULL));
 
     put_str("done"); end_line();
     return 0;

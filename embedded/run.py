@@ -166,16 +166,15 @@ def host_reference(model, cases):
         ref["rhs"].append(model.rhs(th, dth, u))
         ref["fd"].append(model.forward_dynamics(th, dth, u))
         ref["id"].append(_inverse(model, th, dth, cases["ddtheta"][k]))
-    # chunks of SIM_CHUNK steps, as the firmware runs them, up to the first contact.  The
-    # RK4 loop's stops take Theta = [q_1..q_n, l_1..l_n]: robots with R or P joints skip it.
+    # chunks of SIM_CHUNK steps, as the firmware runs them, up to the first contact
     x, ref["sim"] = cases["x0"].copy(), []
-    for _ in range(SIM_CHUNKS if model.N == 2 * model.n else 0):
+    for _ in range(SIM_CHUNKS):
         status, _, x_next, _, stats = model.simulate(x.copy(), cases["sim_u"], SIM_DT, SIM_CHUNK, trace=False)
         if status or stats["contacts"] or stats["releases"]:
             break
         x = x_next
         ref["sim"].append(x.copy())
-    if not ref["sim"] and model.N == 2 * model.n:
+    if not ref["sim"]:
         raise Failed(f"host RK4 stretch: a contact within the first {SIM_CHUNK} steps")
     cases["chunks"] = len(ref["sim"])
     return ref
