@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .description import MAX_LINKS, SEED_GRAVITY, SEED_J, SEED_L, SEED_MU
+from .description import MAX_LINKS, PARAMETERS, DescriptionError, Robot
 from .reference import Params
 from .sim_reference import (MAX_EVENTS_BASE, MAX_EVENTS_PER_N, HELD_FOR_STEP, SimError,
                             default_stops, inelastic_catch, reduced_accel, settle)
@@ -56,7 +56,13 @@ def _floats(text: str):
 def _parser():
     p = _Parser(prog="gen-rp simulate", description="Integrate I Theta'' = Re with constant inputs "
                 "by fixed-step RK4 in the generated C, keeping 0 <= l_i <= L_i (inelastic stops).")
-    p.add_argument("--links", "-n", type=int, default=3, help="number of links (default 3, the seed's)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--links", "-n", type=int, help="the seed's chain of N links (default 3, "
+                       "the seed's arm)")
+    which.add_argument("--robot", "-r", type=Path, help="a robot file (TOML, README): its numbers, "
+                       "stops and name")
+    p.add_argument("--alpha", help="with --links: twists alpha_i, comma-separated radians "
+                   "(0,pi/2,-0.3)")
     p.add_argument("--duration", type=float, default=1.5, help="simulated time, s (default 1.5; "
                    f"at most {MAX_STEPS} steps of dt)")
     p.add_argument("--dt", type=float, default=1e-3, help="RK4 step and output interval, s "
@@ -66,18 +72,17 @@ def _parser():
     p.add_argument("--theta0", type=_floats, help="initial [q (rad), l (m)]; default the seed's "
                    "state for n = 3, else q = 0, l = L/4")
     p.add_argument("--dtheta0", type=_floats, help="initial rates; default 0")
-    p.add_argument("--L", type=_floats, help=f"link lengths, m (default {SEED_L})")
-    p.add_argument("--mu", type=_floats, help=f"mass per length, kg/m (default {SEED_MU})")
-    p.add_argument("--J", type=_floats, help=f"cross-section inertia per length, kg m: one value "
-                   f"(isotropic) or xx,xy,xz,yy,yz,zz; default {SEED_J}")
-    p.add_argument("--gravity", type=_floats, help="gravity vector in the base frame, m/s^2 "
-                   "(default 0,-10,0)")
+    for prm in PARAMETERS:  # one option per field of P_params, from the table
+        how = ("one value, or 6 per link (xx,xy,xz,yy,yz,zz) or 6 for all" if prm.shape == (3, 3)
+               else "one value for all or one per link" if prm.per_link else "three values")
+        p.add_argument(f"--{prm.name.replace('_', '-')}", dest=f"param_{prm.name}", type=_floats,
+                       help=f"{prm.meaning}, {prm.unit} ({how}); default the robot's")
     p.add_argument("--method", choices=("rk4", "adaptive"), default="rk4",
                    help="rk4: fixed step in C (default); adaptive: scipy DOP853 over the C "
                    "dynamics with the stops as located events, output every dt")
     p.add_argument("--real", choices=("double", "float"), default="double")
-    p.add_argument("--csv", type=Path, help="CSV of t, Theta, Theta' (default out/sim_rp<N>.csv)")
-    p.add_argument("--png", type=Path, help="plot of the four panels (default out/sim_rp<N>.png)")
+    p.add_argument("--csv", type=Path, help="CSV of t, Theta, Theta' (default out/sim_<name>.csv)")
+    p.add_argument("--png", type=Path, help="plot of the four panels (default out/sim_<name>.png)")
     p.add_argument("--no-plot", action="store_true", help="write no PNG")
     p.add_argument("--quiet", "-q", action="store_true")
     return p
@@ -93,11 +98,46 @@ def _sized(parser, name, values, count, default):
     return np.array(values, float)
 
 
+def _robot(args, parser) -> Robot:
+    from .robot_file import load_robot
+
+    try:
+        if args.robot is not None:
+            if args.alpha is not None:
+                parser.error("--alpha is for --links; a robot file gives each link's twist")
+            return load_robot(args.robot)
+        n = 3 if args.links is None else args.links
+        if not 1 <= n <= MAX_LINKS:
+            parser.error(f"--links must be in 1..{MAX_LINKS}, got {n}")
+        alpha = None if args.alpha is None else tuple(a.strip() for a in args.alpha.split(","))
+        return Robot(n, alpha)
+    except DescriptionError as exc:
+        parser.error(str(exc))
+
+
+def _param_option(parser, prm, values, n):
+    """An option's numbers in the shape of the table's field."""
+    flag = f"--{prm.name.replace('_', '-')}"
+    if prm.shape == (3, 3):
+        if len(values) == 1:
+            J = np.eye(3) * values[0]
+            return np.tile(J, (n, 1, 1))
+        if len(values) in (6, 6 * n):
+            six = np.reshape(values, (-1, 6))
+            out = np.array([[[a, b, c], [b, d, e], [c, e, f]] for a, b, c, d, e, f in six])
+            return out if len(out) == n else np.tile(out[0], (n, 1, 1))
+        parser.error(f"{flag} takes 1, 6 or {6 * n} values, got {len(values)}")
+    if not prm.per_link:
+        if len(values) != 3:
+            parser.error(f"{flag} needs 3 values, got {len(values)}")
+        return np.array(values, float)
+    return _sized(parser, prm.name.replace("_", "-"), values, n, None)
+
+
 def setup(args, parser):
-    """(Params, x0, u, lower, upper) from the options; one-line errors, exit 2."""
-    n = args.links
-    if not 1 <= n <= MAX_LINKS:
-        parser.error(f"--links must be in 1..{MAX_LINKS}, got {n}")
+    """(robot, Params, x0, u, lower, upper) from the options; one-line errors, exit 2."""
+    robot = _robot(args, parser)
+    n, N = robot.n, robot.ndof
     if not (args.dt > 0 and math.isfinite(args.dt)):
         parser.error(f"--dt must be a positive number of seconds, got {args.dt}")
     if not (args.duration > 0 and math.isfinite(args.duration)):
@@ -107,32 +147,50 @@ def setup(args, parser):
     if len(time_grid(args.dt, args.duration, limit=MAX_STEPS + 1)) > MAX_STEPS + 1:
         parser.error(f"--duration / --dt asks for more than {MAX_STEPS} steps "
                      f"({args.duration:g} s / {args.dt:g} s); use a larger --dt")
-    N = 2 * n
-    L = _sized(parser, "L", args.L, n, [SEED_L] * n)
-    mu = _sized(parser, "mu", args.mu, n, [SEED_MU] * n)
-    if (L <= 0).any() or (mu <= 0).any():
-        parser.error("--L and --mu must be positive")
-    if args.J is None or len(args.J) == 1:
-        j = SEED_J if args.J is None else args.J[0]
-        J = np.tile(np.eye(3) * j, (n, 1, 1))
-    elif len(args.J) == 6:
-        xx, xy, xz, yy, yz, zz = args.J
-        J = np.tile(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]), (n, 1, 1))
-    else:
-        parser.error(f"--J takes 1 or 6 values, got {len(args.J)}")
-    if np.linalg.eigvalsh(J[0]).min() < -1e-12 * max(1.0, np.abs(J[0]).max()):
-        parser.error("--J must be positive semi-definite (a cross-section inertia)")
-    gravity = _sized(parser, "gravity", args.gravity, 3, list(SEED_GRAVITY))
-    seed_state = [0.0, 0.0, math.pi / 2, 0.4, 0.25, 0.25]
-    theta0 = _sized(parser, "theta0", args.theta0, N,
-                    seed_state if n == 3 else [0.0] * n + list(L / 4))
-    p = Params(L, mu, J, gravity, np.zeros(n))
-    lower, upper = default_stops(p)  # the extension stops follow --L
-    if ((theta0 < lower) | (theta0 > upper)).any():
-        parser.error("--theta0: every extension l_i must lie in [0, L_i]")
+    p = robot.params()
+    for prm in PARAMETERS:
+        values = getattr(args, f"param_{prm.name}")
+        if values is None:
+            continue
+        if prm.name == "tip_mass" and not robot.payload:
+            parser.error("--tip-mass needs a robot with payloads (a robot file with tip_mass)")
+        setattr(p, prm.name, _param_option(parser, prm, values, n))
+    if (p.L <= 0).any() or (p.mu <= 0).any() or (p.tip_mass < 0).any():
+        parser.error("--L and --mu must be positive, --tip-mass not negative")
+    for J in p.J:
+        if np.linalg.eigvalsh(J).min() < -1e-12 * max(1.0, np.abs(J).max()):
+            parser.error("--J must be positive semi-definite (a cross-section inertia)")
+    lower, upper = stops_for(robot, p)  # the default extension stops follow --L
+    theta0 = _sized(parser, "theta0", args.theta0, N, default_state(robot, lower, upper))
+    outside = [c.name for c, v, lo, hi in zip(robot.coords, theta0, lower, upper) if not lo <= v <= hi]
+    if outside:
+        parser.error(f"--theta0: {', '.join(outside)} outside its stops "
+                     "(extensions default to [0, L_i])")
     dtheta0 = _sized(parser, "dtheta0", args.dtheta0, N, [0.0] * N)
     u = _sized(parser, "u", args.u, N, [1.0] * N)
-    return p, np.r_[theta0, dtheta0], u, lower, upper
+    return robot, p, np.r_[theta0, dtheta0], u, lower, upper
+
+
+def stops_for(robot: Robot, p: Params):
+    """(lower, upper) per coordinate: the robot's, with the default extension stops
+    [0, L_i] following the lengths in p."""
+    lower, upper = (np.array(v, float) for v in robot.stops())
+    for c in robot.coords:
+        if c.kind == "l" and robot.links[c.link].extension_stops is None:
+            upper[c.index] = p.L[c.link]
+    return lower, upper
+
+
+def default_state(robot: Robot, lower, upper):
+    """The seed's initial state for its 3-link arm; otherwise q = 0 and each extension a
+    quarter of the way into its stops (both clipped into the stops)."""
+    if robot.seed_chain and robot.n == 3:
+        return [0.0, 0.0, math.pi / 2, 0.4, 0.25, 0.25]
+    out = []
+    for c, lo, hi in zip(robot.coords, lower, upper):
+        v = 0.0 if c.kind == "q" else lo + (hi - lo) / 4
+        out.append(float(np.clip(v, lo, hi)) if np.isfinite(lo) or np.isfinite(hi) else v)
+    return out
 
 
 def time_grid(dt: float, duration: float, limit=None):
@@ -161,16 +219,22 @@ def failure(code: int, t: float, dt: float) -> str:
     return f"the run failed at t = {t:.9g} s: {what.get(code, f'code {code}')}"
 
 
+def _model(robot, p: Params, real: str, sim: bool):
+    from .ffi import load
+
+    model = load(robot if robot is not None else Robot(p.n, tuple(p.alpha)), real=real, sim=sim)
+    model.params = p
+    return model
+
+
 def run(p: Params, x0, u, dt: float, duration: float, real="double", progress=None,
-        lower=None, upper=None):
+        lower=None, upper=None, robot=None):
     """RK4 in C: (t, X (len(t), 4n), stats, seconds spent in the C loop).
 
     t is time_grid(dt, duration); stops lower/upper per coordinate (default_stops(p)).
+    robot: the description (default: the seed's chain with p's twists).
     Raises SimError (code, t) when P_simulate fails."""
-    from .ffi import load
-
-    model = load(p.n, real=real, sim=True)
-    model.params = p
+    model = _model(robot, p, real, True)
     d_lo, d_hi = default_stops(p)
     lower = d_lo if lower is None else np.asarray(lower, float)
     upper = d_hi if upper is None else np.asarray(upper, float)
@@ -202,7 +266,7 @@ def run(p: Params, x0, u, dt: float, duration: float, real="double", progress=No
 
 
 def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rtol=1e-10,
-                 atol=1e-12, progress=None, lower=None, upper=None):
+                 atol=1e-12, progress=None, lower=None, upper=None, robot=None):
     """The same model by scipy's DOP853 over the compiled P_dynamics, the contacts and
     releases as located events, and the same rule for which coordinates a stop holds
     (sim_reference.settle: by the sign of the reaction).
@@ -211,10 +275,7 @@ def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rt
     cross-checks and stiff cases.  Raises SimError on a failure."""
     from scipy.integrate import solve_ivp
 
-    from .ffi import load
-
-    model = load(p.n, real=real)
-    model.params = p
+    model = _model(robot, p, real, False)
     N = p.ndof
     d_lo, d_hi = default_stops(p)
     lower = d_lo if lower is None else np.asarray(lower, float)
@@ -328,38 +389,45 @@ def _writable(path: Path) -> bool:
     return parent.is_dir() and os.access(parent, os.W_OK | os.X_OK)
 
 
-def write_csv(path: Path, t, X, n: int) -> str:
+def columns(robot: Robot) -> list:
+    """CSV columns: t, Theta, Theta' by the description's coordinate names."""
+    return ["t"] + [c.name for c in robot.coords] + [f"d{c.name}" for c in robot.coords]
+
+
+def write_csv(path: Path, t, X, robot: Robot) -> str:
     """Stage the CSV of t, Theta, Theta' beside path; returns the temporary name."""
-    names = ([f"q{i}" for i in range(1, n + 1)] + [f"l{i}" for i in range(1, n + 1)]
-             + [f"dq{i}" for i in range(1, n + 1)] + [f"dl{i}" for i in range(1, n + 1)])
 
     def write(tmp):
         np.savetxt(tmp, np.column_stack([t, X]), delimiter=",", fmt="%.12g",
-                   header=",".join(["t"] + names), comments="")
+                   header=",".join(columns(robot)), comments="")
 
     return _stage(path, write)
 
 
-def plot(path: Path, t, X, n: int, dt: float) -> str:
+def plot(path: Path, t, X, robot: Robot, dt: float) -> str:
     """Stage the PNG of the seed's Figs. 3-6 beside path; returns the temporary name."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = [("Fig. 3: joint angles", "q_i (rad)", 0), ("Fig. 4: angular rates", "q_i' (rad/s)", 2 * n),
-              ("Fig. 5: extensions", "l_i (m)", n), ("Fig. 6: extension rates", "l_i' (m/s)", 3 * n)]
+    N = robot.ndof
+    panels = [("Fig. 3: joint angles", "q_i (rad)", "q", 0), ("Fig. 4: angular rates", "q_i' (rad/s)", "q", N),
+              ("Fig. 5: extensions", "l_i (m)", "l", 0), ("Fig. 6: extension rates", "l_i' (m/s)", "l", N)]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
-    for ax, (title, ylabel, col) in zip(axes.flat, panels):
-        for i in range(n):
-            ax.plot(t, X[:, col + i], label=f"link {i + 1}")
+    for ax, (title, ylabel, kind, offset) in zip(axes.flat, panels):
+        for c in robot.coords:
+            if c.kind == kind:
+                ax.plot(t, X[:, offset + c.index], label=f"link {c.link + 1}")
         ax.set_title(title)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
+        if ax.lines:
+            ax.legend()
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
-    axes[0, 0].legend()
-    fig.suptitle(f"{n}-link revolute-prismatic arm, dt = {dt:g} s, stops 0 <= l_i <= L_i")
+    fig.suptitle(f"{robot.name}: {robot.n}-link arm ({', '.join(robot.joints)}), dt = {dt:g} s, "
+                 "inelastic stops")
     fig.tight_layout()
     try:
         return _stage(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
@@ -386,10 +454,10 @@ def write_outputs(items) -> list:
 def main(argv=None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    p, x0, u, lower, upper = setup(args, parser)
-    n = args.links
-    csv = args.csv or Path("out") / f"sim_rp{n}.csv"
-    png = None if args.no_plot else (args.png or Path("out") / f"sim_rp{n}.png")
+    robot, p, x0, u, lower, upper = setup(args, parser)
+    n = robot.n
+    csv = args.csv or Path("out") / f"sim_{robot.name}.csv"
+    png = None if args.no_plot else (args.png or Path("out") / f"sim_{robot.name}.png")
     for opt, path in (("--csv", csv), ("--png", png)):
         if path is not None and not _writable(path):
             parser.error(f"{opt} {path}: cannot write there")
@@ -405,12 +473,12 @@ def main(argv=None) -> int:
     try:
         runner = run_adaptive if args.method == "adaptive" else run
         t, X, stats, spent = runner(p, x0, u, args.dt, args.duration, args.real, progress=progress,
-                                    lower=lower, upper=upper)
+                                    lower=lower, upper=upper, robot=robot)
     except SimError as exc:
         parser.exit(1, f"gen-rp simulate: error: {exc}\n")
-    items = [(csv, lambda: write_csv(csv, t, X, n))]
+    items = [(csv, lambda: write_csv(csv, t, X, robot))]
     if png is not None:
-        items.append((png, lambda: plot(png, t, X, n, args.dt)))
+        items.append((png, lambda: plot(png, t, X, robot, args.dt)))
     try:
         write_outputs(items)
     except OSError as exc:
@@ -418,12 +486,12 @@ def main(argv=None) -> int:
     if not args.quiet:
         how = (f"{len(t) - 1} RK4 steps of {args.dt:g} s" if args.method == "rk4"
                else f"DOP853 ({stats['substeps']} evaluations), output every {args.dt:g} s")
-        print(f"simulated {t[-1]:g} s of the {n}-link arm by {how}")
+        print(f"simulated {t[-1]:g} s of {robot.name} ({n} links) by {how}")
         smallest = f", smallest {stats['min_substep']:.3g} s" if args.method == "rk4" else ""
         print(f"  {'C loop' if args.method == 'rk4' else 'integration'}: {spent * 1e3:.2f} ms wall "
               f"({stats['substeps']} substeps{smallest}; {stats['contacts']} "
               f"contacts with a stop, {stats['releases']} releases)")
-        if n == 3:
+        if n == 3 and robot.seed_chain:
             print(f"  the seed's MATLAB took {SEED_MATLAB_SECONDS} s for 1.5 s: "
                   f"{SEED_MATLAB_SECONDS * (t[-1] / 1.5) / spent:.3g}x faster here")
         print(f"wrote {csv}" + ("" if png is None else f"\nwrote {png}"))

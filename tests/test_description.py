@@ -154,3 +154,41 @@ def test_bad_robot_files_get_one_line_and_write_nothing(tmp_path, label, text, m
 def test_missing_robot_file(tmp_path):
     with pytest.raises(DescriptionError, match="cannot read"):
         load_robot(tmp_path / "nope.toml")
+
+
+def test_simulate_a_robot_file_names_columns_by_its_coordinates(tmp_path):
+    csv = tmp_path / "m.csv"
+    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "simulate", "--robot", str(ROOT / "examples" / "mixed.toml"),
+                          "--duration", "0.5", "--csv", str(csv), "--no-plot", "-q"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    header = csv.read_text().splitlines()[0]
+    assert header == "t,q1,q3,l2,l3,dq1,dq3,dl2,dl3"
+    X = np.loadtxt(csv, delimiter=",", skiprows=1)
+    robot = load_robot(ROOT / "examples" / "mixed.toml")
+    lower, upper = robot.stops()
+    assert (X[:, 1:5] >= np.array(lower) - 1e-12).all() and (X[:, 1:5] <= np.array(upper) + 1e-12).all()
+
+
+def test_simulate_a_twisted_chain_follows_its_twists():
+    """The C loop runs the twisted robot (not the planar one): it agrees with the Python
+    twin over the numpy reference of the same twists, and differs from the planar run."""
+    from gen_rp.sim_reference import simulate as twin
+    from gen_rp.simulate import run
+
+    robot = Robot(3, alpha=(0, "pi/2", 0.4))
+    p = robot.params()
+    x0 = np.r_[0.1, 0.2, 0.3, 0.5, 0.5, 0.5, np.zeros(6)]
+    u = np.full(6, 0.5)
+    _, X, _, _ = run(p, x0, u, 1e-3, 0.05, robot=robot)
+    Y = twin(p, x0, u, 1e-3, 50)[0]
+    np.testing.assert_allclose(X[1:], Y, atol=1e-9)
+    _, Z, _, _ = run(Robot(3).params(), x0, u, 1e-3, 0.05)
+    assert np.abs(Z - X).max() > 1e-3
+
+
+def test_sim_header_records_the_command_that_made_it(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--links", "2", "--sim", "--prefix", "arm",
+                          "--out", str(tmp_path), "-q"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    for name in ("arm.h", "arm_sim.h", "arm_sim.c"):
+        assert "gen-rp --links 2 --prefix arm --sim" in (tmp_path / name).read_text(), name
