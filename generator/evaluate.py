@@ -10,10 +10,13 @@ from .description import Robot
 from .reference import Params
 
 
-def _inputs(robot: Robot, p: Params, theta, dtheta, u) -> dict:
+def _inputs(robot: Robot, p: Params, theta, dtheta, u, ddtheta=None) -> dict:
     """Values for every input symbol, as arrays of shape (B,) or scalars."""
     theta, dtheta, u = (np.atleast_2d(np.asarray(a, float)) for a in (theta, dtheta, u))
     vals = {}
+    if ddtheta is not None:
+        ddtheta = np.atleast_2d(np.asarray(ddtheta, float))
+        vals.update({sym: ddtheta[:, k] for k, sym in enumerate(robot.ddtheta)})
     for k, sym in enumerate(robot.theta):
         vals[sym] = theta[:, k]
     for k, (sym, dsym, usym) in enumerate(zip(robot.theta, robot.dtheta, robot.u)):
@@ -63,5 +66,25 @@ def evaluator(robot: Robot, definitions, inertia: sp.Matrix, rhs: sp.Matrix):
         out = [np.broadcast_to(np.asarray(o, float), (B,)) for o in fn(*[vals[s] for s in symbols])]
         out = np.stack(out, axis=1)
         return out[:, : N * N].reshape(B, N, N), out[:, N * N:]
+
+    return run
+
+
+def recursion_evaluator(rec):
+    """f(params, theta, dtheta, x) -> (outputs (B, N), pivots (B, P)) for a
+    gibbs_appell.Recursion; x is u (forward dynamics) or ddtheta (inverse dynamics),
+    whichever the recursion reads."""
+    robot = rec.robot
+    N = robot.ndof
+    zero = np.zeros(N)
+    symbols = list(_inputs(robot, robot.params(), zero, zero, zero, zero))
+    fn = compile_numpy(rec.definitions, list(rec.outputs) + list(rec.pivots), symbols)
+
+    def run(p: Params, theta, dtheta, x):
+        vals = _inputs(robot, p, theta, dtheta, x, x)  # x binds to u and to ddtheta
+        B = np.atleast_2d(np.asarray(theta)).shape[0]
+        out = np.stack([np.broadcast_to(np.asarray(o, float), (B,)) for o in fn(*[vals[s] for s in symbols])],
+                       axis=1)
+        return out[:, :N], out[:, N:]
 
     return run
