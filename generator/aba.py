@@ -61,22 +61,36 @@ def _vec6(name: Namer, v: sp.Matrix, tag: str) -> sp.Matrix:
     return sp.Matrix([name(v[a], f"{tag}_{_ROWS[a]}") for a in range(6)])
 
 
+def _factors(robot: Robot, i: int):
+    """A_i = Rx(alpha_i) Rz(q_i): the symbolic factor Rz and the numeric twist Rx."""
+    c, s = robot.cos[i], robot.sin[i]
+    return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]]), robot.joint_rotation(i, c=sp.Integer(1), s=sp.Integer(0))
+
+
+def _turn(name: Namer, robot: Robot, i: int, v: sp.Matrix, tag: str, back: bool = False) -> sp.Matrix:
+    """A_i v (frame i -> i-1), or A_i^T v with back=True, for 3-vectors stacked in v
+    (3 or 6 rows): one factor at a time, 4 multiplications per 3-vector each, rather than
+    the 9 of the product's entries."""
+    Rz, Rx = _factors(robot, i)
+    first, second = (Rx.T, Rz.T) if back else (Rz, Rx)
+    k = v.rows // 3
+    keys = "xyz" if k == 1 else _ROWS
+    mid = sp.diag(*[first] * k) * v
+    mid = sp.Matrix([name(mid[r], f"{tag}t_{keys[r]}") for r in range(v.rows)])
+    out = sp.diag(*[second] * k) * mid
+    return sp.Matrix([name(out[r], f"{tag}_{keys[r]}") for r in range(v.rows)])
+
+
 def _rotate6(name: Namer, robot: Robot, i: int, M: sp.Matrix, tag: str) -> sp.Matrix:
     """R M R^T with R = blocks(A_i) = blocks(Rx(alpha_i)) blocks(Rz(q_i)), symmetric M:
     the symbolic Rz first, then the numeric twist (a no-op when alpha_i = 0)."""
-    c, s = robot.cos[i], robot.sin[i]
-    Rz = sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    twist = robot.joint_rotation(i, c=sp.Integer(1), s=sp.Integer(0))  # Rx(alpha_i)
+    Rz, twist = _factors(robot, i)
     half = M * _blocks(Rz).T
     half = sp.Matrix(6, 6, lambda a, b: name(half[a, b], f"{tag}h_{_ROWS[a]}{_ROWS[b]}"))
     M = _name6(name, _blocks(Rz) * half, f"{tag}z")
     if twist == sp.eye(3):
         return M
     return _name6(name, _blocks(twist) * M * _blocks(twist).T, tag)
-
-
-def _rotate_vec6(name: Namer, robot: Robot, i: int, v: sp.Matrix, tag: str) -> sp.Matrix:
-    return _vec6(name, _blocks(robot.joint_rotation(i)) * v, tag)
 
 
 def _body(robot: Robot, name: Namer, i: int):
@@ -102,7 +116,6 @@ def derive_forward(robot: Robot, progress: Optional[Callable[[str], None]] = Non
     say = progress or (lambda _msg: None)
     name = Namer()
     l, dq, dl = robot.l, robot.dq, robot.dl
-    At = [robot.joint_rotation(i).T for i in range(n)]
     free = [[k for k in ("q", "l") if robot.coord(k, i)] for i in range(n)]
 
     # Forward pass 1: angular velocities, the velocity part c_i of the acceleration at O_i
@@ -110,7 +123,7 @@ def derive_forward(robot: Robot, progress: Optional[Callable[[str], None]] = Non
     say("velocities")
     w, wx, c, b = [None] * n, [None] * n, [None] * n, [None] * n
     for i in range(n):
-        wp = name.vec(At[i] * w[i - 1], f"wp{i + 1}") if i else sp.zeros(3, 1)
+        wp = _turn(name, robot, i, w[i - 1], f"wp{i + 1}", back=True) if i else sp.zeros(3, 1)
         w[i] = name.vec(wp + Z * dq[i], f"w{i + 1}")
         wx[i] = name.vec(cross(w[i], X), f"wx{i + 1}")
         c_ang = cross(wp, Z * dq[i])
@@ -164,7 +177,7 @@ def derive_forward(robot: Robot, progress: Optional[Callable[[str], None]] = Non
         pa = _vec6(name, pt + Ia * c[i] + W * uj[i], f"pa{t}")
         say(f"articulated inertia of link {t}")
         child_I = _rotate6(name, robot, i, Ia, f"Ic{t}")  # into frame i-1, at O_i
-        child_p = _rotate_vec6(name, robot, i, pa, f"pc{t}")
+        child_p = _turn(name, robot, i, pa, f"pc{t}")
 
     # Forward pass 2: accelerations and Theta''.
     say("accelerations")
@@ -172,7 +185,7 @@ def derive_forward(robot: Robot, progress: Optional[Callable[[str], None]] = Non
     a_parent = sp.Matrix.vstack(sp.zeros(3, 1), -robot.gravity)  # base: O_1, frame 0
     for i in range(n):
         t = i + 1
-        ap = _vec6(name, _blocks(At[i]) * a_parent + c[i], f"ap{t}")
+        ap = _vec6(name, _turn(name, robot, i, a_parent, f"ar{t}", back=True) + c[i], f"ap{t}")
         x = Dinv[i] * (uj[i] - U[i].T * ap)
         for k, kind in enumerate(free[i]):
             dd[kind, i] = name(x[k], f"dd{t}{kind}")
