@@ -156,7 +156,7 @@ def derive_forward(robot: Robot, progress: Optional[Callable[[str], None]] = Non
             a_, b_, d_ = D[0, 0], D[0, 1], D[1, 1]
             det = name(a_ * d_ - b_ * b_, f"det{t}")
             pivots += [a_, det]
-            scales += [sp.S.Zero, a_ * d_]
+            scales += [sp.S.Zero, a_ * d_ if b_ != 0 else sp.S.Zero]  # diagonal: det > 0 is it
             r = name(1 / det, f"rdet{t}")
             Dinv[i] = sp.Matrix([[name(d_ * r, f"Di{t}_qq"), name(-b_ * r, f"Di{t}_ql")],
                                  [0, name(a_ * r, f"Di{t}_ll")]])

@@ -65,10 +65,11 @@ class Model:
         self.dtype = np.float64 if real == "double" else np.float32
         self._p = self.ffi.new(f"{prefix}_params *")
         getattr(self.lib, f"{prefix}_default_params")(self._p)
-        self._mass = getattr(self.lib, f"{prefix}_mass_matrix")
-        self._rhs = getattr(self.lib, f"{prefix}_rhs")
-        self._fd = getattr(self.lib, f"{prefix}_forward_dynamics")
-        self._dyn = getattr(self.lib, f"{prefix}_dynamics")
+        # None for a function that Options.functions left out
+        self._mass = getattr(self.lib, f"{prefix}_mass_matrix", None)
+        self._rhs = getattr(self.lib, f"{prefix}_rhs", None)
+        self._fd = getattr(self.lib, f"{prefix}_forward_dynamics", None)
+        self._dyn = getattr(self.lib, f"{prefix}_dynamics", None)
 
     @property
     def params(self) -> Params:
@@ -163,6 +164,28 @@ class Model:
         if np.ndim(theta) == 1:
             return int(status[0]), res[0]
         return status, res
+
+
+    # --- the O(n) routes and the LDL^T route by name (issue 8) ---------------------------
+    def _checked(self, fn_name, theta, dtheta, third, out=None):
+        """(status, result) of an int P_...(p, theta, dtheta, third, result) function."""
+        fn = getattr(self.lib, f"{self.prefix}_{fn_name}")
+        th, dth, x = self._arr(theta), self._arr(dtheta), self._arr(third)
+        res = np.zeros((th.shape[0], self.N), self.dtype) if out is None else self._arr(out).copy()
+        status = np.zeros(th.shape[0], int)
+        for k in range(th.shape[0]):
+            status[k] = fn(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(x[k]), self._ptr(res[k]))
+        if np.ndim(theta) == 1:
+            return int(status[0]), res[0]
+        return status, res
+
+    def inverse_dynamics(self, theta, dtheta, ddtheta, out=None):
+        """(status, u): the joint torques and forces that give ddtheta (P_inverse_dynamics)."""
+        return self._checked("inverse_dynamics", theta, dtheta, ddtheta, out)
+
+    def forward_dynamics_ldlt(self, theta, dtheta, u, out=None):
+        """(status, ddtheta) by I and Re and their LDL^T."""
+        return self._checked("forward_dynamics_ldlt", theta, dtheta, u, out)
 
 
 def load(robot, real: str = "double", alpha=None, directory: Optional[Path] = None,

@@ -20,7 +20,9 @@ import sympy as sp
 
 from . import __version__
 from .description import Robot
-from .gibbs_appell import Derivation, derive
+from .aba import derive_forward
+from .cse import OpCount
+from .gibbs_appell import Derivation, derive, derive_inverse
 from .ir import Function, Slot, inertia_slots, lower, vector_slots
 from .printer import RpPrinter, ldlt_lines
 
@@ -31,7 +33,12 @@ bool true false asm class delete new operator private protected public template 
 throw try catch virtual namespace using friend typename mutable explicit""".split())
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}\Z")
 
-FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics")
+# forward_dynamics is the O(n) articulated-body recursion (aba.py); forward_dynamics_ldlt
+# the LDL^T of I from P_dynamics.  bench/c/bench_fd.c, gcc -O2, rough ns per call (best of
+# runs on a busy 2-core machine): a tie at n = 1, the recursion ahead from n = 2 on planar
+# and twisted seed chains, 4-14x at n = 20; so P_forward_dynamics is the recursion at every n.
+FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt",
+             "inverse_dynamics")
 METHODS = ("gibbs-appell",)
 
 
@@ -51,7 +58,8 @@ class Options:
 
     prefix:    C prefix of every public name (default: the robot's name, rp<n> for --links)
     real:      "double" or "float": the C type of every number
-    functions: which public functions to emit (forward_dynamics brings dynamics along)
+    functions: which public functions to emit (forward_dynamics_ldlt brings dynamics along,
+               sim brings forward_dynamics and dynamics)
     bake:      fold the description's numbers into the code; P_params is then not read
     sim:       also emit P_sim.h/.c, the RK4 loop with joint stops
     command:   the command line recorded in the files' preamble
@@ -77,7 +85,9 @@ class Options:
 
     def wanted(self) -> tuple:
         want = set(self.functions)
-        if "forward_dynamics" in want:
+        if self.sim:  # the RK4 loop calls both
+            want |= {"forward_dynamics", "dynamics"}
+        if "forward_dynamics_ldlt" in want:
             want.add("dynamics")
         return tuple(f for f in FUNCTIONS if f in want)
 
@@ -150,6 +160,32 @@ class CBackend:
                       for slot, e in fn.outputs]
         return lines
 
+    def checked_body(self, fn: Function, fail: str) -> list:
+        """body(fn, store=False) with each check `if (!(check > 0)) fail` right after the
+        last line it reads, so that a failure returns before anything is stored."""
+        lines = self.body(fn, store=False)
+        first = len(lines) - len(fn.temporaries)  # temporaries come last, in order
+        where = {sym: first + k for k, (sym, _) in enumerate(fn.temporaries)}
+        after = {}
+        for check in fn.checks:
+            at = max((where[s] for s in sp.sympify(check).free_symbols if s in where), default=first - 1)
+            text = f"if (!({self.printer.doprint(check)} > {self.printer.literal(0)})) {fail}"
+            after.setdefault(at, []).append(text)
+        out = list(after.get(-1, []))
+        for k, line in enumerate(lines):
+            out += [line] + after.get(k, [])
+        return out
+
+    def guarded(self, fn: Function, fail: Optional[str] = None) -> dict:
+        """Template values of a function that returns P_OK or an error and stores its
+        outputs only on success: the input test, the body (with its pivot checks), the
+        test of the result and the stores."""
+        values = [self.printer.doprint(sp.sympify(e)) for _, e in fn.outputs]
+        return dict(check_inputs=self.nonfinite(self.checked_inputs(fn)),
+                    body=self.checked_body(fn, fail) if fn.checks else self.body(fn, store=False),
+                    check_result=self.nonfinite(values),
+                    store=[f"{' = '.join(self.lvalues(slot))} = {v};" for (slot, _), v in zip(fn.outputs, values)])
+
     def checked_inputs(self, fn: Function) -> list:
         """The distinct input values a function reads, as C expressions."""
         seen = []
@@ -210,7 +246,47 @@ def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None
         if name in want:
             say(f"common subexpressions: {name}")
             fns[name] = lower(robot, name, args, d.definitions, outputs, bake)
+    fns.update(_lower_recursions(robot, options, say))
     return fns
+
+
+def pivot_tolerance(real: str) -> sp.Float:
+    """det D_i > tol D_qq D_ll: a 2x2 whose columns are parallel to rounding is singular."""
+    return sp.Float(16 * (2.0**-52 if real == "double" else 2.0**-23), 3)
+
+
+def _lower_recursions(robot: Robot, options: Options, say) -> dict:
+    """The O(n) functions: forward dynamics by the articulated-body recursion, whose
+    pivots become checks (pivot - tol * scale > 0), and inverse dynamics."""
+    want, fns = options.wanted(), {}
+    values = robot.parameter_values() if options.bake else None
+    if "forward_dynamics" in want:
+        say("articulated-body recursion")
+        rec = derive_forward(robot, progress=say)
+        rec = rec.substitute(values) if values else rec
+        tol = pivot_tolerance(options.real)
+        checks = [p - tol * s for p, s in zip(rec.pivots, rec.pivot_scales)]
+        fns["forward_dynamics"] = lower(robot, "forward_dynamics", ("p", "theta", "dtheta", "u", "ddtheta"),
+                                        rec.definitions, vector_slots("ddtheta", list(rec.outputs)),
+                                        options.bake, checks)
+    if "inverse_dynamics" in want:
+        say("inverse dynamics recursion")
+        rec = derive_inverse(robot, progress=say)
+        rec = rec.substitute(values) if values else rec
+        fns["inverse_dynamics"] = lower(robot, "inverse_dynamics", ("p", "theta", "dtheta", "ddtheta", "u"),
+                                        rec.definitions, vector_slots("u", list(rec.outputs)), options.bake)
+    return fns
+
+
+def ldlt_ops(N: int) -> OpCount:
+    """Operations of printer.ldlt_lines(N), its pivot checks included (fabs as a call)."""
+    c = OpCount()
+    for j in range(N):
+        c += OpCount(adds=j, muls=j + 1, divs=1, calls=1)  # d_j, tol*fabs(a_jj), 1/d_j
+        c += OpCount(adds=j * (N - 1 - j), muls=(j + 1) * (N - 1 - j))  # W_ij, L_ij
+    for i in range(N):
+        c += OpCount(adds=N - 1, muls=N)  # L y = b; D L^T x = y
+    return c
 
 
 def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Optional[Derivation] = None,
@@ -226,14 +302,18 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     fns = lower_all(robot, d, options, say)
     c = CBackend(robot, P, printer)
     ops = {f"{P}_{name}": fn.ops for name, fn in fns.items()}
+    if "forward_dynamics_ldlt" in options.wanted():
+        ops[f"{P}_forward_dynamics_ldlt"] = fns["dynamics"].ops + ldlt_ops(robot.ndof)
     op_lines = [f"{name}: {count} (sin/cos included in calls)" for name, count in ops.items()]
     if "mass_matrix" in fns and "rhs" in fns:
         total = fns["mass_matrix"].ops + fns["rhs"].ops
         op_lines.append(f"Arithmetic of {P}_mass_matrix + {P}_rhs: {total.arithmetic}; "
                         f"the seed's algorithm: {seed_ops(robot.n)}")
-    bodies = {name: c.body(fn) for name, fn in fns.items()}
+    plain = ("mass_matrix", "rhs", "dynamics")
+    bodies = {name: c.body(fn) for name, fn in fns.items() if name in plain}
+    guarded = {name: c.guarded(fn, f"return {P}_ERR_NOT_SPD;") for name, fn in fns.items() if name not in plain}
     fd = None
-    if "forward_dynamics" in options.wanted():
+    if "forward_dynamics_ldlt" in options.wanted():
         dyn = fns["dynamics"]
         solve, solution = ldlt_lines(robot.ndof, printer, c.ctype, fail=f"return {P}_ERR_NOT_SPD;")
         fd = dict(check_inputs=c.nonfinite(c.checked_inputs(dyn)), solve=solve,
@@ -242,7 +322,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     command = options.command or f"gen-rp --links {robot.n} --prefix {P} --real {options.real}"
     g = dict(n=robot.n, N=robot.ndof, real=options.real, version=__version__, describe=_describe(robot),
              command=command, op_lines=op_lines, default_lines=c.defaults(), bodies=bodies,
-             want=options.wanted(), fd=fd, bake=options.bake, fn=printer.fn,
+             want=options.wanted(), fd=fd, guarded=guarded, bake=options.bake, fn=printer.fn,
              coords=_coordinate_lines(robot), fields=_struct_fields(robot, f"{P}_NLINKS"),
              uint="uint64_t" if options.real == "double" else "uint32_t",
              exp_shift=52 if options.real == "double" else 23,
