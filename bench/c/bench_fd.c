@@ -1,6 +1,6 @@
 /* ns per call of the generated functions of one robot, best of RUNS runs: the mass-matrix
  * route (mass_matrix + rhs, dynamics, forward_dynamics_ldlt) against the O(n) routes
- * (forward_dynamics_aba, inverse_dynamics).  Rough figures: build with
+ * (forward_dynamics: the articulated-body recursion, inverse_dynamics).  Rough figures: build with
  *   gcc -std=c99 -O2 -DPFX=rp6_ -DHEADER='"rp6.h"' -I<dir> bench_fd.c <dir>/rp6.c -lm
  * and run `./a.out REPS`. */
 #define _POSIX_C_SOURCE 199309L
@@ -65,7 +65,7 @@ int main(int argc, char **argv)
          inertia[1] + Re[0]);
     TIME("dynamics", F(dynamics)(&p, theta, dtheta, u, inertia, Re), inertia[1] + Re[0]);
     TIME("fd_ldlt", F(forward_dynamics_ldlt)(&p, theta, dtheta, u, dd), dd[0]);
-    TIME("fd_aba", F(forward_dynamics_aba)(&p, theta, dtheta, u, dd), dd[0]);
+    TIME("fd_aba", F(forward_dynamics)(&p, theta, dtheta, u, dd), dd[0]);
     TIME("inverse", F(inverse_dynamics)(&p, theta, dtheta, dd, u), u[0]);
     printf("\n");
     return sink == (real)12345.0;
