@@ -58,7 +58,7 @@ def test_float_builds_pull_in_no_double_precision(results):
 
 def test_goals_of_the_m4f_float_build(results):
     r = results["rp3 m4f float -Os"]
-    assert r["files"]["rp3.o"][0][0] <= emb.GOAL_TEXT_BYTES
+    assert 0 < emb.controller_text(r) <= emb.GOAL_TEXT_BYTES
     assert max(frame for frame, _, _ in r["stack"].values()) <= emb.GOAL_FRAME_BYTES
     # the static frames bound what the painted stack shows was touched (libm adds a little)
     for f in ("mass_matrix", "rhs", "forward_dynamics"):
@@ -89,8 +89,7 @@ def test_check_reports_failures(results):
 def test_sincos_hook(results):
     """The P_SINCOS hook: the firmware's own polynomial sine/cosine, no sinf/cosf left."""
     hooked = [r for r in builds(results).values() if r["hook"]]
-    if not hooked:
-        pytest.skip("the generated C has no P_SINCOS hook yet (issue 10): nothing to exercise")
+    assert hooked, "no build exercised the P_SINCOS hook"
     for r in hooked:
         assert not {"sinf", "cosf"} & set(r["undefined"])
         assert "fw_sincosf" in r["undefined"]

@@ -7,6 +7,9 @@
  * mixed3_mass_matrix: 29 adds, 49 muls, 0 divs, 2 calls (sin/cos included in calls)
  * mixed3_rhs: 55 adds, 89 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_dynamics: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics: 110 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
+ * mixed3_inverse_dynamics: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
 #include "mixed3.h"
@@ -341,7 +344,7 @@ static int mixed3_nonfinite(const mixed3_real x)
 }
 
 /* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
-int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF])
 {
     mixed3_real a[mixed3_NDOF * mixed3_NDOF];
@@ -385,5 +388,285 @@ int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     ddtheta[1] = sx1;
     ddtheta[2] = sx2;
     ddtheta[3] = sx3;
+    return mixed3_OK;
+}
+
+/* Theta'' by the O(n) articulated-body recursion; ddtheta is written only on success:
+ * the articulated inertia D_i of every joint must be positive definite. */
+int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF])
+{
+    if (mixed3_nonfinite(theta[0]) | mixed3_nonfinite(theta[1]) | mixed3_nonfinite(theta[2]) | mixed3_nonfinite(theta[3]) | mixed3_nonfinite(dtheta[0]) | mixed3_nonfinite(dtheta[1]) | mixed3_nonfinite(dtheta[2]) | mixed3_nonfinite(dtheta[3]) | mixed3_nonfinite(u[0]) | mixed3_nonfinite(u[1]) | mixed3_nonfinite(u[2]) | mixed3_nonfinite(u[3]) | mixed3_nonfinite(p->gravity[0]) | mixed3_nonfinite(p->gravity[1]) | mixed3_nonfinite(p->gravity[2]) | mixed3_nonfinite(p->L[0]) | mixed3_nonfinite(p->L[1]) | mixed3_nonfinite(p->L[2]) | mixed3_nonfinite(p->mu[0]) | mixed3_nonfinite(p->mu[1]) | mixed3_nonfinite(p->mu[2]) | mixed3_nonfinite(p->J[0][2][2]) | mixed3_nonfinite(p->J[1][2][2]) | mixed3_nonfinite(p->J[2][0][0]) | mixed3_nonfinite(p->J[2][0][1]) | mixed3_nonfinite(p->J[2][0][2]) | mixed3_nonfinite(p->J[2][1][1]) | mixed3_nonfinite(p->J[2][1][2]) | mixed3_nonfinite(p->J[2][2][2]) | mixed3_nonfinite(p->tip_mass[0]) | mixed3_nonfinite(p->tip_mass[1]) | mixed3_nonfinite(p->tip_mass[2])) return mixed3_ERR_NONFINITE;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real dq1 = dtheta[0];
+    const mixed3_real dq3 = dtheta[1];
+    const mixed3_real dl2 = dtheta[2];
+    const mixed3_real dl3 = dtheta[3];
+    const mixed3_real tau1 = u[0];
+    const mixed3_real tau3 = u[1];
+    const mixed3_real F2 = u[2];
+    const mixed3_real F3 = u[3];
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real J1zz = p->J[0][2][2];
+    const mixed3_real J2zz = p->J[1][2][2];
+    const mixed3_real J3xx = p->J[2][0][0];
+    const mixed3_real J3xy = p->J[2][0][1];
+    const mixed3_real J3xz = p->J[2][0][2];
+    const mixed3_real J3yy = p->J[2][1][1];
+    const mixed3_real J3yz = p->J[2][1][2];
+    const mixed3_real J3zz = p->J[2][2][2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    const mixed3_real x0 = (dq1*dq1);
+    const mixed3_real c1_3 = -0.4*x0;
+    const mixed3_real c2_3 = -l2*x0;
+    const mixed3_real c2_4 = 2.0*dl2*dq1;
+    const mixed3_real wp3_x = dq1*s3;
+    const mixed3_real wp3_y = c3*dq1;
+    const mixed3_real c3_0 = dq3*wp3_y;
+    const mixed3_real x1 = dq3*wp3_x;
+    const mixed3_real x2 = -(dq3*dq3) - (wp3_y*wp3_y);
+    const mixed3_real c3_3 = l3*x2;
+    const mixed3_real x3 = 2.0*dl3;
+    const mixed3_real x4 = wp3_x*wp3_y;
+    const mixed3_real c3_4 = dq3*x3 + l3*x4;
+    const mixed3_real c3_5 = dq3*l3*wp3_x - wp3_y*x3;
+    const mixed3_real mr1 = L1*mu1;
+    const mixed3_real m1 = mr1 + mt1;
+    const mixed3_real hx1 = -(1.0/2.0)*L1*mr1;
+    const mixed3_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+    const mixed3_real IP1_zz = Ir1 + J1zz*L1;
+    const mixed3_real mr2 = L2*mu2;
+    const mixed3_real m2 = mr2 + mt2;
+    const mixed3_real hx2 = -(1.0/2.0)*L2*mr2;
+    const mixed3_real Ir2 = ((1.0/3.0))*(L2*L2)*mr2;
+    const mixed3_real IP2_zz = Ir2 + J2zz*L2;
+    const mixed3_real mr3 = L3*mu3;
+    const mixed3_real m3 = mr3 + mt3;
+    const mixed3_real hx3 = -(1.0/2.0)*L3*mr3;
+    const mixed3_real Ir3 = ((1.0/3.0))*(L3*L3)*mr3;
+    const mixed3_real IP3_xx = J3xx*L3;
+    const mixed3_real IP3_xy = J3xy*L3;
+    const mixed3_real IP3_xz = J3xz*L3;
+    const mixed3_real IP3_yy = Ir3 + J3yy*L3;
+    const mixed3_real IP3_yz = J3yz*L3;
+    const mixed3_real IP3_zz = Ir3 + J3zz*L3;
+    const mixed3_real b2_3 = -hx2*x0;
+    const mixed3_real x5 = IP3_xy*wp3_x + IP3_yy*wp3_y + IP3_yz*dq3;
+    const mixed3_real x6 = IP3_xz*wp3_x + IP3_yz*wp3_y + IP3_zz*dq3;
+    const mixed3_real b3_0 = -dq3*x5 + wp3_y*x6;
+    const mixed3_real x7 = IP3_xx*wp3_x + IP3_xy*wp3_y + IP3_xz*dq3;
+    const mixed3_real b3_1 = dq3*x7 - wp3_x*x6;
+    const mixed3_real b3_2 = wp3_x*x5 - wp3_y*x7;
+    const mixed3_real b3_3 = hx3*x2;
+    const mixed3_real b3_4 = hx3*x4;
+    const mixed3_real b3_5 = hx3*x1;
+    const mixed3_real x9 = hx3 + l3*m3;
+    const mixed3_real x8 = hx3*l3;
+    const mixed3_real It3_11 = IP3_yy + l3*x9 + x8;
+    const mixed3_real It3_22 = IP3_zz + l3*x9 + x8;
+    if (!(It3_22 > 0.0)) return mixed3_ERR_NOT_SPD;
+    const mixed3_real pt3_1 = b3_1 - b3_5*l3;
+    const mixed3_real pt3_2 = b3_2 + b3_4*l3;
+    const mixed3_real uj3q = -pt3_2 + tau3;
+    const mixed3_real uj3l = F3 - b3_3;
+    const mixed3_real det3 = It3_22*m3;
+    if (!(det3 > 0.0)) return mixed3_ERR_NOT_SPD;
+    const mixed3_real rdet3 = (1.0/det3);
+    const mixed3_real Di3_qq = m3*rdet3;
+    const mixed3_real Di3_ll = It3_22*rdet3;
+    const mixed3_real W3_0q = Di3_qq*IP3_xz;
+    const mixed3_real W3_1q = Di3_qq*IP3_yz;
+    const mixed3_real W3_3l = Di3_ll*m3;
+    const mixed3_real W3_4q = Di3_qq*x9;
+    const mixed3_real Ia3_00 = IP3_xx - IP3_xz*W3_0q;
+    const mixed3_real Ia3_01 = IP3_xy - IP3_yz*W3_0q;
+    const mixed3_real Ia3_04 = -W3_0q*x9;
+    const mixed3_real Ia3_11 = -IP3_yz*W3_1q + It3_11;
+    const mixed3_real Ia3_14 = -W3_1q*x9;
+    const mixed3_real Ia3_44 = -W3_4q*x9 + m3;
+    const mixed3_real pa3_0 = Ia3_00*c3_0 - Ia3_01*x1 + Ia3_04*c3_4 + W3_0q*uj3q + b3_0;
+    const mixed3_real pa3_1 = Ia3_01*c3_0 - Ia3_11*x1 + Ia3_14*c3_4 + W3_1q*uj3q - c3_5*x9 + pt3_1;
+    const mixed3_real pa3_3 = W3_3l*uj3l + b3_3;
+    const mixed3_real pa3_4 = Ia3_04*c3_0 - Ia3_14*x1 + Ia3_44*c3_4 + W3_4q*uj3q + b3_4;
+    const mixed3_real pa3_5 = b3_5 + c3_5*m3 + x1*x9;
+    const mixed3_real Ic3h_01 = Ia3_00*s3 + Ia3_01*c3;
+    const mixed3_real Ic3h_03 = -Ia3_04*s3;
+    const mixed3_real Ic3h_04 = Ia3_04*c3;
+    const mixed3_real Ic3h_11 = Ia3_01*s3 + Ia3_11*c3;
+    const mixed3_real Ic3h_13 = -Ia3_14*s3;
+    const mixed3_real Ic3h_14 = Ia3_14*c3;
+    const mixed3_real Ic3h_43 = -Ia3_44*s3;
+    const mixed3_real Ic3h_44 = Ia3_44*c3;
+    const mixed3_real Ic3z_11 = Ic3h_01*s3 + Ic3h_11*c3;
+    const mixed3_real Ic3z_13 = Ic3h_03*s3 + Ic3h_13*c3;
+    const mixed3_real Ic3z_14 = Ic3h_04*s3 + Ic3h_14*c3;
+    const mixed3_real Ic3z_15 = -c3*x9;
+    const mixed3_real Ic3z_33 = -Ic3h_43*s3;
+    const mixed3_real Ic3z_34 = -Ic3h_44*s3;
+    const mixed3_real pc3t_1 = c3*pa3_1 + pa3_0*s3;
+    const mixed3_real pc3t_3 = c3*pa3_3 - pa3_4*s3;
+    const mixed3_real x11 = -Ic3z_15 + hx2 + l2*(m2 + m3);
+    const mixed3_real It2_22 = IP2_zz + Ic3z_11 + l2*x11 + l2*(-Ic3z_15 + hx2);
+    const mixed3_real It2_33 = Ic3z_33 + m2;
+    if (!(It2_33 > 0.0)) return mixed3_ERR_NOT_SPD;
+    const mixed3_real pt2_2 = -l2*pa3_5 + pc3t_1;
+    const mixed3_real pt2_3 = b2_3 + pc3t_3;
+    const mixed3_real uj2l = F2 - pt2_3;
+    const mixed3_real Di2_ll = (1.0/It2_33);
+    const mixed3_real W2_2l = Di2_ll*Ic3z_13;
+    const mixed3_real W2_3l = Di2_ll*It2_33;
+    const mixed3_real Ia2_22 = -Ic3z_13*W2_2l + It2_22;
+    const mixed3_real Ia2_25 = Ic3z_14 - Ic3z_34*W2_2l;
+    const mixed3_real pa2_2 = W2_2l*uj2l + c2_4*x11 + pt2_2;
+    const mixed3_real pa2_3 = W2_3l*uj2l + pt2_3;
+    const mixed3_real It1_22 = IP1_zz + Ia2_22 + 0.8*hx1 + 0.16000000000000003*m1;
+    if (!(It1_22 > 0.0)) return mixed3_ERR_NOT_SPD;
+    const mixed3_real It1_24 = hx1 + 0.4*m1;
+    const mixed3_real pt1_2 = pa2_2 + 0.4*pa2_3;
+    const mixed3_real uj1q = -pt1_2 + tau1;
+    const mixed3_real Di1_qq = (1.0/It1_22);
+    const mixed3_real ar1_3 = -c1*gx - gy*s1;
+    const mixed3_real ar1_4 = -c1*gy + gx*s1;
+    const mixed3_real ap1_3 = ar1_3 + c1_3;
+    const mixed3_real dd1q = Di1_qq*(Ia2_25*gz - It1_24*ar1_4 + ap1_3*x11 + uj1q);
+    const mixed3_real a1_4 = ar1_4 + 0.4*dd1q;
+    const mixed3_real ap2_3 = a1_4 + c2_3;
+    const mixed3_real dd2l = Di2_ll*(-Ic3z_13*dd1q + Ic3z_34*gz - It2_33*ap2_3 + uj2l);
+    const mixed3_real a2_3 = ap2_3 + dd2l;
+    const mixed3_real ar3_0 = dd1q*s3;
+    const mixed3_real ar3_1 = c3*dd1q;
+    const mixed3_real ar3_3 = a2_3*c3 - gz*s3;
+    const mixed3_real ar3_4 = -a2_3*s3 - c3*gz;
+    const mixed3_real ap3_0 = ar3_0 + c3_0;
+    const mixed3_real ap3_1 = ar3_1 - x1;
+    const mixed3_real ap3_3 = ar3_3 + c3_3;
+    const mixed3_real ap3_4 = ar3_4 + c3_4;
+    const mixed3_real dd3q = Di3_qq*(-IP3_xz*ap3_0 - IP3_yz*ap3_1 - ap3_4*x9 + uj3q);
+    const mixed3_real dd3l = Di3_ll*(-ap3_3*m3 + uj3l);
+    if (mixed3_nonfinite(dd1q) | mixed3_nonfinite(dd3q) | mixed3_nonfinite(dd2l) | mixed3_nonfinite(dd3l)) return mixed3_ERR_NONFINITE;
+    ddtheta[0] = dd1q;
+    ddtheta[1] = dd3q;
+    ddtheta[2] = dd2l;
+    ddtheta[3] = dd3l;
+    return mixed3_OK;
+}
+
+/* u = [tau, F] that gives ddtheta, by the O(n) Gibbs-Appell recursion with the
+ * accelerations in; u is written only on success. */
+int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF], mixed3_real u[mixed3_NDOF])
+{
+    if (mixed3_nonfinite(theta[0]) | mixed3_nonfinite(theta[1]) | mixed3_nonfinite(theta[2]) | mixed3_nonfinite(theta[3]) | mixed3_nonfinite(dtheta[0]) | mixed3_nonfinite(dtheta[1]) | mixed3_nonfinite(dtheta[2]) | mixed3_nonfinite(dtheta[3]) | mixed3_nonfinite(ddtheta[0]) | mixed3_nonfinite(ddtheta[1]) | mixed3_nonfinite(ddtheta[2]) | mixed3_nonfinite(ddtheta[3]) | mixed3_nonfinite(p->gravity[0]) | mixed3_nonfinite(p->gravity[1]) | mixed3_nonfinite(p->gravity[2]) | mixed3_nonfinite(p->L[0]) | mixed3_nonfinite(p->L[1]) | mixed3_nonfinite(p->L[2]) | mixed3_nonfinite(p->mu[0]) | mixed3_nonfinite(p->mu[1]) | mixed3_nonfinite(p->mu[2]) | mixed3_nonfinite(p->J[0][2][2]) | mixed3_nonfinite(p->J[1][2][2]) | mixed3_nonfinite(p->J[2][0][0]) | mixed3_nonfinite(p->J[2][0][1]) | mixed3_nonfinite(p->J[2][0][2]) | mixed3_nonfinite(p->J[2][1][1]) | mixed3_nonfinite(p->J[2][1][2]) | mixed3_nonfinite(p->J[2][2][2]) | mixed3_nonfinite(p->tip_mass[0]) | mixed3_nonfinite(p->tip_mass[1]) | mixed3_nonfinite(p->tip_mass[2])) return mixed3_ERR_NONFINITE;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real dq1 = dtheta[0];
+    const mixed3_real dq3 = dtheta[1];
+    const mixed3_real dl2 = dtheta[2];
+    const mixed3_real dl3 = dtheta[3];
+    const mixed3_real ddq1 = ddtheta[0];
+    const mixed3_real ddq3 = ddtheta[1];
+    const mixed3_real ddl2 = ddtheta[2];
+    const mixed3_real ddl3 = ddtheta[3];
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real J1zz = p->J[0][2][2];
+    const mixed3_real J2zz = p->J[1][2][2];
+    const mixed3_real J3xx = p->J[2][0][0];
+    const mixed3_real J3xy = p->J[2][0][1];
+    const mixed3_real J3xz = p->J[2][0][2];
+    const mixed3_real J3yy = p->J[2][1][1];
+    const mixed3_real J3yz = p->J[2][1][2];
+    const mixed3_real J3zz = p->J[2][2][2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    const mixed3_real B0_1 = L1*mu1;
+    const mixed3_real B3_1 = B0_1*(0.4 - (1.0/2.0)*L1) + 0.4*mt1;
+    const mixed3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) - 0.4*L1 + 0.16000000000000003) + 0.16000000000000003*mt1;
+    const mixed3_real B8_1_zz = J1zz*L1;
+    const mixed3_real B0_2 = L2*mu2;
+    const mixed3_real B0t_2 = B0_2 + mt2;
+    const mixed3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2) + l2*mt2;
+    const mixed3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2)) + (l2*l2)*mt2;
+    const mixed3_real B8_2_zz = J2zz*L2;
+    const mixed3_real B0_3 = L3*mu3;
+    const mixed3_real B0t_3 = B0_3 + mt3;
+    const mixed3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3) + l3*mt3;
+    const mixed3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3)) + (l3*l3)*mt3;
+    const mixed3_real B8_3_xx = J3xx*L3;
+    const mixed3_real B8_3_xy = J3xy*L3;
+    const mixed3_real B8_3_xz = J3xz*L3;
+    const mixed3_real B8_3_yy = J3yy*L3;
+    const mixed3_real B8_3_yz = J3yz*L3;
+    const mixed3_real B8_3_zz = J3zz*L3;
+    const mixed3_real aA1_x = -c1*gx - gy*s1;
+    const mixed3_real aA1_y = -c1*gy + gx*s1;
+    const mixed3_real x2 = (dq1*dq1);
+    const mixed3_real aAp2_x = aA1_x - 0.4*x2;
+    const mixed3_real aAp2_y = aA1_y + 0.4*ddq1;
+    const mixed3_real wp3_x = dq1*s3;
+    const mixed3_real wp3_y = c3*dq1;
+    const mixed3_real dw3_x = ddq1*s3 + dq3*wp3_y;
+    const mixed3_real x3 = dq3*wp3_x;
+    const mixed3_real dw3_y = c3*ddq1 - x3;
+    const mixed3_real x4 = aAp2_y + ddl2;
+    const mixed3_real aAp3_x = -l2*x2 + x4;
+    const mixed3_real aAp3_y = -aAp2_x + ddq1*l2 + 2.0*dl2*dq1;
+    const mixed3_real aA3_x = aAp3_x*c3 - gz*s3;
+    const mixed3_real aA3_y = -aAp3_x*s3 - c3*gz;
+    const mixed3_real TA1_z = B3_1*aA1_y + B7_1*ddq1 + B8_1_zz*ddq1;
+    const mixed3_real aAS2_y = -aAp2_x + 2.0*dl2*dq1;
+    const mixed3_real SA2_x = B0t_2*x4 - B3_2*x2;
+    const mixed3_real TA2_z = B3_2*aAS2_y + B7_2*ddq1 + B8_2_zz*ddq1;
+    const mixed3_real aAS3_x = aA3_x + ddl3;
+    const mixed3_real x5 = 2.0*dl3;
+    const mixed3_real aAS3_y = aA3_y + dq3*x5;
+    const mixed3_real aAS3_z = -aAp3_y - wp3_y*x5;
+    const mixed3_real SA3_x = B0t_3*aAS3_x + B3_3*(-(dq3*dq3) - (wp3_y*wp3_y));
+    const mixed3_real x6 = ddq3 + wp3_x*wp3_y;
+    const mixed3_real SA3_y = B0t_3*aAS3_y + B3_3*x6;
+    const mixed3_real x7 = -dw3_y + x3;
+    const mixed3_real SA3_z = B0t_3*aAS3_z + B3_3*x7;
+    const mixed3_real x8 = B8_3_xz*wp3_x + B8_3_yz*wp3_y + B8_3_zz*dq3;
+    const mixed3_real x9 = B8_3_xy*wp3_x + B8_3_yy*wp3_y + B8_3_yz*dq3;
+    const mixed3_real TA3_x = B8_3_xx*dw3_x + B8_3_xy*dw3_y + B8_3_xz*ddq3 - dq3*x9 + wp3_y*x8;
+    const mixed3_real x10 = B8_3_xx*wp3_x + B8_3_xy*wp3_y + B8_3_xz*dq3;
+    const mixed3_real TA3_y = -B3_3*aAS3_z - B7_3*x7 + B8_3_xy*dw3_x + B8_3_yy*dw3_y + B8_3_yz*ddq3 + dq3*x10 - wp3_x*x8;
+    const mixed3_real TA3_z = B3_3*aAS3_y + B7_3*x6 + B8_3_xz*dw3_x + B8_3_yz*dw3_y + B8_3_zz*ddq3 + wp3_x*x9 - wp3_y*x10;
+    const mixed3_real phiA2_x = SA3_x*c3 - SA3_y*s3;
+    const mixed3_real chiA2_z = -SA3_z*l2 + TA2_z + TA3_x*s3 + TA3_y*c3;
+    const mixed3_real x11 = SA2_x + phiA2_x;
+    const mixed3_real chiA1_z = TA1_z + chiA2_z + 0.4*x11;
+    if (mixed3_nonfinite(chiA1_z) | mixed3_nonfinite(TA3_z) | mixed3_nonfinite(x11) | mixed3_nonfinite(SA3_x)) return mixed3_ERR_NONFINITE;
+    u[0] = chiA1_z;
+    u[1] = TA3_z;
+    u[2] = x11;
+    u[3] = SA3_x;
     return mixed3_OK;
 }

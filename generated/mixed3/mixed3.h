@@ -7,6 +7,9 @@
  * mixed3_mass_matrix: 29 adds, 49 muls, 0 divs, 2 calls (sin/cos included in calls)
  * mixed3_rhs: 55 adds, 89 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_dynamics: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics: 110 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
+ * mixed3_inverse_dynamics: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
 #ifndef MIXED3_H
@@ -33,6 +36,8 @@ extern "C" {
  *   theta[3] = l3 (m), u[3] = F3 (N)
  * inertia is row-major NDOF x NDOF, both triangles written.  No allocation, no state.
  * mixed3_dynamics gives I and Re at once, sharing their work and their trigonometry.
+ * mixed3_forward_dynamics is the O(n) articulated-body recursion, mixed3_forward_dynamics_ldlt
+ * the LDL^T of I from mixed3_dynamics; mixed3_inverse_dynamics gives the u of a Theta'' in O(n).
  * Every sine and cosine goes through mixed3_SINCOS(x, s, c) (see mixed3.c).
  */
 typedef double mixed3_real;
@@ -55,6 +60,10 @@ void mixed3_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF
         mixed3_real inertia[mixed3_NDOF * mixed3_NDOF], mixed3_real Re[mixed3_NDOF]);
 int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF]);
+int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF]);
+int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF], mixed3_real u[mixed3_NDOF]);
 
 #ifdef __cplusplus
 }

@@ -7,6 +7,9 @@
  * rp1_mass_matrix: 3 adds, 6 muls, 0 divs, 0 calls (sin/cos included in calls)
  * rp1_rhs: 7 adds, 13 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_dynamics: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_forward_dynamics: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
+ * rp1_inverse_dynamics: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #include "rp1.h"
@@ -122,7 +125,7 @@ static int rp1_nonfinite(const rp1_real x)
 }
 
 /* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
-int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF])
 {
     rp1_real a[rp1_NDOF * rp1_NDOF];
@@ -144,5 +147,86 @@ int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     if (rp1_nonfinite(sx0) | rp1_nonfinite(sx1)) return rp1_ERR_NONFINITE;
     ddtheta[0] = sx0;
     ddtheta[1] = sx1;
+    return rp1_OK;
+}
+
+/* Theta'' by the O(n) articulated-body recursion; ddtheta is written only on success:
+ * the articulated inertia D_i of every joint must be positive definite. */
+int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF])
+{
+    if (rp1_nonfinite(theta[0]) | rp1_nonfinite(theta[1]) | rp1_nonfinite(dtheta[0]) | rp1_nonfinite(dtheta[1]) | rp1_nonfinite(u[0]) | rp1_nonfinite(u[1]) | rp1_nonfinite(p->gravity[0]) | rp1_nonfinite(p->gravity[1]) | rp1_nonfinite(p->L[0]) | rp1_nonfinite(p->mu[0]) | rp1_nonfinite(p->J[0][2][2])) return rp1_ERR_NONFINITE;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real tau1 = u[0];
+    const rp1_real F1 = u[1];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    const rp1_real x0 = (dq1*dq1);
+    const rp1_real c1_3 = -l1*x0;
+    const rp1_real c1_4 = 2.0*dl1*dq1;
+    const rp1_real mr1 = L1*mu1;
+    const rp1_real hx1 = -(1.0/2.0)*L1*mr1;
+    const rp1_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+    const rp1_real IP1_zz = Ir1 + J1zz*L1;
+    const rp1_real b1_3 = -hx1*x0;
+    const rp1_real x1 = hx1 + l1*mr1;
+    const rp1_real It1_22 = IP1_zz + hx1*l1 + l1*x1;
+    if (!(It1_22 > 0.0)) return rp1_ERR_NOT_SPD;
+    const rp1_real uj1l = F1 - b1_3;
+    const rp1_real det1 = It1_22*mr1;
+    if (!(det1 > 0.0)) return rp1_ERR_NOT_SPD;
+    const rp1_real rdet1 = (1.0/det1);
+    const rp1_real Di1_qq = mr1*rdet1;
+    const rp1_real Di1_ll = It1_22*rdet1;
+    const rp1_real ar1_3 = -c1*gx - gy*s1;
+    const rp1_real ar1_4 = -c1*gy + gx*s1;
+    const rp1_real ap1_3 = ar1_3 + c1_3;
+    const rp1_real ap1_4 = ar1_4 + c1_4;
+    const rp1_real dd1q = Di1_qq*(-ap1_4*x1 + tau1);
+    const rp1_real dd1l = Di1_ll*(-ap1_3*mr1 + uj1l);
+    if (rp1_nonfinite(dd1q) | rp1_nonfinite(dd1l)) return rp1_ERR_NONFINITE;
+    ddtheta[0] = dd1q;
+    ddtheta[1] = dd1l;
+    return rp1_OK;
+}
+
+/* u = [tau, F] that gives ddtheta, by the O(n) Gibbs-Appell recursion with the
+ * accelerations in; u is written only on success. */
+int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real ddtheta[rp1_NDOF], rp1_real u[rp1_NDOF])
+{
+    if (rp1_nonfinite(theta[0]) | rp1_nonfinite(theta[1]) | rp1_nonfinite(dtheta[0]) | rp1_nonfinite(dtheta[1]) | rp1_nonfinite(ddtheta[0]) | rp1_nonfinite(ddtheta[1]) | rp1_nonfinite(p->gravity[0]) | rp1_nonfinite(p->gravity[1]) | rp1_nonfinite(p->L[0]) | rp1_nonfinite(p->mu[0]) | rp1_nonfinite(p->J[0][2][2])) return rp1_ERR_NONFINITE;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real ddq1 = ddtheta[0];
+    const rp1_real ddl1 = ddtheta[1];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    const rp1_real B0_1 = L1*mu1;
+    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp1_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+    const rp1_real B8_1_zz = J1zz*L1;
+    const rp1_real aA1_x = -c1*gx - gy*s1;
+    const rp1_real aA1_y = -c1*gy + gx*s1;
+    const rp1_real aAS1_x = aA1_x + ddl1;
+    const rp1_real aAS1_y = aA1_y + 2.0*dl1*dq1;
+    const rp1_real SA1_x = B0_1*aAS1_x - B3_1*(dq1*dq1);
+    const rp1_real TA1_z = B3_1*aAS1_y + B7_1*ddq1 + B8_1_zz*ddq1;
+    if (rp1_nonfinite(TA1_z) | rp1_nonfinite(SA1_x)) return rp1_ERR_NONFINITE;
+    u[0] = TA1_z;
+    u[1] = SA1_x;
     return rp1_OK;
 }

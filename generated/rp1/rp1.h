@@ -7,6 +7,9 @@
  * rp1_mass_matrix: 3 adds, 6 muls, 0 divs, 0 calls (sin/cos included in calls)
  * rp1_rhs: 7 adds, 13 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_dynamics: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_forward_dynamics: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
+ * rp1_inverse_dynamics: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #ifndef RP1_H
@@ -31,6 +34,8 @@ extern "C" {
  *   theta[1] = l1 (m), u[1] = F1 (N)
  * inertia is row-major NDOF x NDOF, both triangles written.  No allocation, no state.
  * rp1_dynamics gives I and Re at once, sharing their work and their trigonometry.
+ * rp1_forward_dynamics is the O(n) articulated-body recursion, rp1_forward_dynamics_ldlt
+ * the LDL^T of I from rp1_dynamics; rp1_inverse_dynamics gives the u of a Theta'' in O(n).
  * Every sine and cosine goes through rp1_SINCOS(x, s, c) (see rp1.c).
  */
 typedef double rp1_real;
@@ -52,6 +57,10 @@ void rp1_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         rp1_real inertia[rp1_NDOF * rp1_NDOF], rp1_real Re[rp1_NDOF]);
 int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF]);
+int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF]);
+int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real ddtheta[rp1_NDOF], rp1_real u[rp1_NDOF]);
 
 #ifdef __cplusplus
 }

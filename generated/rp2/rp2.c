@@ -7,6 +7,9 @@
  * rp2_mass_matrix: 14 adds, 24 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp2_rhs: 21 adds, 33 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_dynamics: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_forward_dynamics: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
+ * rp2_inverse_dynamics: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
 #include "rp2.h"
@@ -228,7 +231,7 @@ static int rp2_nonfinite(const rp2_real x)
 }
 
 /* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
-int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF])
 {
     rp2_real a[rp2_NDOF * rp2_NDOF];
@@ -272,5 +275,178 @@ int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     ddtheta[1] = sx1;
     ddtheta[2] = sx2;
     ddtheta[3] = sx3;
+    return rp2_OK;
+}
+
+/* Theta'' by the O(n) articulated-body recursion; ddtheta is written only on success:
+ * the articulated inertia D_i of every joint must be positive definite. */
+int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF])
+{
+    if (rp2_nonfinite(theta[0]) | rp2_nonfinite(theta[1]) | rp2_nonfinite(theta[2]) | rp2_nonfinite(theta[3]) | rp2_nonfinite(dtheta[0]) | rp2_nonfinite(dtheta[1]) | rp2_nonfinite(dtheta[2]) | rp2_nonfinite(dtheta[3]) | rp2_nonfinite(u[0]) | rp2_nonfinite(u[1]) | rp2_nonfinite(u[2]) | rp2_nonfinite(u[3]) | rp2_nonfinite(p->gravity[0]) | rp2_nonfinite(p->gravity[1]) | rp2_nonfinite(p->L[0]) | rp2_nonfinite(p->L[1]) | rp2_nonfinite(p->mu[0]) | rp2_nonfinite(p->mu[1]) | rp2_nonfinite(p->J[0][2][2]) | rp2_nonfinite(p->J[1][2][2])) return rp2_ERR_NONFINITE;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real tau1 = u[0];
+    const rp2_real tau2 = u[1];
+    const rp2_real F1 = u[2];
+    const rp2_real F2 = u[3];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real J2zz = p->J[1][2][2];
+    const rp2_real x0 = (dq1*dq1);
+    const rp2_real c1_3 = -l1*x0;
+    const rp2_real c1_4 = 2.0*dl1*dq1;
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real x1 = (w2_z*w2_z);
+    const rp2_real c2_3 = -l2*x1;
+    const rp2_real c2_4 = 2.0*dl2*w2_z;
+    const rp2_real mr1 = L1*mu1;
+    const rp2_real hx1 = -(1.0/2.0)*L1*mr1;
+    const rp2_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+    const rp2_real IP1_zz = Ir1 + J1zz*L1;
+    const rp2_real mr2 = L2*mu2;
+    const rp2_real hx2 = -(1.0/2.0)*L2*mr2;
+    const rp2_real Ir2 = ((1.0/3.0))*(L2*L2)*mr2;
+    const rp2_real IP2_zz = Ir2 + J2zz*L2;
+    const rp2_real b1_3 = -hx1*x0;
+    const rp2_real b2_3 = -hx2*x1;
+    const rp2_real x2 = hx2 + l2*mr2;
+    const rp2_real It2_22 = IP2_zz + hx2*l2 + l2*x2;
+    if (!(It2_22 > 0.0)) return rp2_ERR_NOT_SPD;
+    const rp2_real uj2l = F2 - b2_3;
+    const rp2_real det2 = It2_22*mr2;
+    if (!(det2 > 0.0)) return rp2_ERR_NOT_SPD;
+    const rp2_real rdet2 = (1.0/det2);
+    const rp2_real Di2_qq = mr2*rdet2;
+    const rp2_real Di2_ll = It2_22*rdet2;
+    const rp2_real W2_2q = Di2_qq*It2_22;
+    const rp2_real W2_3l = Di2_ll*mr2;
+    const rp2_real W2_4q = Di2_qq*x2;
+    const rp2_real Ia2_44 = -W2_4q*x2 + mr2;
+    const rp2_real pa2_2 = W2_2q*tau2;
+    const rp2_real pa2_3 = W2_3l*uj2l + b2_3;
+    const rp2_real pa2_4 = Ia2_44*c2_4 + W2_4q*tau2;
+    const rp2_real Ic2h_43 = -Ia2_44*s2;
+    const rp2_real Ic2h_44 = Ia2_44*c2;
+    const rp2_real Ic2z_33 = -Ic2h_43*s2;
+    const rp2_real Ic2z_34 = -Ic2h_44*s2;
+    const rp2_real Ic2z_44 = Ic2h_44*c2;
+    const rp2_real pc2t_3 = c2*pa2_3 - pa2_4*s2;
+    const rp2_real pc2t_4 = c2*pa2_4 + pa2_3*s2;
+    const rp2_real x3 = hx1 + l1*(Ic2z_44 + mr1);
+    const rp2_real It1_22 = IP1_zz + hx1*l1 + l1*x3;
+    if (!(It1_22 > 0.0)) return rp2_ERR_NOT_SPD;
+    const rp2_real It1_23 = Ic2z_34*l1;
+    const rp2_real It1_33 = Ic2z_33 + mr1;
+    const rp2_real pt1_2 = l1*pc2t_4 + pa2_2;
+    const rp2_real pt1_3 = b1_3 + pc2t_3;
+    const rp2_real uj1q = -pt1_2 + tau1;
+    const rp2_real uj1l = F1 - pt1_3;
+    const rp2_real x4 = It1_22*It1_33;
+    const rp2_real det1 = -(It1_23*It1_23) + x4;
+    if (!(det1 - 3.552713678800501e-15*x4 > 0.0)) return rp2_ERR_NOT_SPD;
+    const rp2_real rdet1 = (1.0/det1);
+    const rp2_real Di1_qq = It1_33*rdet1;
+    const rp2_real Di1_ql = -It1_23*rdet1;
+    const rp2_real Di1_ll = It1_22*rdet1;
+    const rp2_real ar1_3 = -c1*gx - gy*s1;
+    const rp2_real ar1_4 = -c1*gy + gx*s1;
+    const rp2_real ap1_3 = ar1_3 + c1_3;
+    const rp2_real ap1_4 = ar1_4 + c1_4;
+    const rp2_real x5 = -Ic2z_34*ap1_4 - It1_33*ap1_3 + uj1l;
+    const rp2_real x6 = -It1_23*ap1_3 - ap1_4*x3 + uj1q;
+    const rp2_real dd1q = Di1_ql*x5 + Di1_qq*x6;
+    const rp2_real dd1l = Di1_ll*x5 + Di1_ql*x6;
+    const rp2_real a1_3 = ap1_3 + dd1l;
+    const rp2_real a1_4 = ap1_4 + dd1q*l1;
+    const rp2_real ar2_3 = a1_3*c2 + a1_4*s2;
+    const rp2_real ar2_4 = -a1_3*s2 + a1_4*c2;
+    const rp2_real ap2_3 = ar2_3 + c2_3;
+    const rp2_real ap2_4 = ar2_4 + c2_4;
+    const rp2_real dd2q = Di2_qq*(-It2_22*dd1q - ap2_4*x2 + tau2);
+    const rp2_real dd2l = Di2_ll*(-ap2_3*mr2 + uj2l);
+    if (rp2_nonfinite(dd1q) | rp2_nonfinite(dd2q) | rp2_nonfinite(dd1l) | rp2_nonfinite(dd2l)) return rp2_ERR_NONFINITE;
+    ddtheta[0] = dd1q;
+    ddtheta[1] = dd2q;
+    ddtheta[2] = dd1l;
+    ddtheta[3] = dd2l;
+    return rp2_OK;
+}
+
+/* u = [tau, F] that gives ddtheta, by the O(n) Gibbs-Appell recursion with the
+ * accelerations in; u is written only on success. */
+int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real ddtheta[rp2_NDOF], rp2_real u[rp2_NDOF])
+{
+    if (rp2_nonfinite(theta[0]) | rp2_nonfinite(theta[1]) | rp2_nonfinite(theta[2]) | rp2_nonfinite(theta[3]) | rp2_nonfinite(dtheta[0]) | rp2_nonfinite(dtheta[1]) | rp2_nonfinite(dtheta[2]) | rp2_nonfinite(dtheta[3]) | rp2_nonfinite(ddtheta[0]) | rp2_nonfinite(ddtheta[1]) | rp2_nonfinite(ddtheta[2]) | rp2_nonfinite(ddtheta[3]) | rp2_nonfinite(p->gravity[0]) | rp2_nonfinite(p->gravity[1]) | rp2_nonfinite(p->L[0]) | rp2_nonfinite(p->L[1]) | rp2_nonfinite(p->mu[0]) | rp2_nonfinite(p->mu[1]) | rp2_nonfinite(p->J[0][2][2]) | rp2_nonfinite(p->J[1][2][2])) return rp2_ERR_NONFINITE;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real ddq1 = ddtheta[0];
+    const rp2_real ddq2 = ddtheta[1];
+    const rp2_real ddl1 = ddtheta[2];
+    const rp2_real ddl2 = ddtheta[3];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real J2zz = p->J[1][2][2];
+    const rp2_real B0_1 = L1*mu1;
+    const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp2_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+    const rp2_real B8_1_zz = J1zz*L1;
+    const rp2_real B0_2 = L2*mu2;
+    const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp2_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+    const rp2_real B8_2_zz = J2zz*L2;
+    const rp2_real aA1_x = -c1*gx - gy*s1;
+    const rp2_real aA1_y = -c1*gy + gx*s1;
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real dw2_z = ddq1 + ddq2;
+    const rp2_real x2 = (dq1*dq1);
+    const rp2_real x3 = aA1_x + ddl1;
+    const rp2_real aAp2_x = -l1*x2 + x3;
+    const rp2_real x4 = aA1_y + 2.0*dl1*dq1;
+    const rp2_real aAp2_y = ddq1*l1 + x4;
+    const rp2_real aA2_x = aAp2_x*c2 + aAp2_y*s2;
+    const rp2_real aA2_y = -aAp2_x*s2 + aAp2_y*c2;
+    const rp2_real SA1_x = B0_1*x3 - B3_1*x2;
+    const rp2_real TA1_z = B3_1*x4 + B7_1*ddq1 + B8_1_zz*ddq1;
+    const rp2_real aAS2_x = aA2_x + ddl2;
+    const rp2_real aAS2_y = aA2_y + 2.0*dl2*w2_z;
+    const rp2_real SA2_x = B0_2*aAS2_x - B3_2*(w2_z*w2_z);
+    const rp2_real SA2_y = B0_2*aAS2_y + B3_2*dw2_z;
+    const rp2_real TA2_z = B3_2*aAS2_y + B7_2*dw2_z + B8_2_zz*dw2_z;
+    const rp2_real phiA1_x = SA2_x*c2 - SA2_y*s2;
+    const rp2_real phiA1_y = SA2_x*s2 + SA2_y*c2;
+    const rp2_real chiA1_z = TA1_z + TA2_z + l1*phiA1_y;
+    if (rp2_nonfinite(chiA1_z) | rp2_nonfinite(TA2_z) | rp2_nonfinite(SA1_x + phiA1_x) | rp2_nonfinite(SA2_x)) return rp2_ERR_NONFINITE;
+    u[0] = chiA1_z;
+    u[1] = TA2_z;
+    u[2] = SA1_x + phiA1_x;
+    u[3] = SA2_x;
     return rp2_OK;
 }

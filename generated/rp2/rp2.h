@@ -7,6 +7,9 @@
  * rp2_mass_matrix: 14 adds, 24 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp2_rhs: 21 adds, 33 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_dynamics: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_forward_dynamics: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
+ * rp2_inverse_dynamics: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
 #ifndef RP2_H
@@ -33,6 +36,8 @@ extern "C" {
  *   theta[3] = l2 (m), u[3] = F2 (N)
  * inertia is row-major NDOF x NDOF, both triangles written.  No allocation, no state.
  * rp2_dynamics gives I and Re at once, sharing their work and their trigonometry.
+ * rp2_forward_dynamics is the O(n) articulated-body recursion, rp2_forward_dynamics_ldlt
+ * the LDL^T of I from rp2_dynamics; rp2_inverse_dynamics gives the u of a Theta'' in O(n).
  * Every sine and cosine goes through rp2_SINCOS(x, s, c) (see rp2.c).
  */
 typedef double rp2_real;
@@ -54,6 +59,10 @@ void rp2_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         rp2_real inertia[rp2_NDOF * rp2_NDOF], rp2_real Re[rp2_NDOF]);
 int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF]);
+int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF]);
+int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real ddtheta[rp2_NDOF], rp2_real u[rp2_NDOF]);
 
 #ifdef __cplusplus
 }

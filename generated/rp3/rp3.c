@@ -7,6 +7,9 @@
  * rp3_mass_matrix: 36 adds, 55 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp3_rhs: 36 adds, 53 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_dynamics: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_forward_dynamics: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
+ * rp3_inverse_dynamics: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
 #include "rp3.h"
@@ -358,7 +361,7 @@ static int rp3_nonfinite(const rp3_real x)
 }
 
 /* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
-int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF])
 {
     rp3_real a[rp3_NDOF * rp3_NDOF];
@@ -432,5 +435,278 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     ddtheta[3] = sx3;
     ddtheta[4] = sx4;
     ddtheta[5] = sx5;
+    return rp3_OK;
+}
+
+/* Theta'' by the O(n) articulated-body recursion; ddtheta is written only on success:
+ * the articulated inertia D_i of every joint must be positive definite. */
+int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF])
+{
+    if (rp3_nonfinite(theta[0]) | rp3_nonfinite(theta[1]) | rp3_nonfinite(theta[2]) | rp3_nonfinite(theta[3]) | rp3_nonfinite(theta[4]) | rp3_nonfinite(theta[5]) | rp3_nonfinite(dtheta[0]) | rp3_nonfinite(dtheta[1]) | rp3_nonfinite(dtheta[2]) | rp3_nonfinite(dtheta[3]) | rp3_nonfinite(dtheta[4]) | rp3_nonfinite(dtheta[5]) | rp3_nonfinite(u[0]) | rp3_nonfinite(u[1]) | rp3_nonfinite(u[2]) | rp3_nonfinite(u[3]) | rp3_nonfinite(u[4]) | rp3_nonfinite(u[5]) | rp3_nonfinite(p->gravity[0]) | rp3_nonfinite(p->gravity[1]) | rp3_nonfinite(p->L[0]) | rp3_nonfinite(p->L[1]) | rp3_nonfinite(p->L[2]) | rp3_nonfinite(p->mu[0]) | rp3_nonfinite(p->mu[1]) | rp3_nonfinite(p->mu[2]) | rp3_nonfinite(p->J[0][2][2]) | rp3_nonfinite(p->J[1][2][2]) | rp3_nonfinite(p->J[2][2][2])) return rp3_ERR_NONFINITE;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real dq1 = dtheta[0];
+    const rp3_real dq2 = dtheta[1];
+    const rp3_real dq3 = dtheta[2];
+    const rp3_real dl1 = dtheta[3];
+    const rp3_real dl2 = dtheta[4];
+    const rp3_real dl3 = dtheta[5];
+    const rp3_real tau1 = u[0];
+    const rp3_real tau2 = u[1];
+    const rp3_real tau3 = u[2];
+    const rp3_real F1 = u[3];
+    const rp3_real F2 = u[4];
+    const rp3_real F3 = u[5];
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real L1 = p->L[0];
+    const rp3_real L2 = p->L[1];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real J1zz = p->J[0][2][2];
+    const rp3_real J2zz = p->J[1][2][2];
+    const rp3_real J3zz = p->J[2][2][2];
+    const rp3_real x0 = (dq1*dq1);
+    const rp3_real c1_3 = -l1*x0;
+    const rp3_real c1_4 = 2.0*dl1*dq1;
+    const rp3_real w2_z = dq1 + dq2;
+    const rp3_real x1 = (w2_z*w2_z);
+    const rp3_real c2_3 = -l2*x1;
+    const rp3_real c2_4 = 2.0*dl2*w2_z;
+    const rp3_real w3_z = dq3 + w2_z;
+    const rp3_real x2 = (w3_z*w3_z);
+    const rp3_real c3_3 = -l3*x2;
+    const rp3_real c3_4 = 2.0*dl3*w3_z;
+    const rp3_real mr1 = L1*mu1;
+    const rp3_real hx1 = -(1.0/2.0)*L1*mr1;
+    const rp3_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+    const rp3_real IP1_zz = Ir1 + J1zz*L1;
+    const rp3_real mr2 = L2*mu2;
+    const rp3_real hx2 = -(1.0/2.0)*L2*mr2;
+    const rp3_real Ir2 = ((1.0/3.0))*(L2*L2)*mr2;
+    const rp3_real IP2_zz = Ir2 + J2zz*L2;
+    const rp3_real mr3 = L3*mu3;
+    const rp3_real hx3 = -(1.0/2.0)*L3*mr3;
+    const rp3_real Ir3 = ((1.0/3.0))*(L3*L3)*mr3;
+    const rp3_real IP3_zz = Ir3 + J3zz*L3;
+    const rp3_real b1_3 = -hx1*x0;
+    const rp3_real b2_3 = -hx2*x1;
+    const rp3_real b3_3 = -hx3*x2;
+    const rp3_real x3 = hx3 + l3*mr3;
+    const rp3_real It3_22 = IP3_zz + hx3*l3 + l3*x3;
+    if (!(It3_22 > 0.0)) return rp3_ERR_NOT_SPD;
+    const rp3_real uj3l = F3 - b3_3;
+    const rp3_real det3 = It3_22*mr3;
+    if (!(det3 > 0.0)) return rp3_ERR_NOT_SPD;
+    const rp3_real rdet3 = (1.0/det3);
+    const rp3_real Di3_qq = mr3*rdet3;
+    const rp3_real Di3_ll = It3_22*rdet3;
+    const rp3_real W3_2q = Di3_qq*It3_22;
+    const rp3_real W3_3l = Di3_ll*mr3;
+    const rp3_real W3_4q = Di3_qq*x3;
+    const rp3_real Ia3_44 = -W3_4q*x3 + mr3;
+    const rp3_real pa3_2 = W3_2q*tau3;
+    const rp3_real pa3_3 = W3_3l*uj3l + b3_3;
+    const rp3_real pa3_4 = Ia3_44*c3_4 + W3_4q*tau3;
+    const rp3_real Ic3h_43 = -Ia3_44*s3;
+    const rp3_real Ic3h_44 = Ia3_44*c3;
+    const rp3_real Ic3z_33 = -Ic3h_43*s3;
+    const rp3_real Ic3z_34 = -Ic3h_44*s3;
+    const rp3_real Ic3z_44 = Ic3h_44*c3;
+    const rp3_real pc3t_3 = c3*pa3_3 - pa3_4*s3;
+    const rp3_real pc3t_4 = c3*pa3_4 + pa3_3*s3;
+    const rp3_real x4 = Ic3z_44 + mr2;
+    const rp3_real x5 = hx2 + l2*x4;
+    const rp3_real It2_22 = IP2_zz + hx2*l2 + l2*x5;
+    if (!(It2_22 > 0.0)) return rp3_ERR_NOT_SPD;
+    const rp3_real It2_23 = Ic3z_34*l2;
+    const rp3_real It2_33 = Ic3z_33 + mr2;
+    const rp3_real pt2_2 = l2*pc3t_4 + pa3_2;
+    const rp3_real pt2_3 = b2_3 + pc3t_3;
+    const rp3_real uj2q = -pt2_2 + tau2;
+    const rp3_real uj2l = F2 - pt2_3;
+    const rp3_real x6 = It2_22*It2_33;
+    const rp3_real det2 = -(It2_23*It2_23) + x6;
+    if (!(det2 - 3.552713678800501e-15*x6 > 0.0)) return rp3_ERR_NOT_SPD;
+    const rp3_real rdet2 = (1.0/det2);
+    const rp3_real Di2_qq = It2_33*rdet2;
+    const rp3_real Di2_ql = -It2_23*rdet2;
+    const rp3_real Di2_ll = It2_22*rdet2;
+    const rp3_real x7 = Di2_ql*It2_23;
+    const rp3_real W2_2q = Di2_qq*It2_22 + x7;
+    const rp3_real W2_2l = Di2_ll*It2_23 + Di2_ql*It2_22;
+    const rp3_real W2_3q = Di2_ql*It2_33 + Di2_qq*It2_23;
+    const rp3_real W2_3l = Di2_ll*It2_33 + x7;
+    const rp3_real W2_4q = Di2_ql*Ic3z_34 + Di2_qq*x5;
+    const rp3_real W2_4l = Di2_ll*Ic3z_34 + Di2_ql*x5;
+    const rp3_real Ia2_44 = -Ic3z_34*W2_4l - W2_4q*x5 + x4;
+    const rp3_real pa2_2 = W2_2l*uj2l + W2_2q*uj2q + pt2_2;
+    const rp3_real pa2_3 = W2_3l*uj2l + W2_3q*uj2q + pt2_3;
+    const rp3_real pa2_4 = Ia2_44*c2_4 + W2_4l*uj2l + W2_4q*uj2q + pc3t_4;
+    const rp3_real Ic2h_43 = -Ia2_44*s2;
+    const rp3_real Ic2h_44 = Ia2_44*c2;
+    const rp3_real Ic2z_33 = -Ic2h_43*s2;
+    const rp3_real Ic2z_34 = -Ic2h_44*s2;
+    const rp3_real Ic2z_44 = Ic2h_44*c2;
+    const rp3_real pc2t_3 = c2*pa2_3 - pa2_4*s2;
+    const rp3_real pc2t_4 = c2*pa2_4 + pa2_3*s2;
+    const rp3_real x8 = hx1 + l1*(Ic2z_44 + mr1);
+    const rp3_real It1_22 = IP1_zz + hx1*l1 + l1*x8;
+    if (!(It1_22 > 0.0)) return rp3_ERR_NOT_SPD;
+    const rp3_real It1_23 = Ic2z_34*l1;
+    const rp3_real It1_33 = Ic2z_33 + mr1;
+    const rp3_real pt1_2 = l1*pc2t_4 + pa2_2;
+    const rp3_real pt1_3 = b1_3 + pc2t_3;
+    const rp3_real uj1q = -pt1_2 + tau1;
+    const rp3_real uj1l = F1 - pt1_3;
+    const rp3_real x9 = It1_22*It1_33;
+    const rp3_real det1 = -(It1_23*It1_23) + x9;
+    if (!(det1 - 3.552713678800501e-15*x9 > 0.0)) return rp3_ERR_NOT_SPD;
+    const rp3_real rdet1 = (1.0/det1);
+    const rp3_real Di1_qq = It1_33*rdet1;
+    const rp3_real Di1_ql = -It1_23*rdet1;
+    const rp3_real Di1_ll = It1_22*rdet1;
+    const rp3_real ar1_3 = -c1*gx - gy*s1;
+    const rp3_real ar1_4 = -c1*gy + gx*s1;
+    const rp3_real ap1_3 = ar1_3 + c1_3;
+    const rp3_real ap1_4 = ar1_4 + c1_4;
+    const rp3_real x10 = -Ic2z_34*ap1_4 - It1_33*ap1_3 + uj1l;
+    const rp3_real x11 = -It1_23*ap1_3 - ap1_4*x8 + uj1q;
+    const rp3_real dd1q = Di1_ql*x10 + Di1_qq*x11;
+    const rp3_real dd1l = Di1_ll*x10 + Di1_ql*x11;
+    const rp3_real a1_3 = ap1_3 + dd1l;
+    const rp3_real a1_4 = ap1_4 + dd1q*l1;
+    const rp3_real ar2_3 = a1_3*c2 + a1_4*s2;
+    const rp3_real ar2_4 = -a1_3*s2 + a1_4*c2;
+    const rp3_real ap2_3 = ar2_3 + c2_3;
+    const rp3_real ap2_4 = ar2_4 + c2_4;
+    const rp3_real x12 = -Ic3z_34*ap2_4 - It2_23*dd1q - It2_33*ap2_3 + uj2l;
+    const rp3_real x13 = -It2_22*dd1q - It2_23*ap2_3 - ap2_4*x5 + uj2q;
+    const rp3_real dd2q = Di2_ql*x12 + Di2_qq*x13;
+    const rp3_real dd2l = Di2_ll*x12 + Di2_ql*x13;
+    const rp3_real x14 = dd1q + dd2q;
+    const rp3_real a2_3 = ap2_3 + dd2l;
+    const rp3_real a2_4 = ap2_4 + l2*x14;
+    const rp3_real ar3_3 = a2_3*c3 + a2_4*s3;
+    const rp3_real ar3_4 = -a2_3*s3 + a2_4*c3;
+    const rp3_real ap3_3 = ar3_3 + c3_3;
+    const rp3_real ap3_4 = ar3_4 + c3_4;
+    const rp3_real dd3q = Di3_qq*(-It3_22*x14 - ap3_4*x3 + tau3);
+    const rp3_real dd3l = Di3_ll*(-ap3_3*mr3 + uj3l);
+    if (rp3_nonfinite(dd1q) | rp3_nonfinite(dd2q) | rp3_nonfinite(dd3q) | rp3_nonfinite(dd1l) | rp3_nonfinite(dd2l) | rp3_nonfinite(dd3l)) return rp3_ERR_NONFINITE;
+    ddtheta[0] = dd1q;
+    ddtheta[1] = dd2q;
+    ddtheta[2] = dd3q;
+    ddtheta[3] = dd1l;
+    ddtheta[4] = dd2l;
+    ddtheta[5] = dd3l;
+    return rp3_OK;
+}
+
+/* u = [tau, F] that gives ddtheta, by the O(n) Gibbs-Appell recursion with the
+ * accelerations in; u is written only on success. */
+int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF], rp3_real u[rp3_NDOF])
+{
+    if (rp3_nonfinite(theta[0]) | rp3_nonfinite(theta[1]) | rp3_nonfinite(theta[2]) | rp3_nonfinite(theta[3]) | rp3_nonfinite(theta[4]) | rp3_nonfinite(theta[5]) | rp3_nonfinite(dtheta[0]) | rp3_nonfinite(dtheta[1]) | rp3_nonfinite(dtheta[2]) | rp3_nonfinite(dtheta[3]) | rp3_nonfinite(dtheta[4]) | rp3_nonfinite(dtheta[5]) | rp3_nonfinite(ddtheta[0]) | rp3_nonfinite(ddtheta[1]) | rp3_nonfinite(ddtheta[2]) | rp3_nonfinite(ddtheta[3]) | rp3_nonfinite(ddtheta[4]) | rp3_nonfinite(ddtheta[5]) | rp3_nonfinite(p->gravity[0]) | rp3_nonfinite(p->gravity[1]) | rp3_nonfinite(p->L[0]) | rp3_nonfinite(p->L[1]) | rp3_nonfinite(p->L[2]) | rp3_nonfinite(p->mu[0]) | rp3_nonfinite(p->mu[1]) | rp3_nonfinite(p->mu[2]) | rp3_nonfinite(p->J[0][2][2]) | rp3_nonfinite(p->J[1][2][2]) | rp3_nonfinite(p->J[2][2][2])) return rp3_ERR_NONFINITE;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real dq1 = dtheta[0];
+    const rp3_real dq2 = dtheta[1];
+    const rp3_real dq3 = dtheta[2];
+    const rp3_real dl1 = dtheta[3];
+    const rp3_real dl2 = dtheta[4];
+    const rp3_real dl3 = dtheta[5];
+    const rp3_real ddq1 = ddtheta[0];
+    const rp3_real ddq2 = ddtheta[1];
+    const rp3_real ddq3 = ddtheta[2];
+    const rp3_real ddl1 = ddtheta[3];
+    const rp3_real ddl2 = ddtheta[4];
+    const rp3_real ddl3 = ddtheta[5];
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real L1 = p->L[0];
+    const rp3_real L2 = p->L[1];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real J1zz = p->J[0][2][2];
+    const rp3_real J2zz = p->J[1][2][2];
+    const rp3_real J3zz = p->J[2][2][2];
+    const rp3_real B0_1 = L1*mu1;
+    const rp3_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+    const rp3_real B8_1_zz = J1zz*L1;
+    const rp3_real B0_2 = L2*mu2;
+    const rp3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+    const rp3_real B8_2_zz = J2zz*L2;
+    const rp3_real B0_3 = L3*mu3;
+    const rp3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3);
+    const rp3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3));
+    const rp3_real B8_3_zz = J3zz*L3;
+    const rp3_real aA1_x = -c1*gx - gy*s1;
+    const rp3_real aA1_y = -c1*gy + gx*s1;
+    const rp3_real w2_z = dq1 + dq2;
+    const rp3_real dw2_z = ddq1 + ddq2;
+    const rp3_real x3 = (dq1*dq1);
+    const rp3_real x4 = aA1_x + ddl1;
+    const rp3_real aAp2_x = -l1*x3 + x4;
+    const rp3_real x5 = aA1_y + 2.0*dl1*dq1;
+    const rp3_real aAp2_y = ddq1*l1 + x5;
+    const rp3_real aA2_x = aAp2_x*c2 + aAp2_y*s2;
+    const rp3_real aA2_y = -aAp2_x*s2 + aAp2_y*c2;
+    const rp3_real w3_z = dq3 + w2_z;
+    const rp3_real dw3_z = ddq3 + dw2_z;
+    const rp3_real x6 = (w2_z*w2_z);
+    const rp3_real x7 = aA2_x + ddl2;
+    const rp3_real aAp3_x = -l2*x6 + x7;
+    const rp3_real x8 = aA2_y + 2.0*dl2*w2_z;
+    const rp3_real aAp3_y = dw2_z*l2 + x8;
+    const rp3_real aA3_x = aAp3_x*c3 + aAp3_y*s3;
+    const rp3_real aA3_y = -aAp3_x*s3 + aAp3_y*c3;
+    const rp3_real SA1_x = B0_1*x4 - B3_1*x3;
+    const rp3_real TA1_z = B3_1*x5 + B7_1*ddq1 + B8_1_zz*ddq1;
+    const rp3_real SA2_x = B0_2*x7 - B3_2*x6;
+    const rp3_real SA2_y = B0_2*x8 + B3_2*dw2_z;
+    const rp3_real TA2_z = B3_2*x8 + B7_2*dw2_z + B8_2_zz*dw2_z;
+    const rp3_real aAS3_x = aA3_x + ddl3;
+    const rp3_real aAS3_y = aA3_y + 2.0*dl3*w3_z;
+    const rp3_real SA3_x = B0_3*aAS3_x - B3_3*(w3_z*w3_z);
+    const rp3_real SA3_y = B0_3*aAS3_y + B3_3*dw3_z;
+    const rp3_real TA3_z = B3_3*aAS3_y + B7_3*dw3_z + B8_3_zz*dw3_z;
+    const rp3_real phiA2_x = SA3_x*c3 - SA3_y*s3;
+    const rp3_real phiA2_y = SA3_x*s3 + SA3_y*c3;
+    const rp3_real chiA2_z = TA2_z + TA3_z + l2*phiA2_y;
+    const rp3_real x10 = SA2_y + phiA2_y;
+    const rp3_real x9 = SA2_x + phiA2_x;
+    const rp3_real phiA1_x = c2*x9 - s2*x10;
+    const rp3_real phiA1_y = c2*x10 + s2*x9;
+    const rp3_real chiA1_z = TA1_z + chiA2_z + l1*phiA1_y;
+    if (rp3_nonfinite(chiA1_z) | rp3_nonfinite(chiA2_z) | rp3_nonfinite(TA3_z) | rp3_nonfinite(SA1_x + phiA1_x) | rp3_nonfinite(x9) | rp3_nonfinite(SA3_x)) return rp3_ERR_NONFINITE;
+    u[0] = chiA1_z;
+    u[1] = chiA2_z;
+    u[2] = TA3_z;
+    u[3] = SA1_x + phiA1_x;
+    u[4] = x9;
+    u[5] = SA3_x;
     return rp3_OK;
 }

@@ -7,6 +7,9 @@
  * rp3_mass_matrix: 36 adds, 55 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp3_rhs: 36 adds, 53 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_dynamics: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_forward_dynamics: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
+ * rp3_inverse_dynamics: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
 #ifndef RP3_H
@@ -35,6 +38,8 @@ extern "C" {
  *   theta[5] = l3 (m), u[5] = F3 (N)
  * inertia is row-major NDOF x NDOF, both triangles written.  No allocation, no state.
  * rp3_dynamics gives I and Re at once, sharing their work and their trigonometry.
+ * rp3_forward_dynamics is the O(n) articulated-body recursion, rp3_forward_dynamics_ldlt
+ * the LDL^T of I from rp3_dynamics; rp3_inverse_dynamics gives the u of a Theta'' in O(n).
  * Every sine and cosine goes through rp3_SINCOS(x, s, c) (see rp3.c).
  */
 typedef double rp3_real;
@@ -56,6 +61,10 @@ void rp3_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         rp3_real inertia[rp3_NDOF * rp3_NDOF], rp3_real Re[rp3_NDOF]);
 int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF]);
+int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF]);
+int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF], rp3_real u[rp3_NDOF]);
 
 #ifdef __cplusplus
 }
