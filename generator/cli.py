@@ -13,7 +13,7 @@ from pathlib import Path
 
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
-from .render import Options, check_prefix, generate, seed_ops, write_files
+from .render import FUNCTIONS, Options, check_prefix, generate, seed_ops, write_files
 from .robot_file import load_robot
 
 PROGRESS_FROM = 6  # links; smaller robots generate in well under a second
@@ -41,6 +41,15 @@ def _prefix(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _functions(text: str) -> tuple:
+    names = tuple(t.strip() for t in text.split(","))
+    unknown = [t for t in names if t not in FUNCTIONS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown function {unknown[0] if unknown else text!r}; "
+                                         f"choose from {', '.join(FUNCTIONS)}")
+    return names
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="gen-rp", description="Generate C for the equations of motion I(Theta) "
                 "Theta'' = Re of an n-link revolute-prismatic arm (recursive Gibbs-Appell).")
@@ -53,6 +62,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--real", choices=("double", "float"), default="double", help="C real type")
     p.add_argument("--alpha", help="twists alpha_i about x_{i-1}, comma-separated radians "
                    "(e.g. 0,pi/2,0); default all 0, the seed's planar arm")
+    p.add_argument("--functions", type=_functions, help="comma-separated subset of "
+                   f"{','.join(FUNCTIONS)} (default all; what --sim needs is added)")
     p.add_argument("--bake", action="store_true", help="fold the description's numbers into the "
                    "code (fewer operations); P_params is then not read and p may be NULL")
     p.add_argument("--sim", action="store_true", help="also write <prefix>_sim.h/.c: the RK4 loop "
@@ -93,8 +104,10 @@ def main(argv=None) -> int:
     command = " ".join(["gen-rp"] + source + (["--prefix", prefix] if args.prefix else [])
                        + (["--real", args.real] if args.real != "double" else [])
                        + (["--alpha", robot.alpha_text(",")] if args.alpha else [])
+                       + (["--functions", ",".join(args.functions)] if args.functions else [])
                        + (["--bake"] if args.bake else []) + (["--sim"] if args.sim else []))
-    options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, command=command)
+    options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, command=command,
+                      **({"functions": args.functions} if args.functions else {}))
     gen = generate(robot, options, progress=progress)
     files = dict(gen.files)
     progress("writing files")
@@ -103,14 +116,16 @@ def main(argv=None) -> int:
     except OSError as exc:
         parser.exit(1, f"gen-rp: error: cannot write to {out}: {exc.strerror}\n")
     if not args.quiet:
-        total = gen.ops[f"{prefix}_mass_matrix"] + gen.ops[f"{prefix}_rhs"]
+        pair = [gen.ops[f"{prefix}_{f}"] for f in ("mass_matrix", "rhs") if f"{prefix}_{f}" in gen.ops]
         for path in paths:
             print(f"wrote {path}")
         print(f"  Theta = [{', '.join(c.name for c in robot.coords)}]")
         for name, count in gen.ops.items():
             print(f"  {name}: {count}")
-        print(f"  arithmetic of mass_matrix + rhs: {total.arithmetic} (the seed's algorithm: {seed_ops(n)}); "
-              f"{time.perf_counter() - t0:.2f} s")
+        if len(pair) == 2:
+            print(f"  arithmetic of mass_matrix + rhs: {(pair[0] + pair[1]).arithmetic} "
+                  f"(the seed's algorithm: {seed_ops(n)})")
+        print(f"  {time.perf_counter() - t0:.2f} s")
     return 0
 
 

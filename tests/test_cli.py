@@ -131,3 +131,16 @@ def test_twists_reach_the_c_only_as_parsed_numbers(tmp_path):
     assert "--alpha 0.3,pi/2,-2*pi/3" in head
     bad = gen_rp("--links", "2", "--alpha", "2*/3,0", "--out", str(tmp_path / "x"))
     assert bad.returncode == 2 and not (tmp_path / "x").exists()
+
+
+def test_functions_option_emits_only_those(tmp_path):
+    res = gen_rp("--links", "3", "--functions", "forward_dynamics,inverse_dynamics", "--out", str(tmp_path), "-q")
+    assert res.returncode == 0, res.stderr
+    h = (tmp_path / "rp3.h").read_text()
+    assert "rp3_forward_dynamics(" in h and "rp3_inverse_dynamics(" in h
+    assert "rp3_mass_matrix(" not in h and "rp3_dynamics(" not in h
+    res = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-c", str(tmp_path / "rp3.c"),
+                          "-o", str(tmp_path / "rp3.o")], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    bad = gen_rp("--links", "3", "--functions", "forward,rhs", "--out", str(tmp_path / "x"))
+    assert bad.returncode == 2 and "unknown function 'forward'" in bad.stderr and not (tmp_path / "x").exists()
