@@ -2,26 +2,27 @@
 
     gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
            [--alpha A,B,C] [--bake] [--sim]
-    gen-rp simulate ...
+    gen-rp simulate ...          (generator/simulate.py)
+
+Exit statuses and the one-line errors: generator/options.py.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
+from .ffi import BuildError
+from .options import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, os_error,
+                      out_dir, quiet_broken_pipe)
 from .render import FUNCTIONS, Options, check_prefix, generate, seed_ops, write_files
 from .robot_file import load_robot
 
 PROGRESS_FROM = 6  # links; smaller robots generate in well under a second
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit status 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def _links(text: str) -> int:
@@ -51,17 +52,23 @@ def _functions(text: str) -> tuple:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="gen-rp", description="Generate C for the equations of motion I(Theta) "
-                "Theta'' = Re of an n-link revolute-prismatic arm (recursive Gibbs-Appell).")
+    p = Parser(prog="gen-rp", description="Generate C for the equations of motion I(Theta) "
+               "Theta'' = Re of an n-link revolute-prismatic arm (recursive Gibbs-Appell).",
+               usage="gen-rp --links N | --robot FILE [options]\n       gen-rp simulate [options]",
+               formatter_class=argparse.RawDescriptionHelpFormatter,
+               epilog="subcommands:\n  simulate    run the seed's example (RK4 with joint stops in the "
+               "generated C),\n              write a CSV and a plot; see `gen-rp simulate --help`\n\n"
+               + NEGATIVE_VALUES + "\n\nexit status: 0 done, 1 environment failure (cannot write, "
+               "no C compiler), 2 bad input,\n130 interrupted; every error is one line on stderr.")
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--links", "-n", type=_links, help=f"the seed's chain of N links (Table 1 "
                        f"numbers), 1..{MAX_LINKS}")
     which.add_argument("--robot", "-r", type=Path, help="a robot file (TOML, see README)")
-    p.add_argument("--out", "-o", type=Path, help="output directory (default generated/<prefix>)")
+    p.add_argument("--out", "-o", type=out_dir, help="output directory (default generated/<prefix>)")
     p.add_argument("--prefix", type=_prefix, help="C name prefix (default rp<N>, or the robot's name)")
     p.add_argument("--real", choices=("double", "float"), default="double", help="C real type")
     p.add_argument("--alpha", help="twists alpha_i about x_{i-1}, comma-separated radians "
-                   "(e.g. 0,pi/2,0); default all 0, the seed's planar arm")
+                   "(e.g. -pi/2,0,0.3); default all 0, the seed's planar arm")
     p.add_argument("--functions", type=_functions, help="comma-separated subset of "
                    f"{','.join(FUNCTIONS)} (default all; what --sim needs is added)")
     p.add_argument("--bake", action="store_true", help="fold the description's numbers into the "
@@ -74,10 +81,34 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """gen-rp and gen-rp simulate: every failure one line, with the status of options.py."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv and argv[0] == "simulate":
-        from .simulate import main as simulate_main
-        return simulate_main(argv[1:])
+    simulate = bool(argv) and argv[0] == "simulate"
+    prog = "gen-rp simulate" if simulate else "gen-rp"
+    try:
+        if simulate:
+            from .simulate import main as simulate_main
+            return simulate_main(argv[1:])
+        return _generate(argv)
+    except KeyboardInterrupt:
+        return fail(prog, "interrupted", EXIT_INTERRUPTED)
+    except BrokenPipeError:
+        quiet_broken_pipe()
+        return EXIT_ENVIRONMENT
+    except OSError as exc:
+        return fail(prog, os_error(exc), EXIT_ENVIRONMENT)
+    except MemoryError:
+        return fail(prog, "out of memory", EXIT_ENVIRONMENT)
+    except BuildError as exc:  # no working C compiler, unwritable cache
+        return fail(prog, exc, EXIT_ENVIRONMENT)
+    except Exception as exc:  # a bug: still one line; GEN_RP_DEBUG=1 shows the traceback
+        if os.environ.get("GEN_RP_DEBUG"):
+            raise
+        return fail(prog, f"internal error ({type(exc).__name__}: {exc}); please report it "
+                    "(GEN_RP_DEBUG=1 shows where)", EXIT_ENVIRONMENT)
+
+
+def _generate(argv) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     try:

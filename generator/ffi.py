@@ -6,9 +6,12 @@
 """
 from __future__ import annotations
 
+import enum
 import hashlib
 import importlib.util
+import math
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Optional
@@ -26,9 +29,28 @@ def cache_dir() -> Path:
     return Path(os.environ.get("GEN_RP_CACHE", Path.home() / ".cache" / "gen-rp"))
 
 
+class BuildError(RuntimeError):
+    """The generated C could not be built: no working C compiler, or an unwritable cache."""
+
+
+def _one_line(text) -> str:
+    lines = [l.strip() for l in str(text).splitlines() if l.strip()]
+    return lines[-1] if lines else str(text)
+
+
+def status_codes(header: str, prefix: str):
+    """The return codes `#define P_OK 0`, `#define P_ERR_... k` of a generated header, as an IntEnum."""
+    codes = re.findall(rf"^#define[ \t]+{re.escape(prefix)}_(OK|ERR_\w+)[ \t]+(\d+)\b", header, re.M)
+    if not any(name == "OK" for name, _ in codes):
+        raise ValueError(f"{prefix}.h defines no {prefix}_OK: not a gen-rp header")
+    return enum.IntEnum(f"{prefix}_status", [(name, int(v)) for name, v in codes])
+
+
 def build(c_dir: Path, robot: Robot, prefix: str, real: str, sim: bool = False,
           functions: tuple = FUNCTIONS):
-    """Build the module for P.c (and P_sim.c) in c_dir, once per content, and import it."""
+    """Build the module for P.c (and P_sim.c) in c_dir, once per content, and import it.
+
+    Raises BuildError (one line) if the cache cannot be written or the C not compiled."""
     import cffi
 
     c_dir = Path(c_dir)
@@ -39,15 +61,26 @@ def build(c_dir: Path, robot: Robot, prefix: str, real: str, sim: bool = False,
     if name in sys.modules:
         return sys.modules[name]
     out = cache_dir() / "ffi" / name
-    lib_files = list(out.glob(f"{name}*.so")) if out.exists() else []
+    lib_files = list(out.glob(f"{name}*.so")) if out.is_dir() else []
     if not lib_files:
         ffi = cffi.FFI()
         ffi.cdef(cdef(robot, prefix, real, sim, functions))
         ffi.set_source(name, "".join(f'#include "{s}.h"\n' for s in stems),
                        sources=[str((c_dir / f"{s}.c").resolve()) for s in stems],
                        include_dirs=[str(c_dir.resolve())], extra_compile_args=CFLAGS)
-        out.mkdir(parents=True, exist_ok=True)
-        lib_files = [Path(ffi.compile(tmpdir=str(out), verbose=False))]
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BuildError(f"cannot write the build cache {out} ({exc.strerror}); "
+                             "set GEN_RP_CACHE to a writable folder") from None
+        try:
+            lib_files = [Path(ffi.compile(tmpdir=str(out), verbose=False))]
+        except (cffi.VerificationError, OSError) as exc:
+            cc = os.environ.get("CC", "the default C compiler")
+            why = re.search(r"returned non-zero exit status \d+|No such file or directory.*", str(exc))
+            raise BuildError(f"cannot compile the generated C with {cc} ("
+                             f"{why.group(0) if why else _one_line(exc)[:160]}); set CC to a "
+                             "working C compiler") from None
     spec = importlib.util.spec_from_file_location(name, lib_files[0])
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -55,14 +88,24 @@ def build(c_dir: Path, robot: Robot, prefix: str, real: str, sim: bool = False,
     return module
 
 
-class Model:
-    """The generated functions of one robot, over numpy arrays."""
+def _shape(shape) -> str:
+    return "(" + ", ".join(map(str, shape)) + ("," if len(shape) == 1 else "") + ")"
 
-    def __init__(self, module, robot: Robot, prefix: str, real: str):
+
+class Model:
+    """The generated functions of one robot, over numpy arrays.
+
+    Every array is checked against the model before C sees it: theta, dtheta, u are (N,)
+    or (B, N) and share one shape; real numbers only (bool, complex, object refused);
+    any strides. A wrong one raises ValueError naming the argument, its shape and the
+    expected one. Status: the return codes of P.h as an IntEnum (Status.OK, ...)."""
+
+    def __init__(self, module, robot: Robot, prefix: str, real: str, header: Optional[str] = None):
         self.ffi, self.lib = module.ffi, module.lib
         self.robot = robot
         self.n, self.N, self.prefix, self.real = robot.n, robot.ndof, prefix, real
-        self.dtype = np.float64 if real == "double" else np.float32
+        self.dtype = np.dtype(np.float64 if real == "double" else np.float32)
+        self.Status = status_codes(header, prefix) if header is not None else None
         self._p = self.ffi.new(f"{prefix}_params *")
         getattr(self.lib, f"{prefix}_default_params")(self._p)
         # None for a function that Options.functions left out
@@ -84,9 +127,13 @@ class Model:
 
     @params.setter
     def params(self, value: Params):
+        """Every field of the parameter table, of its shape (L (n,), J (n, 3, 3), gravity (3,), ...);
+        all are checked before any is copied."""
+        flats = []
         for prm in self.robot.param_table:
             shape = ((self.n,) if prm.per_link else ()) + prm.shape
-            flat = np.asarray(getattr(value, prm.name), float).reshape(shape).ravel()
+            flats.append((prm, self._real(prm.name, getattr(value, prm.name, None), shape).ravel()))
+        for prm, flat in flats:
             dst = self.ffi.cast(f"{self.prefix}_real *", self.ffi.addressof(getattr(self._p, prm.name)))
             for k, v in enumerate(flat):
                 dst[k] = float(v)
@@ -95,14 +142,60 @@ class Model:
     def c_params(self):
         return self._p
 
-    def _arr(self, x):
-        return np.ascontiguousarray(np.atleast_2d(x), dtype=self.dtype)
+    # --- argument checks --------------------------------------------------------------
+    @staticmethod
+    def _real(name, x, shape=None):
+        """x as a numpy array of real numbers (of `shape` if given), else ValueError."""
+        if x is None:
+            raise ValueError(f"{name} is missing")
+        try:
+            a = np.asarray(x)
+        except (ValueError, TypeError) as exc:  # ragged lists
+            raise ValueError(f"{name} is not an array of numbers: {_one_line(exc)}") from None
+        if a.dtype.kind not in "iuf":
+            raise ValueError(f"{name} has dtype {a.dtype}; expected real numbers (float or int)")
+        if shape is not None and a.shape != tuple(shape):
+            raise ValueError(f"{name} has shape {_shape(a.shape)}; expected {_shape(shape)}")
+        return a
+
+    def _inputs(self, **arrays):
+        """Private C-contiguous copies of the model's dtype, all of theta's shape: (N,) or (B, N)."""
+        N, out = self.N, []
+        first, shape = None, None
+        for name, x in arrays.items():
+            a = self._real(name, x)
+            if first is None:
+                if not (a.ndim in (1, 2) and a.shape[-1] == N):
+                    raise ValueError(f"{name} has shape {_shape(a.shape)}; expected ({N},) or (B, {N}) "
+                                     f"for {self.prefix} ({N} coordinates)")
+                first, shape = name, a.shape
+            elif a.shape != shape:
+                raise ValueError(f"{name} has shape {_shape(a.shape)}; expected {_shape(shape)} like {first}")
+            out.append(np.array(np.atleast_2d(a), dtype=self.dtype, order="C", copy=True))
+        return out
+
+    def _out(self, out, shape):
+        """out= : a writable array of the model's dtype and `shape`."""
+        if not isinstance(out, np.ndarray):
+            raise ValueError(f"out must be a numpy array, got {type(out).__name__}")
+        if out.dtype != self.dtype:
+            raise ValueError(f"out has dtype {out.dtype}; expected {self.dtype} ({self.real} model)")
+        if out.shape != shape:
+            raise ValueError(f"out has shape {_shape(out.shape)}; expected {_shape(shape)} like theta")
+        if not out.flags.writeable:
+            raise ValueError("out is read-only")
+        return out
 
     def _ptr(self, a):
         return self.ffi.cast(f"{self.prefix}_real *", a.ctypes.data)
 
+    def _status(self, code):
+        return self.Status(code) if self.Status is not None else int(code)
+
+    # --- the generated functions ------------------------------------------------------
     def mass_matrix(self, theta):
-        th = self._arr(theta)
+        """I(theta): (N, N) for theta (N,), (B, N, N) for theta (B, N)."""
+        (th,) = self._inputs(theta=theta)
         out = np.zeros((th.shape[0], self.N * self.N), self.dtype)
         for k in range(th.shape[0]):
             self._mass(self._p, self._ptr(th[k]), self._ptr(out[k]))
@@ -110,7 +203,8 @@ class Model:
         return out[0] if np.ndim(theta) == 1 else out
 
     def rhs(self, theta, dtheta, u):
-        th, dth, uu = self._arr(theta), self._arr(dtheta), self._arr(u)
+        """Re(theta, dtheta, u), of theta's shape."""
+        th, dth, uu = self._inputs(theta=theta, dtheta=dtheta, u=u)
         out = np.zeros((th.shape[0], self.N), self.dtype)
         for k in range(th.shape[0]):
             self._rhs(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(uu[k]), self._ptr(out[k]))
@@ -118,7 +212,7 @@ class Model:
 
     def dynamics(self, theta, dtheta, u):
         """(I, Re) from the fused P_dynamics."""
-        th, dth, uu = self._arr(theta), self._arr(dtheta), self._arr(u)
+        th, dth, uu = self._inputs(theta=theta, dtheta=dtheta, u=u)
         I = np.zeros((th.shape[0], self.N * self.N), self.dtype)
         Re = np.zeros((th.shape[0], self.N), self.dtype)
         for k in range(th.shape[0]):
@@ -129,40 +223,76 @@ class Model:
 
     def simulate(self, x, u, dt: float, steps: int, lock=None, trace: bool = True,
                  lower=None, upper=None):
-        """Advance x = [theta, dtheta] by `steps` RK4 steps of dt in C (P_simulate).
+        """Advance x = [theta, dtheta] (2N,) by `steps` RK4 steps of dt in C (P_simulate).
 
-        lower, upper: stops per coordinate of Theta (np.inf: none); None: those of
-        P_sim_default_stops.  lock: (N,) -1/0/+1 held at lower/free/held at upper.
+        u: (N,) or one value for all.  lower, upper: stops per coordinate of Theta, (N,) or
+        one value (np.inf: none); None: those of P_sim_default_stops.  lock: (N,) of
+        -1/0/+1, held at lower/free/held at upper.  Every argument is checked first
+        (ValueError naming it); x itself is not changed.
         Returns (status, trace (steps, 2N) or None, x, lock (N,), stats dict); on a
         failure status the trace has stats["steps"] valid rows, x is the last good state."""
         N, real = self.N, f"{self.prefix}_real"
-        x = np.array(x, dtype=self.dtype).reshape(2 * N)
-        lock_c = self.ffi.new("int[]", [0] * N if lock is None else [int(v) for v in lock])
+        xs = np.array(self._real("x", x, (2 * N,)), dtype=self.dtype, order="C", copy=True)
+        uu = np.array(self._per_coordinate("u", u), dtype=self.dtype, order="C", copy=True)
+        if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, (int, float, np.integer, np.floating)) \
+                or not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive finite number of seconds, got {dt!r}")
+        if isinstance(steps, (bool, np.bool_)) or not isinstance(steps, (int, np.integer)) \
+                or not 0 <= steps <= 2 ** (8 * self.ffi.sizeof("long") - 1) - 1:
+            raise ValueError(f"steps must be a whole number from 0 to LONG_MAX, got {steps!r}")
+        if lock is None:
+            locks = [0] * N
+        else:
+            lk = self._real("lock", lock, (N,))
+            if lk.dtype.kind == "f" or not np.isin(lk, (-1, 0, 1)).all():
+                raise ValueError(f"lock must hold the integers -1, 0 or 1, got {lk.tolist()}")
+            locks = [int(v) for v in lk]
+        bounds = {name: None if v is None else self._per_coordinate(name, v)
+                  for name, v in (("lower", lower), ("upper", upper))}
+        lock_c = self.ffi.new("int[]", locks)
         stops = self.ffi.new(f"{self.prefix}_sim_stops *")
         getattr(self.lib, f"{self.prefix}_sim_default_stops")(stops)
-        for name, values in (("lower", lower), ("upper", upper)):
+        for name, values in bounds.items():
             if values is not None:
-                getattr(stops, name)[0:N] = [float(v) for v in np.broadcast_to(values, N)]
+                getattr(stops, name)[0:N] = [float(v) for v in values]
         stats = self.ffi.new(f"{self.prefix}_sim_stats *")
-        out = np.zeros((max(steps, 0), 2 * N), self.dtype) if trace else None
+        out = np.zeros((int(steps), 2 * N), self.dtype) if trace else None
         fn = getattr(self.lib, f"{self.prefix}_simulate")
-        uu = np.ascontiguousarray(np.broadcast_to(np.asarray(u, self.dtype), N))
-        status = fn(self._p, stops, self._ptr(uu), self.ffi.cast(real, dt), steps, self._ptr(x), lock_c,
+        status = fn(self._p, stops, self._ptr(uu), self.ffi.cast(real, dt), int(steps), self._ptr(xs), lock_c,
                     self._ptr(out) if trace else self.ffi.NULL, stats)
-        return (int(status), out, x, np.array(list(lock_c)),
+        return (self._status(status), out, xs, np.array(list(lock_c)),
                 dict(contacts=stats.contacts, releases=stats.releases, substeps=stats.substeps,
                      steps=stats.steps, t=float(stats.t), min_substep=float(stats.min_substep)))
 
+    def _per_coordinate(self, name, v):
+        """One value for all coordinates, or (N,): as an (N,) array."""
+        a = self._real(name, v)
+        if a.shape not in ((), (self.N,)):
+            raise ValueError(f"{name} has shape {_shape(a.shape)}; expected ({self.N},) or one value")
+        return np.broadcast_to(a, (self.N,))
+
     def forward_dynamics(self, theta, dtheta, u, out=None):
-        """(status, ddtheta); status 0 is success, ddtheta is left as it was otherwise."""
-        th, dth, uu = self._arr(theta), self._arr(dtheta), self._arr(u)
-        res = np.zeros((th.shape[0], self.N), self.dtype) if out is None else self._arr(out).copy()
+        """(status, ddtheta); status Status.OK (0) is success, ddtheta is left as it was otherwise.
+
+        out: a writable array of theta's shape and the model's dtype, written where the
+        status is OK and returned; by default a new array of zeros."""
+        th, dth, uu = self._inputs(theta=theta, dtheta=dtheta, u=u)
+        if out is None:
+            res = np.zeros((th.shape[0], self.N), self.dtype)
+        else:
+            self._out(out, np.shape(theta))
+            res = np.array(np.atleast_2d(out), order="C", copy=True)
         status = np.zeros(th.shape[0], int)
         for k in range(th.shape[0]):
             status[k] = self._fd(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(uu[k]),
                                  self._ptr(res[k]))
+        if out is not None:
+            out[...] = res.reshape(out.shape)
+            res = out
+        elif np.ndim(theta) == 1:
+            res = res[0]
         if np.ndim(theta) == 1:
-            return int(status[0]), res[0]
+            return self._status(status[0]), res
         return status, res
 
 
@@ -193,7 +323,9 @@ def load(robot, real: str = "double", alpha=None, directory: Optional[Path] = No
     """Generate (unless `directory` holds P.h and P.c already), build and load.
 
     robot: a description.Robot, or n for the seed's chain (with `alpha`, its twists).
-    sim=True adds P_sim.c, the RK4 loop with joint stops (Model.simulate)."""
+    sim=True adds P_sim.c, the RK4 loop with joint stops (Model.simulate).
+    A directory must hold P.h of the robot's size and real type `real`, else ValueError;
+    BuildError if the cache cannot be written or the C not compiled."""
     if not isinstance(robot, Robot):
         robot = Robot(robot, alpha)
     options = options or Options(prefix=prefix, real=real, sim=sim)
@@ -203,5 +335,31 @@ def load(robot, real: str = "double", alpha=None, directory: Optional[Path] = No
         key = hashlib.sha256("".join(files.values()).encode()).hexdigest()[:16]
         directory = cache_dir() / "src" / f"{prefix}_{key}"
         if not (directory / f"{prefix}.c").exists():
-            write_files(files, directory)
-    return Model(build(Path(directory), robot, prefix, real, sim, options.functions), robot, prefix, real)
+            try:
+                write_files(files, directory)
+            except OSError as exc:
+                raise BuildError(f"cannot write the build cache {directory} ({exc.strerror}); "
+                                 "set GEN_RP_CACHE to a writable folder") from None
+    directory = Path(directory)
+    header = _header_of(directory, robot, prefix, real, sim)
+    return Model(build(directory, robot, prefix, real, sim, options.functions), robot, prefix, real, header)
+
+
+def _header_of(directory: Path, robot: Robot, prefix: str, real: str, sim: bool) -> str:
+    """The text of P.h, after checking that the files there are the size and type asked for."""
+    for stem in [prefix] + ([f"{prefix}_sim"] if sim else []):
+        for ext in ("h", "c"):
+            if not (directory / f"{stem}.{ext}").is_file():
+                raise ValueError(f"{directory} holds no {stem}.{ext}")
+    path = directory / f"{prefix}.h"
+    header = path.read_text()
+    links = re.search(rf"^#define[ \t]+{prefix}_NLINKS[ \t]+(\d+)", header, re.M)
+    ndof = re.search(rf"^#define[ \t]+{prefix}_NDOF[ \t]+(\d+)", header, re.M)
+    typ = re.search(rf"^typedef[ \t]+(\w+)[ \t]+{prefix}_real;", header, re.M)
+    if not (links and ndof and typ):
+        raise ValueError(f"{path} is not a gen-rp header of prefix {prefix}")
+    have = (int(links.group(1)), int(ndof.group(1)), typ.group(1))
+    if have != (robot.n, robot.ndof, real):
+        raise ValueError(f"{path} is for {have[0]} links, {have[1]} coordinates in {have[2]}, "
+                         f"not {robot.n} links, {robot.ndof} coordinates in {real}")
+    return header

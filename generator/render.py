@@ -32,6 +32,17 @@ struct switch typedef union unsigned void volatile while _Bool _Complex _Imagina
 bool true false asm class delete new operator private protected public template this
 throw try catch virtual namespace using friend typename mutable explicit""".split())
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}\Z")
+# Stems of the C (C99..C23), POSIX and common system headers: `<prefix>.h` in a folder on
+# the include path would shadow them (`-I<out>` and `#include <math.h>` reads ours).
+# Compared without case, as macOS and Windows file systems do.
+C_HEADERS = set("""assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp
+signal stdalign stdarg stdatomic stdbit stdbool stdckdint stddef stdint stdio stdlib stdnoreturn
+string tgmath threads time uchar wchar wctype
+aio cpio dirent dlfcn fcntl fmtmsg fnmatch ftw glob grp iconv langinfo libgen libintl monetary
+mqueue ndbm netdb nl_types poll pthread pwd regex sched search semaphore spawn strings stropts
+syslog tar termios trace ulimit unistd utime utmp utmpx wordexp
+alloca byteswap endian err error execinfo features getopt malloc memory sgtty shadow sysexits
+termio values xlocale""".split())
 
 # forward_dynamics is the O(n) articulated-body recursion (aba.py); forward_dynamics_ldlt
 # the LDL^T of I from P_dynamics.  bench/c/bench_fd.c, gcc -O2, rough ns per call (best of
@@ -49,6 +60,9 @@ def check_prefix(prefix: str) -> str:
                          "digits or '_', at most 31 characters)")
     if prefix in C_KEYWORDS or keyword.iskeyword(prefix):
         raise ValueError(f"prefix {prefix!r} is a reserved word")
+    if prefix.lower() in C_HEADERS:
+        raise ValueError(f"prefix {prefix!r} would write {prefix}.h, which shadows the standard "
+                         f"header <{prefix.lower()}.h>")
     return prefix
 
 

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .description import MAX_LINKS, PARAMETERS, DescriptionError, Robot
+from .options import NEGATIVE_VALUES, Parser, out_file
 from .reference import Params
 from .sim_reference import (MAX_EVENTS_BASE, MAX_EVENTS_PER_N, HELD_FOR_STEP, SimError,
                             default_stops, inelastic_catch, reduced_accel, settle)
@@ -38,9 +39,8 @@ CHUNK = 20000                # steps per C call; progress is shown between calls
 MAX_STEPS = 1_000_000        # --duration / --dt at most this (the trace is kept in memory)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        self.exit(2, f"gen-rp simulate: error: {message}\n")
+class _Parser(Parser):
+    """One-line errors with exit status 2; values that start with '-' (options.py)."""
 
 
 def _floats(text: str):
@@ -55,7 +55,10 @@ def _floats(text: str):
 
 def _parser():
     p = _Parser(prog="gen-rp simulate", description="Integrate I Theta'' = Re with constant inputs "
-                "by fixed-step RK4 in the generated C, keeping 0 <= l_i <= L_i (inelastic stops).")
+                "by fixed-step RK4 in the generated C, keeping 0 <= l_i <= L_i (inelastic stops).",
+                epilog=NEGATIVE_VALUES + ". Exit status: 0 done, 1 the run or the environment "
+                "failed (cannot write, no C compiler, unwritable GEN_RP_CACHE), 2 bad input, "
+                "130 interrupted; every error is one line.")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--links", "-n", type=int, help="the seed's chain of N links (default 3, "
                        "the seed's arm)")
@@ -67,10 +70,10 @@ def _parser():
                    f"at most {MAX_STEPS} steps of dt)")
     p.add_argument("--dt", type=float, default=1e-3, help="RK4 step and output interval, s "
                    "(default 1e-3; at most --duration)")
-    p.add_argument("--u", type=_floats, help="constant [tau_1..tau_n, F_1..F_n] (N m, N); "
-                   "one value for all; default 1 (the seed's)")
-    p.add_argument("--theta0", type=_floats, help="initial [q (rad), l (m)]; default the seed's "
-                   "state for n = 3, else q = 0, l = L/4")
+    p.add_argument("--u", type=_floats, help="constant [tau_1..tau_n, F_1..F_n] (N m, N), "
+                   "e.g. -1,0.5,...; one value for all; default 1 (the seed's)")
+    p.add_argument("--theta0", type=_floats, help="initial [q (rad), l (m)], e.g. -0.5,0,...; "
+                   "default the seed's state for n = 3, else q = 0, l = L/4")
     p.add_argument("--dtheta0", type=_floats, help="initial rates; default 0")
     for prm in PARAMETERS:  # one option per field of P_params, from the table
         how = ("one value, or 6 per link (xx,xy,xz,yy,yz,zz) or 6 for all" if prm.shape == (3, 3)
@@ -81,8 +84,8 @@ def _parser():
                    help="rk4: fixed step in C (default); adaptive: scipy DOP853 over the C "
                    "dynamics with the stops as located events, output every dt")
     p.add_argument("--real", choices=("double", "float"), default="double")
-    p.add_argument("--csv", type=Path, help="CSV of t, Theta, Theta' (default out/sim_<name>.csv)")
-    p.add_argument("--png", type=Path, help="plot of the four panels (default out/sim_<name>.png)")
+    p.add_argument("--csv", type=out_file, help="CSV of t, Theta, Theta' (default out/sim_<name>.csv)")
+    p.add_argument("--png", type=out_file, help="plot of the four panels (default out/sim_<name>.png)")
     p.add_argument("--no-plot", action="store_true", help="write no PNG")
     p.add_argument("--quiet", "-q", action="store_true")
     return p

@@ -102,18 +102,18 @@ def test_forward_dynamics_errors_leave_output_untouched():
         th = theta.copy()
         th[1] = bad
         status, out = model.forward_dynamics(th, dtheta, u, out=keep)
-        assert status == 1 and (out == keep).all()
+        assert status == model.Status.ERR_NONFINITE and out is keep and (keep == 7.0).all()
     p = Params.seed(2)
     p.mu[1] = 0.0
     p.J[1] = 0.0
     model.params = p
     status, out = model.forward_dynamics(theta, dtheta, u, out=keep)
-    assert status == 2 and (out == keep).all()
+    assert status == model.Status.ERR_NOT_SPD and (keep == 7.0).all()
     p.gravity[0] = np.nan
     p.mu[1] = 2.0
     model.params = p
     status, _ = model.forward_dynamics(theta, dtheta, u, out=keep)
-    assert status == 1
+    assert status == model.Status.ERR_NONFINITE
 
 
 def test_plain_c_seed_example(tmp_path):

@@ -12,8 +12,8 @@
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
-#ifndef MIXED3_H
-#define MIXED3_H
+#ifndef GEN_RP_H_mixed3
+#define GEN_RP_H_mixed3
 
 #ifdef __cplusplus
 extern "C" {
@@ -69,4 +69,4 @@ int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
 }
 #endif
 
-#endif /* MIXED3_H */
+#endif /* GEN_RP_H_mixed3 */

@@ -12,8 +12,8 @@
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
-#ifndef RP1_H
-#define RP1_H
+#ifndef GEN_RP_H_rp1
+#define GEN_RP_H_rp1
 
 #ifdef __cplusplus
 extern "C" {
@@ -66,4 +66,4 @@ int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 }
 #endif
 
-#endif /* RP1_H */
+#endif /* GEN_RP_H_rp1 */

@@ -12,8 +12,8 @@
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
-#ifndef RP2_H
-#define RP2_H
+#ifndef GEN_RP_H_rp2
+#define GEN_RP_H_rp2
 
 #ifdef __cplusplus
 extern "C" {
@@ -68,4 +68,4 @@ int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 }
 #endif
 
-#endif /* RP2_H */
+#endif /* GEN_RP_H_rp2 */

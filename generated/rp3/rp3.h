@@ -12,8 +12,8 @@
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
-#ifndef RP3_H
-#define RP3_H
+#ifndef GEN_RP_H_rp3
+#define GEN_RP_H_rp3
 
 #ifdef __cplusplus
 extern "C" {
@@ -70,4 +70,4 @@ int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 }
 #endif
 
-#endif /* RP3_H */
+#endif /* GEN_RP_H_rp3 */
