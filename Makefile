@@ -8,10 +8,12 @@ LINKS   ?= 3
 
 .PHONY: run test ctest bench goldens deps embedded-deps embedded clean
 
-# Debian packages the project needs: a C/C++ compiler and Python's venv.
+# Debian packages the project needs: a C/C++ compiler (its ASan/UBSan runtimes come with
+# it), cppcheck for tests/test_static.py, and Python's venv.
 deps:
-	@command -v gcc >/dev/null && command -v g++ >/dev/null && $(PY) -c 'import venv, ensurepip' 2>/dev/null \
-	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gcc g++ make python3-venv; }
+	@command -v gcc >/dev/null && command -v g++ >/dev/null && command -v cppcheck >/dev/null \
+	  && $(PY) -c 'import venv, ensurepip' 2>/dev/null \
+	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gcc g++ make cppcheck python3-venv; }
 
 # The cross toolchain and QEMU for `make embedded` and tests/test_embedded.py.  If they
 # cannot be installed the test skips, except under CI (CI=true), where it fails.

@@ -1,0 +1,188 @@
+/*
+ * Every generated function over random and extreme inputs, for -fsanitize=address,undefined
+ * -fno-sanitize-recover=all (tests/test_static.py builds and runs it).
+ *
+ * Built against `gen-rp --links N --prefix san --sim [--real float]`; SAN_FLOAT selects the
+ * float build. Inputs: random states and parameters, and entries replaced by extremes (huge,
+ * tiny, denormal, zero, negative lengths and masses, NaN, inf). Outputs live on the heap at
+ * their exact sizes so that ASan sees one element too far. Checked here, beyond what the
+ * sanitizers see: the status codes are known ones, a failed P_forward_dynamics leaves
+ * ddtheta untouched, and on ordinary inputs everything is finite and I is symmetric.
+ */
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "san_sim.h"
+
+typedef san_real real;
+#define N san_NDOF
+#define NL san_NLINKS
+
+#ifdef SAN_FLOAT
+#define HUGE_R 1e19F           /* the square of a 1e19 rate overflows a float */
+#define BIG_R FLT_MAX
+#define TINY_R FLT_MIN
+#define DENORMAL_R (FLT_MIN / 1024.0F)
+#else
+#define HUGE_R 1e154           /* the square of a 1e154 rate overflows a double */
+#define BIG_R DBL_MAX
+#define TINY_R DBL_MIN
+#define DENORMAL_R (DBL_MIN / 1048576.0)
+#endif
+
+static const real extremes[] = {
+    (real)0, -(real)0, (real)1, -(real)1, HUGE_R, -HUGE_R, BIG_R, -BIG_R, TINY_R, -TINY_R,
+    DENORMAL_R, -DENORMAL_R, (real)INFINITY, -(real)INFINITY, (real)NAN, (real)1e-30, (real)1e30};
+#define NEXTREMES ((int)(sizeof extremes / sizeof extremes[0]))
+
+static unsigned long long rng = 0x9E3779B97F4A7C15ULL;
+
+static unsigned long long next(void)  /* xorshift64*: portable, seeded, reproducible */
+{
+    rng ^= rng >> 12;
+    rng ^= rng << 25;
+    rng ^= rng >> 27;
+    return rng * 2685821657736338717ULL;
+}
+
+static real uniform(double lo, double hi)
+{
+    return (real)(lo + (hi - lo) * (double)(next() >> 11) / 9007199254740992.0);
+}
+
+/* An ordinary value in [lo, hi], or with probability 1/odds an extreme one. */
+static real draw(double lo, double hi, unsigned odds)
+{
+    if (odds && next() % odds == 0) return extremes[next() % NEXTREMES];
+    return uniform(lo, hi);
+}
+
+static void *exact_alloc(size_t count)  /* count reals, poisoned by ASan one past the end */
+{
+    void *mem = malloc(count ? count * sizeof(real) : 1);
+    if (!mem) {
+        puts("FAIL out of memory");
+        exit(1);
+    }
+    return mem;
+}
+
+static void random_params(san_params *p, unsigned odds)
+{
+    int i, a, b;
+    san_default_params(p);
+    for (a = 0; a < 3; ++a) p->gravity[a] = draw(-20, 20, odds);
+    for (i = 0; i < NL; ++i) {
+        p->L[i] = odds && next() % 8 == 0 ? -draw(0.1, 3, odds) : draw(0.1, 3, odds);
+        p->mu[i] = odds && next() % 8 == 0 ? -draw(0.1, 5, odds) : draw(0.1, 5, odds);
+        for (a = 0; a < 3; ++a) {
+            for (b = a; b < 3; ++b) {
+                p->J[i][a][b] = a == b ? draw(1e-3, 1e-2, odds) : draw(-1e-4, 1e-4, odds);
+                p->J[i][b][a] = p->J[i][a][b];
+            }
+        }
+    }
+}
+
+static void random_state(real *theta, real *dtheta, real *u, unsigned odds)
+{
+    int k;
+    for (k = 0; k < N; ++k) {
+        theta[k] = k < NL ? draw(-4, 4, odds) : draw(0, 1, odds);
+        dtheta[k] = draw(-5, 5, odds);
+        u[k] = draw(-10, 10, odds);
+    }
+}
+
+static int all_finite(const real *v, int count)
+{
+    int k;
+    for (k = 0; k < count; ++k) {
+        if (!isfinite(v[k])) return 0;
+    }
+    return 1;
+}
+
+static int failures = 0;
+
+static void fail(const char *what, long trial)
+{
+    if (failures++ < 10) printf("FAIL %s (trial %ld)\n", what, trial);
+}
+
+static int known(int status)
+{
+    return status == san_OK || status == san_ERR_NONFINITE || status == san_ERR_NOT_SPD;
+}
+
+int main(int argc, char **argv)
+{
+    const long trials = argc > 1 ? atol(argv[1]) : 100000;
+    const long sims = argc > 2 ? atol(argv[2]) : 2000;
+    real *theta = exact_alloc(N), *dtheta = exact_alloc(N), *u = exact_alloc(N);
+    real *inertia = exact_alloc(N * N), *Re = exact_alloc(N), *inertia2 = exact_alloc(N * N);
+    real *Re2 = exact_alloc(N), *dd = exact_alloc(N), *x = exact_alloc(2 * N);
+    int *lock = malloc(NL * sizeof(int));
+    long t, counts[3] = {0, 0, 0};
+    san_params p;
+
+    if (!lock) return 1;
+    for (t = 0; t < trials; ++t) {
+        const unsigned odds = t % 4 == 0 ? 0 : (unsigned)(2 + t % 7);  /* a quarter ordinary */
+        int status, a, b;
+        random_params(&p, odds ? odds * 4 : 0);
+        random_state(theta, dtheta, u, odds);
+        san_mass_matrix(&p, theta, inertia);
+        san_rhs(&p, theta, dtheta, u, Re);
+        san_dynamics(&p, theta, dtheta, u, inertia2, Re2);
+        for (a = 0; a < N; ++a) dd[a] = (real)(a + 7);
+        status = san_forward_dynamics(&p, theta, dtheta, u, dd);
+        if (!known(status)) fail("unknown status", t);
+        else ++counts[status];
+        if (status != san_OK) {
+            for (a = 0; a < N; ++a) {
+                if (memcmp(&dd[a], &(real){(real)(a + 7)}, sizeof(real)) != 0) fail("ddtheta touched on error", t);
+            }
+        }
+        if (odds == 0) {  /* ordinary robot and state: finite, symmetric, solvable */
+            if (!all_finite(inertia, N * N) || !all_finite(Re, N) || !all_finite(inertia2, N * N)
+                || !all_finite(Re2, N)) fail("non-finite output on ordinary input", t);
+            for (a = 0; a < N; ++a) {
+                for (b = 0; b < N; ++b) {
+                    if (memcmp(&inertia[a * N + b], &inertia[b * N + a], sizeof(real)) != 0) fail("I not symmetric", t);
+                }
+            }
+            if (status != san_OK) fail("forward dynamics failed on ordinary input", t);
+        }
+    }
+    for (t = 0; t < sims; ++t) {
+        const unsigned odds = t % 3 == 0 ? 0 : (unsigned)(3 + t % 5);
+        const long steps = (long)(next() % 6);
+        real dt = next() % 4 ? (real)1e-3 : extremes[next() % NEXTREMES];
+        real *trace = next() % 3 ? exact_alloc((size_t)steps * 2 * N) : NULL;
+        san_sim_stats stats = {0, 0, 0};
+        int i, status;
+        random_params(&p, odds ? odds * 4 : 0);
+        random_state(x, x + N, u, odds);
+        for (i = 0; i < NL; ++i) {  /* ordinary: free and inside the stops; else any lock */
+            lock[i] = odds == 0 ? 0 : (int)(next() % 3) - 1;
+            if (odds == 0) x[NL + i] = (real)(0.25 + 0.5 * (double)x[NL + i]) * p.L[i];
+        }
+        if (odds == 0) dt = (real)1e-3;
+        status = san_simulate(&p, u, dt, steps, x, lock, trace, next() % 2 ? &stats : NULL);
+        if (!known(status)) fail("unknown simulate status", t);
+        for (i = 0; i < NL; ++i) {
+            if (lock[i] < -1 || lock[i] > 1) fail("lock out of -1..1", t);
+        }
+        if (odds == 0 && (status != san_OK || !all_finite(x, 2 * N))) fail("simulate failed on ordinary input", t);
+        free(trace);
+    }
+    printf("%ld states (%ld OK, %ld NONFINITE, %ld NOT_SPD), %ld simulations: %d failures\n",
+           trials, counts[0], counts[1], counts[2], sims, failures);
+    free(theta); free(dtheta); free(u); free(inertia); free(Re); free(inertia2); free(Re2);
+    free(dd); free(x); free(lock);
+    return failures ? 1 : 0;
+}

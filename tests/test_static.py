@@ -1,0 +1,111 @@
+"""The generated C under AddressSanitizer + UBSan, cppcheck and gcc -fanalyzer.
+
+tests/c/sanitize.c drives every generated function (the simulator included) over 1e5
+random and extreme states, built with -fsanitize=address,undefined -fno-sanitize-recover
+so that any out-of-bounds access or undefined behaviour ends the run. cppcheck and the
+analyzer read the generated files; any finding fails. Builds are cached in GEN_RP_CACHE
+by content, so a second run only executes them.
+"""
+import hashlib
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from gen_rp.description import Robot
+from gen_rp.ffi import cache_dir
+from gen_rp.render import Options, generate
+from gen_rp.robot_file import load_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+DRIVER = ROOT / "tests" / "c" / "sanitize.c"
+SANITIZE = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
+            "-fno-sanitize-recover=all", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
+ANALYZE = ["-std=c99", "-O2", "-fanalyzer", "-Wall", "-Wextra", "-Werror", "-c", "-o", os.devnull]
+CPPCHECK = ["cppcheck", "--std=c99", "--enable=warning,performance,portability", "--inconclusive",
+            "--error-exitcode=1", "--quiet"]
+
+# (what, robot, real): the seed's chain, a twisted one in double and float, a mixed-joint robot
+ROBOTS = {
+    "n1-double": (lambda: Robot(1), "double"),
+    "n3-twisted-double": (lambda: Robot(3, ("0", "pi/2", "3/4")), "double"),
+    "n3-twisted-float": (lambda: Robot(3, ("-pi/3", "0.4", "pi/2")), "float"),
+    "mixed-double": (lambda: load_robot(ROOT / "examples" / "mixed.toml"), "double"),
+}
+MIXED_SIM = pytest.mark.xfail(strict=True, reason="P_simulate assumes NDOF = 2 NLINKS and reads past x "
+                              "for R/P joints (main at 0eaa64a); the sim branch's stops per coordinate "
+                              "should fix it: then drop this mark")
+
+
+def _sources(key):
+    """The generated san.h/.c and san_sim.h/.c of one robot, in a folder named by content."""
+    make, real = ROBOTS[key]
+    files = generate(make(), Options(prefix="san", real=real, sim=True)).files
+    digest = hashlib.sha256("".join(files[k] for k in sorted(files)).encode()).hexdigest()[:16]
+    d = cache_dir() / "static" / f"{key}-{digest}"
+    if not all((d / name).exists() for name in files):
+        d.mkdir(parents=True, exist_ok=True)
+        for name, text in files.items():
+            (d / name).write_text(text)
+    return d, real
+
+
+def _run(cmd, **kw):
+    return subprocess.run(cmd, capture_output=True, text=True, **kw)
+
+
+def _keys(found_by_this_check=True):
+    return [pytest.param(k, marks=MIXED_SIM) if k.startswith("mixed") and found_by_this_check else k
+            for k in ROBOTS]
+
+
+@pytest.mark.parametrize("key", _keys())
+def test_sanitizers_over_extreme_states(key):
+    d, real = _sources(key)
+    flags = SANITIZE + (["-DSAN_FLOAT"] if real == "float" else [])
+    exe = d / ("sanitize-" + hashlib.sha256((DRIVER.read_text() + " ".join(flags)).encode()).hexdigest()[:12])
+    if not exe.exists():
+        res = _run(["gcc", *flags, f"-I{d}", str(DRIVER), str(d / "san.c"), str(d / "san_sim.c"),
+                    "-lm", "-o", str(exe)])
+        assert res.returncode == 0, res.stderr
+    res = _run([str(exe), "100000", "2000"], env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1",
+                                                      UBSAN_OPTIONS="print_stacktrace=1"))
+    assert res.returncode == 0, res.stdout + res.stderr[-3000:]
+    assert "100000 states" in res.stdout and "0 failures" in res.stdout, res.stdout
+
+
+def test_sanitizer_build_catches_an_overflow(tmp_path):
+    """The same build with a buffer one element short must fail: the check can fail."""
+    make, _ = ROBOTS["n1-double"]
+    d = tmp_path / "short"
+    d.mkdir()
+    for name, text in generate(make(), Options(prefix="san", sim=True)).files.items():
+        (d / name).write_text(text)
+    driver = DRIVER.read_text().replace("*inertia = exact_alloc(N * N)", "*inertia = exact_alloc(N * N - 1)")
+    assert driver != DRIVER.read_text()
+    (d / "short.c").write_text(driver)
+    exe = d / "short"
+    res = _run(["gcc", *SANITIZE, f"-I{d}", str(d / "short.c"), str(d / "san.c"), str(d / "san_sim.c"),
+                "-lm", "-o", str(exe)])
+    assert res.returncode == 0, res.stderr
+    res = _run([str(exe), "10", "0"])
+    assert res.returncode != 0 and "heap-buffer-overflow" in res.stderr
+
+
+@pytest.mark.parametrize("key", _keys())
+def test_cppcheck_finds_nothing(key):
+    if shutil.which("cppcheck") is None:
+        pytest.fail("cppcheck is not installed: `make deps` installs it")
+    d, _ = _sources(key)
+    res = _run([*CPPCHECK, f"-I{d}", str(d / "san.c"), str(d / "san_sim.c")])
+    assert res.returncode == 0 and not res.stderr.strip(), res.stderr
+
+
+@pytest.mark.parametrize("key", _keys(found_by_this_check=False))
+def test_gcc_analyzer_finds_nothing(key):
+    d, _ = _sources(key)
+    for src in ("san.c", "san_sim.c"):
+        res = _run(["gcc", *ANALYZE, f"-I{d}", str(d / src)])
+        assert res.returncode == 0 and not res.stderr.strip(), res.stderr
