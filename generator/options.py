@@ -97,8 +97,9 @@ def fail(prog: str, message: str, status: int) -> int:
 
 def os_error(exc: OSError) -> str:
     """An OSError as one short line: what went wrong and with which path."""
-    where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
-    return f"{exc.strerror or exc}{where}"
+    if getattr(exc, "filename", None):
+        return f"cannot use {str(exc.filename)!r}: {exc.strerror or exc}"
+    return str(exc.strerror or exc)
 
 
 def quiet_broken_pipe():

@@ -1,0 +1,295 @@
+"""Bad input to gen-rp, gen-rp simulate and the Python API: one line, the documented status
+(2 bad input, 1 environment failure) or exception, and nothing written or replaced.
+
+The command lines run in-process (gen_rp.cli.main, as the `gen-rp` script calls it) so that
+the suite stays quick; the failures that need a fresh interpreter (no C compiler, an
+unwritable cache) run as subprocesses. Every case snapshots the whole temporary folder
+(names, bytes, modification times, hidden temporary files included) before and after.
+"""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gen_rp import cli
+from gen_rp.description import DescriptionError
+from gen_rp.ffi import load
+from gen_rp.reference import Params
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def snapshot(root: Path) -> dict:
+    return {str(p.relative_to(root)): (p.is_dir(), None if p.is_dir() else p.read_bytes(), p.stat().st_mtime_ns)
+            for p in sorted(root.rglob("*"))}
+
+
+@pytest.fixture
+def place(tmp_path, monkeypatch):
+    """A working folder: out/ with an earlier rp2.h and rp2.c, a plain file, an empty folder."""
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "rp2.h").write_text("earlier header\n")
+    (tmp_path / "out" / "rp2.c").write_text("earlier source\n")
+    (tmp_path / "file.txt").write_text("not a folder\n")
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "bad.toml").write_text("x = [\n")
+    (tmp_path / "math.toml").write_text('name = "math"\n[[link]]\nL = 1.0\nmu = 2.0\n')
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def run_cli(argv):
+    try:
+        return cli.main(argv)
+    except SystemExit as exc:  # argparse's own exits (parser.error, parser.exit)
+        return exc.code
+
+
+def one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+LONG_SPACES = "0" + " " * 40000 + "1,0"  # quadratic in the old parser: 29 s
+
+GEN_RP = [  # (argv, exit status, a word of the message)
+    ([], 2, "--links"),
+    (["--links", "0"], 2, "1..40"),
+    (["--links", "41"], 2, "1..40"),
+    (["--links", "x"], 2, "whole number"),
+    (["--links", "1.5"], 2, "whole number"),
+    (["--links", ""], 2, "whole number"),
+    (["--links", "-3"], 2, "1..40"),
+    (["--links", "2", "--prefix", "2bad"], 2, "C identifier"),
+    (["--links", "2", "--prefix", "a;system(1)"], 2, "C identifier"),
+    (["--links", "2", "--prefix", ""], 2, "C identifier"),
+    (["--links", "2", "--prefix", "a" * 32], 2, "31 characters"),
+    (["--links", "2", "--prefix", "int"], 2, "reserved"),
+    (["--links", "2", "--prefix", "math"], 2, "<math.h>"),
+    (["--links", "2", "--prefix", "STDIO"], 2, "<stdio.h>"),
+    (["--links", "2", "--prefix", "complex"], 2, "<complex.h>"),
+    (["--links", "2", "--prefix", "unistd"], 2, "<unistd.h>"),
+    (["--links", "2", "--real", "half"], 2, "--real"),
+    (["--links", "2", "--alpha", "0"], 2, "twists"),
+    (["--links", "3", "--alpha", "-pi/2,0"], 2, "twists"),
+    (["--links", "2", "--alpha", "0,__import__('os')"], 2, "alpha"),
+    (["--links", "2", "--alpha", "1e400,0"], 2, "range of a double"),
+    (["--links", "2", "--alpha", "0,-1e400"], 2, "range of a double"),
+    (["--links", "2", "--alpha", "1e300/1e-300,0"], 2, "overflows"),
+    (["--links", "2", "--alpha", "inf,0"], 2, "alpha"),
+    (["--links", "2", "--alpha", "nan,0"], 2, "alpha"),
+    (["--links", "2", "--alpha", "pi/0,0"], 2, "divides by zero"),
+    (["--links", "2", "--alpha", "1e-40,0"], 2, "below"),
+    (["--links", "2", "--alpha", LONG_SPACES], 2, "longer than"),
+    (["--links", "2", "--alpha", "0,"], 2, "alpha"),
+    (["--links", "2", "--alpha", "2*/3,0"], 2, "alpha"),
+    (["--links", "2", "--alpha", "-q"], 2, "expected one argument"),
+    (["--links", "2", "--alpha=-q,0"], 2, "alpha"),
+    (["--links", "2", "--out", ""], 2, "empty path"),
+    (["--links", "2", "--out", "file.txt"], 2, "not a folder"),
+    (["--links", "2", "--out", "file.txt/sub"], 1, "cannot write"),
+    (["--links", "2", "--out", "/proc/gen-rp-nope"], 1, "cannot write"),
+    (["--robot", "nope.toml"], 2, "cannot read"),
+    (["--robot", "bad.toml"], 2, "TOML"),
+    (["--robot", "folder"], 2, "cannot read"),
+    (["--robot", "math.toml"], 2, "<math.h>"),
+    (["--links", "2", "--robot", "bad.toml"], 2, "not allowed"),
+    (["--links", "2", "--bogus"], 2, "unrecognized"),
+    (["--links", "2", "extra"], 2, "unrecognized"),
+]
+
+
+@pytest.mark.parametrize("argv,status,word", GEN_RP, ids=[" ".join(a)[:40] or "none" for a, _, _ in GEN_RP])
+def test_gen_rp_bad_input(place, capsys, argv, status, word):
+    if "--out" not in argv and "--robot" not in argv and argv[:1] == ["--links"]:
+        argv = argv + ["--out", "out"]  # a folder that holds earlier files
+    before = snapshot(place)
+    assert run_cli(argv) == status
+    out, err = capsys.readouterr()
+    line = one_line(err)
+    assert line.startswith("gen-rp: error: ") and word in line, line
+    assert snapshot(place) == before
+
+
+SIM_FILES = ["--csv", "s.csv", "--png", "s.png"]
+SIMULATE = [
+    (["--links", "0"], 2, "--links"),
+    (["--links", "x"], 2, "--links"),
+    (["--links", "-2"], 2, "--links"),
+    (["--links", "41"], 2, "--links"),
+    (["--dt", "0"], 2, "--dt"),
+    (["--dt", "nan"], 2, "--dt"),
+    (["--dt", "-1e-3"], 2, "--dt"),
+    (["--dt=-1e-3"], 2, "--dt"),
+    (["--dt", "4"], 2, "longer than --duration"),
+    (["--dt", "1e-300"], 2, "steps"),
+    (["--duration", "0"], 2, "--duration"),
+    (["--duration", "inf"], 2, "--duration"),
+    (["--duration", "-1"], 2, "--duration"),
+    (["--u", "1,2"], 2, "--u"),
+    (["--u", "nan"], 2, "finite"),
+    (["--u", "-1e400"], 2, "finite"),
+    (["--u", ""], 2, "numbers"),
+    (["--u", "1,,2"], 2, "numbers"),
+    (["--theta0", "0,0,0,2,0,0"], 2, "--theta0"),
+    (["--theta0", "-0.5,0,0,0.5,0.5"], 2, "--theta0"),
+    (["--dtheta0", "1,-2"], 2, "--dtheta0"),
+    (["--L", "1,-1,1"], 2, "--L"),
+    (["--L", "0"], 2, "--L"),
+    (["--mu", "-2"], 2, "--mu"),
+    (["--J", "1,2"], 2, "--J"),
+    (["--J", "-1"], 2, "--J"),
+    (["--J", "1,2,3,4,5,6"], 2, "semidefinite"),
+    (["--gravity", "0,x,0"], 2, "--gravity"),
+    (["--gravity", "1,-2"], 2, "--gravity"),
+    (["--method", "euler"], 2, "--method"),
+    (["--real", "half"], 2, "--real"),
+    (["--csv", ""], 2, "empty path"),
+    (["--csv", "folder"], 2, "folder"),
+    (["--png", "folder"], 2, "folder"),
+    (["--csv", "same.out", "--png", "same.out"], 2, "same file"),
+    (["--bogus"], 2, "unrecognized"),
+    (["--links", "1", "--duration", "0.01", "--csv", "file.txt/x.csv"], 1, "'file.txt'"),
+]
+
+
+@pytest.mark.parametrize("argv,status,word", SIMULATE, ids=[" ".join(a)[:40] for a, _, _ in SIMULATE])
+def test_simulate_bad_input(place, capsys, argv, status, word):
+    files = [] if "--csv" in argv or "--png" in argv else SIM_FILES
+    before = snapshot(place)
+    assert run_cli(["simulate", *argv, *files]) == status
+    out, err = capsys.readouterr()
+    line = one_line(err)
+    assert line.startswith("gen-rp simulate: error: ") and word in line, line
+    assert snapshot(place) == before
+
+
+def _subprocess(args, env, cwd):
+    return subprocess.run([sys.executable, "-m", "gen_rp", *args], capture_output=True, text=True,
+                          env=dict(os.environ, **env), cwd=cwd)
+
+
+@pytest.mark.parametrize("env,word", [
+    (dict(GEN_RP_CACHE="/proc/gen-rp-nope"), "GEN_RP_CACHE"),
+    (dict(CC="false"), "C compiler"),
+    (dict(CC="/nonexistent/cc"), "C compiler"),
+], ids=["unwritable-cache", "CC=false", "CC-missing"])
+def test_environment_failures_one_line_exit_1(place, env, word):
+    """A fresh interpreter and a fresh cache, so that the C really is compiled."""
+    env = dict(dict(GEN_RP_CACHE=str(place / "cache")), **env)
+    before = {k: v for k, v in snapshot(place).items()}
+    res = _subprocess(["simulate", "--links", "2", "--duration", "0.01", *SIM_FILES], env, place)
+    assert res.returncode == 1
+    line = one_line(res.stderr)
+    assert line.startswith("gen-rp simulate: error: ") and word in line, line
+    after = snapshot(place)
+    assert not (place / "s.csv").exists() and not (place / "s.png").exists()
+    assert {k: v for k, v in after.items() if not k.startswith("cache")} == before
+
+
+# --- the Python API ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def model():
+    return load(3, sim=True)
+
+
+THETA = np.array([0.1, 0.2, 0.3, 0.4, 0.25, 0.25])
+Z, ONE = np.zeros(6), np.ones(6)
+
+
+def _params(**change):
+    p = Params.seed(3)
+    for k, v in change.items():
+        setattr(p, k, v)
+    return p
+
+
+API = [  # (call on the model, words of the ValueError)
+    (lambda m: m.mass_matrix(np.zeros(2)), ["theta", "(2,)", "(6,)"]),
+    (lambda m: m.mass_matrix(np.arange(12.0)[:5]), ["theta", "(5,)"]),
+    (lambda m: m.mass_matrix(np.zeros((2, 3, 6))), ["theta", "(2, 3, 6)"]),
+    (lambda m: m.mass_matrix(np.zeros((2, 5))), ["theta", "(2, 5)", "(B, 6)"]),
+    (lambda m: m.mass_matrix(5.0), ["theta", "()"]),
+    (lambda m: m.mass_matrix(np.zeros(6, complex)), ["theta", "complex128"]),
+    (lambda m: m.mass_matrix(np.zeros(6, bool)), ["theta", "bool"]),
+    (lambda m: m.mass_matrix(np.zeros(6, object)), ["theta", "object"]),
+    (lambda m: m.mass_matrix(["a"] * 6), ["theta", "dtype"]),
+    (lambda m: m.rhs(THETA, np.zeros(5), ONE), ["dtheta", "(5,)", "(6,)"]),
+    (lambda m: m.rhs(np.zeros((2, 6)), Z, np.ones((2, 6))), ["dtheta", "(6,)", "(2, 6)"]),
+    (lambda m: m.rhs(THETA, Z, [[1, 2], [3]]), ["u", "not an array"]),
+    (lambda m: m.dynamics(THETA, Z, None), ["u", "missing"]),
+    (lambda m: m.dynamics(THETA, Z, np.ones(7)), ["u", "(7,)"]),
+    (lambda m: m.forward_dynamics(np.full(6, 0.3), Z, ONE, out=np.zeros(2)), ["out", "(2,)", "(6,)"]),
+    (lambda m: m.forward_dynamics(THETA, Z, ONE, out=np.zeros(6, np.float32)), ["out", "float32"]),
+    (lambda m: m.forward_dynamics(THETA, Z, ONE, out=[0.0] * 6), ["out", "numpy array"]),
+    (lambda m: m.forward_dynamics(THETA, Z, ONE, out=np.zeros((2, 6))), ["out", "(2, 6)"]),
+    (lambda m: m.forward_dynamics(THETA, Z, ONE, out=np.broadcast_to(0.0, (6,))), ["out", "read-only"]),
+    (lambda m: m.forward_dynamics(THETA, np.zeros(12)[::3], ONE), ["dtheta", "(4,)"]),
+    (lambda m: m.simulate(np.zeros(11), ONE, 1e-3, 5), ["x", "(11,)", "(12,)"]),
+    (lambda m: m.simulate(np.zeros(12), np.ones(5), 1e-3, 5), ["u", "(5,)"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0, 0]), ["lock", "(2,)", "(3,)"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0, 0, 5]), ["lock", "-1, 0 or 1"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0.5, 0, 0]), ["lock", "integers"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, -1), ["steps", "-1"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 1.5), ["steps", "1.5"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 2 ** 70), ["steps", "LONG_MAX"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 0.0, 5), ["dt", "positive"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, float("nan"), 5), ["dt", "nan"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, True, 5), ["dt", "True"]),
+    (lambda m: setattr(m, "params", _params(L=np.ones(2))), ["L", "(2,)", "(3,)"]),
+    (lambda m: setattr(m, "params", _params(J=np.eye(3))), ["J", "(3, 3)", "(3, 3, 3)"]),
+    (lambda m: setattr(m, "params", _params(gravity=np.zeros(3, complex))), ["gravity", "complex"]),
+    (lambda m: setattr(m, "params", object()), ["gravity", "missing"]),
+]
+
+
+@pytest.mark.parametrize("call,words", API, ids=[f"api{k}" for k in range(len(API))])
+def test_api_bad_input(model, call, words):
+    """ValueError naming the argument and the shapes; no array and no parameter changed."""
+    x = np.arange(12.0) / 10
+    keep = (x.copy(), model.params, THETA.copy())
+    with pytest.raises(ValueError) as info:
+        call(model)
+    message = str(info.value)
+    assert "\n" not in message and all(w in message for w in words), message
+    assert np.array_equal(THETA, keep[2]) and np.array_equal(x, keep[0])
+    after = model.params
+    for name in ("L", "mu", "J", "gravity"):
+        assert np.array_equal(getattr(after, name), getattr(keep[1], name)), name
+
+
+def test_api_out_untouched_when_refused(model):
+    out = np.full(2, 7.0)
+    with pytest.raises(ValueError):
+        model.forward_dynamics(np.full(6, 0.3), Z, ONE, out=out)
+    assert (out == 7.0).all()
+
+
+LOADS = [
+    (lambda d: load(0), DescriptionError, "1..40"),
+    (lambda d: load(3, prefix="math"), ValueError, "<math.h>"),
+    (lambda d: load(3, alpha=("1e400", 0, 0)), DescriptionError, "range of a double"),
+    (lambda d: load(3, real="half"), ValueError, "half"),
+    (lambda d: load(2, directory=ROOT / "generated" / "rp3", prefix="rp3"), ValueError, "3 links"),
+    (lambda d: load(3, real="float", directory=ROOT / "generated" / "rp3"), ValueError, "double"),
+    (lambda d: load(3, directory=d), ValueError, "holds no rp3.h"),
+]
+
+
+@pytest.mark.parametrize("call,error,word", LOADS, ids=[f"load{k}" for k in range(len(LOADS))])
+def test_load_bad_input(tmp_path, call, error, word):
+    before = snapshot(tmp_path)
+    with pytest.raises(error) as info:
+        call(tmp_path)
+    assert word in str(info.value) and "\n" not in str(info.value), str(info.value)
+    assert snapshot(tmp_path) == before
+
+
+def test_the_suite_is_large_enough():
+    assert len(GEN_RP) + len(SIMULATE) + 3 + len(API) + 1 + len(LOADS) >= 60
