@@ -39,8 +39,10 @@ def _one_line(text) -> str:
 
 
 def status_codes(header: str, prefix: str):
-    """The return codes `#define P_OK 0`, `#define P_ERR_... k` of a generated header, as an IntEnum."""
-    codes = re.findall(rf"^#define[ \t]+{re.escape(prefix)}_(OK|ERR_\w+)[ \t]+(\d+)\b", header, re.M)
+    """The return codes `#define P_OK 0`, `#define P_ERR_... k`, `#define P_SIM_ERR_... k` of
+    generated headers (P.h, and P_sim.h after it), as an IntEnum."""
+    codes = re.findall(rf"^#define[ \t]+{re.escape(prefix)}_(OK|(?:SIM_)?ERR_\w+)[ \t]+(\d+)\b",
+                       header, re.M)
     if not any(name == "OK" for name, _ in codes):
         raise ValueError(f"{prefix}.h defines no {prefix}_OK: not a gen-rp header")
     return enum.IntEnum(f"{prefix}_status", [(name, int(v)) for name, v in codes])
@@ -190,7 +192,11 @@ class Model:
         return self.ffi.cast(f"{self.prefix}_real *", a.ctypes.data)
 
     def _status(self, code):
-        return self.Status(code) if self.Status is not None else int(code)
+        """The code as a member of Status where the header names it, else the plain int."""
+        try:
+            return self.Status(code)
+        except (TypeError, ValueError):
+            return int(code)
 
     # --- the generated functions ------------------------------------------------------
     def mass_matrix(self, theta):
@@ -346,13 +352,14 @@ def load(robot, real: str = "double", alpha=None, directory: Optional[Path] = No
 
 
 def _header_of(directory: Path, robot: Robot, prefix: str, real: str, sim: bool) -> str:
-    """The text of P.h, after checking that the files there are the size and type asked for."""
+    """The text of P.h (and P_sim.h), after checking that they are the size and type asked for."""
     for stem in [prefix] + ([f"{prefix}_sim"] if sim else []):
         for ext in ("h", "c"):
             if not (directory / f"{stem}.{ext}").is_file():
                 raise ValueError(f"{directory} holds no {stem}.{ext}")
     path = directory / f"{prefix}.h"
     header = path.read_text()
+    sim_header = (directory / f"{prefix}_sim.h").read_text() if sim else ""
     links = re.search(rf"^#define[ \t]+{prefix}_NLINKS[ \t]+(\d+)", header, re.M)
     ndof = re.search(rf"^#define[ \t]+{prefix}_NDOF[ \t]+(\d+)", header, re.M)
     typ = re.search(rf"^typedef[ \t]+(\w+)[ \t]+{prefix}_real;", header, re.M)
@@ -362,4 +369,4 @@ def _header_of(directory: Path, robot: Robot, prefix: str, real: str, sim: bool)
     if have != (robot.n, robot.ndof, real):
         raise ValueError(f"{path} is for {have[0]} links, {have[1]} coordinates in {have[2]}, "
                          f"not {robot.n} links, {robot.ndof} coordinates in {real}")
-    return header
+    return header + sim_header

@@ -461,6 +461,8 @@ def main(argv=None) -> int:
     n = robot.n
     csv = args.csv or Path("out") / f"sim_{robot.name}.csv"
     png = None if args.no_plot else (args.png or Path("out") / f"sim_{robot.name}.png")
+    if png is not None and csv.resolve() == png.resolve():
+        parser.error(f"--csv and --png name the same file {csv}")
     for opt, path in (("--csv", csv), ("--png", png)):
         if path is not None and not _writable(path):
             parser.error(f"{opt} {path}: cannot write there")

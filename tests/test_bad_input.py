@@ -144,7 +144,7 @@ SIMULATE = [
     (["--mu", "-2"], 2, "--mu"),
     (["--J", "1,2"], 2, "--J"),
     (["--J", "-1"], 2, "--J"),
-    (["--J", "1,2,3,4,5,6"], 2, "semidefinite"),
+    (["--J", "1,2,3,4,5,6"], 2, "semi-definite"),
     (["--gravity", "0,x,0"], 2, "--gravity"),
     (["--gravity", "1,-2"], 2, "--gravity"),
     (["--method", "euler"], 2, "--method"),
@@ -154,7 +154,7 @@ SIMULATE = [
     (["--png", "folder"], 2, "folder"),
     (["--csv", "same.out", "--png", "same.out"], 2, "same file"),
     (["--bogus"], 2, "unrecognized"),
-    (["--links", "1", "--duration", "0.01", "--csv", "file.txt/x.csv"], 1, "'file.txt'"),
+    (["--links", "1", "--duration", "0.01", "--csv", "file.txt/x.csv"], 2, "cannot write there"),  # checked before the run
 ]
 
 
@@ -232,10 +232,12 @@ API = [  # (call on the model, words of the ValueError)
     (lambda m: m.forward_dynamics(THETA, Z, ONE, out=np.broadcast_to(0.0, (6,))), ["out", "read-only"]),
     (lambda m: m.forward_dynamics(THETA, np.zeros(12)[::3], ONE), ["dtheta", "(4,)"]),
     (lambda m: m.simulate(np.zeros(11), ONE, 1e-3, 5), ["x", "(11,)", "(12,)"]),
-    (lambda m: m.simulate(np.zeros(12), np.ones(5), 1e-3, 5), ["u", "(5,)"]),
-    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0, 0]), ["lock", "(2,)", "(3,)"]),
-    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0, 0, 5]), ["lock", "-1, 0 or 1"]),
-    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0.5, 0, 0]), ["lock", "integers"]),
+    (lambda m: m.simulate(np.zeros(12), np.ones(5), 1e-3, 5), ["u", "(5,)", "(6,) or one value"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0, 0, 0]), ["lock", "(3,)", "(6,)"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0, 0, 0, 0, 0, 5]), ["lock", "-1, 0 or 1"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lock=[0.5] + [0] * 5), ["lock", "integers"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, lower=np.zeros(3)), ["lower", "(3,)", "(6,)"]),
+    (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 5, upper="x"), ["upper", "dtype"]),
     (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, -1), ["steps", "-1"]),
     (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 1.5), ["steps", "1.5"]),
     (lambda m: m.simulate(np.zeros(12), ONE, 1e-3, 2 ** 70), ["steps", "LONG_MAX"]),

@@ -107,9 +107,10 @@ def test_ctrl_c_while_generating(tmp_path):
 
 
 def test_ctrl_c_while_simulating(tmp_path):
-    status, first, rest = _interrupt(["simulate", "--links", "1", "--duration", "1000", "--dt", "1e-4",
-                                      "--csv", "s.csv", "--no-plot"], tmp_path)
-    assert "steps" in first, first
+    # the adaptive runner is slow enough to show progress (once a second) before it ends
+    status, first, rest = _interrupt(["simulate", "--links", "3", "--method", "adaptive", "--duration", "500",
+                                      "--dt", "0.01", "--csv", "s.csv", "--no-plot"], tmp_path)
+    assert "t = " in first, first
     assert status == 130 and "Traceback" not in rest, rest
     assert rest.strip().splitlines()[-1] == "gen-rp simulate: error: interrupted"
     assert not (tmp_path / "s.csv").exists()

@@ -34,11 +34,6 @@ ROBOTS = {
     "n3-twisted-float": (lambda: Robot(3, ("-pi/3", "0.4", "pi/2")), "float"),
     "mixed-double": (lambda: load_robot(ROOT / "examples" / "mixed.toml"), "double"),
 }
-MIXED_SIM = pytest.mark.xfail(strict=True, reason="P_simulate assumes NDOF = 2 NLINKS and reads past x "
-                              "for R/P joints (main at 0eaa64a); the sim branch's stops per coordinate "
-                              "should fix it: then drop this mark")
-
-
 def _sources(key):
     """The generated san.h/.c and san_sim.h/.c of one robot, in a folder named by content."""
     make, real = ROBOTS[key]
@@ -56,12 +51,7 @@ def _run(cmd, **kw):
     return subprocess.run(cmd, capture_output=True, text=True, **kw)
 
 
-def _keys(found_by_this_check=True):
-    return [pytest.param(k, marks=MIXED_SIM) if k.startswith("mixed") and found_by_this_check else k
-            for k in ROBOTS]
-
-
-@pytest.mark.parametrize("key", _keys())
+@pytest.mark.parametrize("key", list(ROBOTS))
 def test_sanitizers_over_extreme_states(key):
     d, real = _sources(key)
     flags = SANITIZE + (["-DSAN_FLOAT"] if real == "float" else [])
@@ -94,7 +84,7 @@ def test_sanitizer_build_catches_an_overflow(tmp_path):
     assert res.returncode != 0 and "heap-buffer-overflow" in res.stderr
 
 
-@pytest.mark.parametrize("key", _keys())
+@pytest.mark.parametrize("key", list(ROBOTS))
 def test_cppcheck_finds_nothing(key):
     if shutil.which("cppcheck") is None:
         pytest.fail("cppcheck is not installed: `make deps` installs it")
@@ -103,7 +93,7 @@ def test_cppcheck_finds_nothing(key):
     assert res.returncode == 0 and not res.stderr.strip(), res.stderr
 
 
-@pytest.mark.parametrize("key", _keys(found_by_this_check=False))
+@pytest.mark.parametrize("key", list(ROBOTS))
 def test_gcc_analyzer_finds_nothing(key):
     d, _ = _sources(key)
     for src in ("san.c", "san_sim.c"):

@@ -118,6 +118,12 @@ static int known(int status)
     return status == san_OK || status == san_ERR_NONFINITE || status == san_ERR_NOT_SPD;
 }
 
+static int known_sim(int status)
+{
+    return known(status) || status == san_SIM_ERR_ARGS || status == san_SIM_ERR_STALL
+        || status == san_SIM_ERR_BLOWUP;
+}
+
 int main(int argc, char **argv)
 {
     const long trials = argc > 1 ? atol(argv[1]) : 100000;
@@ -125,11 +131,12 @@ int main(int argc, char **argv)
     real *theta = exact_alloc(N), *dtheta = exact_alloc(N), *u = exact_alloc(N);
     real *inertia = exact_alloc(N * N), *Re = exact_alloc(N), *inertia2 = exact_alloc(N * N);
     real *Re2 = exact_alloc(N), *dd = exact_alloc(N), *x = exact_alloc(2 * N);
-    int *lock = malloc(NL * sizeof(int));
+    int *lock = malloc(N * sizeof(int));
+    san_sim_stops *stops = malloc(sizeof *stops);
     long t, counts[3] = {0, 0, 0};
     san_params p;
 
-    if (!lock) return 1;
+    if (!lock || !stops) return 1;
     for (t = 0; t < trials; ++t) {
         const unsigned odds = t % 4 == 0 ? 0 : (unsigned)(2 + t % 7);  /* a quarter ordinary */
         int status, a, b;
@@ -163,18 +170,29 @@ int main(int argc, char **argv)
         const long steps = (long)(next() % 6);
         real dt = next() % 4 ? (real)1e-3 : extremes[next() % NEXTREMES];
         real *trace = next() % 3 ? exact_alloc((size_t)steps * 2 * N) : NULL;
-        san_sim_stats stats = {0, 0, 0};
+        san_sim_stats stats;
+        const san_sim_stops *use_stops = NULL;
         int i, status;
+        memset(&stats, 0, sizeof stats);
         random_params(&p, odds ? odds * 4 : 0);
         random_state(x, x + N, u, odds);
-        for (i = 0; i < NL; ++i) {  /* ordinary: free and inside the stops; else any lock */
+        san_sim_default_stops(stops);
+        if (odds) {  /* odd stops: extreme, inverted, one-sided; any lock; x anywhere */
+            for (i = 0; i < N; ++i) {
+                if (next() % 4 == 0) stops->lower[i] = draw(-2, 1, odds);
+                if (next() % 4 == 0) stops->upper[i] = draw(0, 3, odds);
+            }
+            use_stops = next() % 2 ? stops : NULL;
+        }
+        for (i = 0; i < N; ++i) {  /* ordinary: free and well inside the default stops */
+            const double lo = (double)stops->lower[i], hi = (double)stops->upper[i];
             lock[i] = odds == 0 ? 0 : (int)(next() % 3) - 1;
-            if (odds == 0) x[NL + i] = (real)(0.25 + 0.5 * (double)x[NL + i]) * p.L[i];
+            if (odds == 0 && isfinite(lo) && isfinite(hi)) x[i] = uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo));
         }
         if (odds == 0) dt = (real)1e-3;
-        status = san_simulate(&p, u, dt, steps, x, lock, trace, next() % 2 ? &stats : NULL);
-        if (!known(status)) fail("unknown simulate status", t);
-        for (i = 0; i < NL; ++i) {
+        status = san_simulate(&p, use_stops, u, dt, steps, x, lock, trace, next() % 2 ? &stats : NULL);
+        if (!known_sim(status)) fail("unknown simulate status", t);
+        for (i = 0; i < N; ++i) {
             if (lock[i] < -1 || lock[i] > 1) fail("lock out of -1..1", t);
         }
         if (odds == 0 && (status != san_OK || !all_finite(x, 2 * N))) fail("simulate failed on ordinary input", t);
@@ -183,6 +201,6 @@ int main(int argc, char **argv)
     printf("%ld states (%ld OK, %ld NONFINITE, %ld NOT_SPD), %ld simulations: %d failures\n",
            trials, counts[0], counts[1], counts[2], sims, failures);
     free(theta); free(dtheta); free(u); free(inertia); free(Re); free(inertia2); free(Re2);
-    free(dd); free(x); free(lock);
+    free(dd); free(x); free(lock); free(stops);
     return failures ? 1 : 0;
 }
