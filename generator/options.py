@@ -1,9 +1,11 @@
 """Command-line plumbing shared by gen-rp and gen-rp simulate.
 
-Exit statuses (README): 0 success, 1 the environment failed (a folder that cannot be
-written, no working C compiler, an unwritable GEN_RP_CACHE), 2 bad input (also a path of
-the wrong kind: --out naming a file, --csv naming a folder), 130 interrupted (Ctrl-C).
-Every failure is one line on stderr: `<prog>: error: <what>`.
+Exit statuses (README): 0 success; 2 bad input, nothing written (also a path of the wrong
+kind: --out naming a file, --csv naming a folder; and for simulate any output it finds it
+cannot write before the run); 1 the environment failed (gen-rp's --out folder cannot be
+made or written, no working C compiler, an unwritable GEN_RP_CACHE, a write that failed)
+or the simulation failed; 130 interrupted (Ctrl-C). Every failure is one line on stderr:
+`<prog>: error: <what>`.
 """
 from __future__ import annotations
 

@@ -56,9 +56,10 @@ def _floats(text: str):
 def _parser():
     p = _Parser(prog="gen-rp simulate", description="Integrate I Theta'' = Re with constant inputs "
                 "by fixed-step RK4 in the generated C, keeping 0 <= l_i <= L_i (inelastic stops).",
-                epilog=NEGATIVE_VALUES + ". Exit status: 0 done, 1 the run or the environment "
-                "failed (cannot write, no C compiler, unwritable GEN_RP_CACHE), 2 bad input, "
-                "130 interrupted; every error is one line.")
+                epilog=NEGATIVE_VALUES + "; exit status: 0 done; 2 bad input, an output that "
+                "cannot be written included (nothing run); 1 the run or the environment failed "
+                "(no C compiler, unwritable GEN_RP_CACHE, a write that failed); 130 interrupted. "
+                "Every error is one line.")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--links", "-n", type=int, help="the seed's chain of N links (default 3, "
                        "the seed's arm)")
