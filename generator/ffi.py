@@ -233,25 +233,27 @@ class Model:
 
         u: (N,) or one value for all.  lower, upper: stops per coordinate of Theta, (N,) or
         one value (np.inf: none); None: those of P_sim_default_stops.  lock: (N,) of
-        -1/0/+1, held at lower/free/held at upper.  Every argument is checked first
-        (ValueError naming it); x itself is not changed.
+        -1/0/+1, held at lower/free/held at upper.  Shapes and types are checked first
+        (ValueError naming the argument); x itself is not changed.
         Returns (status, trace (steps, 2N) or None, x, lock (N,), stats dict); on a
         failure status the trace has stats["steps"] valid rows, x is the last good state."""
         N, real = self.N, f"{self.prefix}_real"
         xs = np.array(self._real("x", x, (2 * N,)), dtype=self.dtype, order="C", copy=True)
         uu = np.array(self._per_coordinate("u", u), dtype=self.dtype, order="C", copy=True)
-        if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, (int, float, np.integer, np.floating)) \
-                or not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive finite number of seconds, got {dt!r}")
+        # Values (dt > 0, steps >= 0, lock entries -1/0/+1 on their stops) are P_simulate's
+        # to refuse (P_SIM_ERR_ARGS); here only what could reach memory or cffi wrongly.
+        if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, (int, float, np.integer, np.floating)):
+            raise ValueError(f"dt must be a number of seconds, got {dt!r}")
+        long_max = 2 ** (8 * self.ffi.sizeof("long") - 1) - 1
         if isinstance(steps, (bool, np.bool_)) or not isinstance(steps, (int, np.integer)) \
-                or not 0 <= steps <= 2 ** (8 * self.ffi.sizeof("long") - 1) - 1:
-            raise ValueError(f"steps must be a whole number from 0 to LONG_MAX, got {steps!r}")
+                or not -long_max <= steps <= long_max:
+            raise ValueError(f"steps must be a whole number within a C long, got {steps!r}")
         if lock is None:
             locks = [0] * N
         else:
             lk = self._real("lock", lock, (N,))
-            if lk.dtype.kind == "f" or not np.isin(lk, (-1, 0, 1)).all():
-                raise ValueError(f"lock must hold the integers -1, 0 or 1, got {lk.tolist()}")
+            if lk.dtype.kind == "f" or (lk.size and not (np.abs(lk) <= 2 ** 31 - 1).all()):
+                raise ValueError(f"lock must hold integers (-1, 0 or 1), got {lk.tolist()}")
             locks = [int(v) for v in lk]
         bounds = {name: None if v is None else self._per_coordinate(name, v)
                   for name, v in (("lower", lower), ("upper", upper))}
@@ -262,7 +264,7 @@ class Model:
             if values is not None:
                 getattr(stops, name)[0:N] = [float(v) for v in values]
         stats = self.ffi.new(f"{self.prefix}_sim_stats *")
-        out = np.zeros((int(steps), 2 * N), self.dtype) if trace else None
+        out = np.zeros((max(int(steps), 0), 2 * N), self.dtype) if trace else None
         fn = getattr(self.lib, f"{self.prefix}_simulate")
         status = fn(self._p, stops, self._ptr(uu), self.ffi.cast(real, dt), int(steps), self._ptr(xs), lock_c,
                     self._ptr(out) if trace else self.ffi.NULL, stats)
