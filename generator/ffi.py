@@ -191,6 +191,10 @@ class Model:
     def _ptr(self, a):
         return self.ffi.cast(f"{self.prefix}_real *", a.ctypes.data)
 
+    def _require(self, fn, name):
+        if fn is None:
+            raise ValueError(f"{self.prefix}_{name} was not generated (see --functions)")
+
     def _status(self, code):
         """The code as a member of Status where the header names it, else the plain int."""
         try:
@@ -201,6 +205,7 @@ class Model:
     # --- the generated functions ------------------------------------------------------
     def mass_matrix(self, theta):
         """I(theta): (N, N) for theta (N,), (B, N, N) for theta (B, N)."""
+        self._require(self._mass, "mass_matrix")
         (th,) = self._inputs(theta=theta)
         out = np.zeros((th.shape[0], self.N * self.N), self.dtype)
         for k in range(th.shape[0]):
@@ -210,6 +215,7 @@ class Model:
 
     def rhs(self, theta, dtheta, u):
         """Re(theta, dtheta, u), of theta's shape."""
+        self._require(self._rhs, "rhs")
         th, dth, uu = self._inputs(theta=theta, dtheta=dtheta, u=u)
         out = np.zeros((th.shape[0], self.N), self.dtype)
         for k in range(th.shape[0]):
@@ -218,6 +224,7 @@ class Model:
 
     def dynamics(self, theta, dtheta, u):
         """(I, Re) from the fused P_dynamics."""
+        self._require(self._dyn, "dynamics")
         th, dth, uu = self._inputs(theta=theta, dtheta=dtheta, u=u)
         I = np.zeros((th.shape[0], self.N * self.N), self.dtype)
         Re = np.zeros((th.shape[0], self.N), self.dtype)
@@ -284,7 +291,17 @@ class Model:
 
         out: a writable array of theta's shape and the model's dtype, written where the
         status is OK and returned; by default a new array of zeros."""
-        th, dth, uu = self._inputs(theta=theta, dtheta=dtheta, u=u)
+        return self._checked("forward_dynamics", dict(theta=theta, dtheta=dtheta, u=u), out)
+
+    # --- the O(n) routes and the LDL^T route by name (issue 8) ---------------------------
+    def _checked(self, fn_name, inputs: dict, out=None):
+        """(status, result) of an int P_...(p, theta, dtheta, third, result) function; the
+        inputs by name (checked as _inputs does), out as forward_dynamics takes it."""
+        fn = getattr(self.lib, f"{self.prefix}_{fn_name}", None)
+        if fn is None:
+            raise ValueError(f"{self.prefix}_{fn_name} was not generated (see --functions)")
+        theta = next(iter(inputs.values()))
+        th, dth, x = self._inputs(**inputs)
         if out is None:
             res = np.zeros((th.shape[0], self.N), self.dtype)
         else:
@@ -292,8 +309,7 @@ class Model:
             res = np.array(np.atleast_2d(out), order="C", copy=True)
         status = np.zeros(th.shape[0], int)
         for k in range(th.shape[0]):
-            status[k] = self._fd(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(uu[k]),
-                                 self._ptr(res[k]))
+            status[k] = fn(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(x[k]), self._ptr(res[k]))
         if out is not None:
             out[...] = res.reshape(out.shape)
             res = out
@@ -303,27 +319,13 @@ class Model:
             return self._status(status[0]), res
         return status, res
 
-
-    # --- the O(n) routes and the LDL^T route by name (issue 8) ---------------------------
-    def _checked(self, fn_name, theta, dtheta, third, out=None):
-        """(status, result) of an int P_...(p, theta, dtheta, third, result) function."""
-        fn = getattr(self.lib, f"{self.prefix}_{fn_name}")
-        th, dth, x = self._arr(theta), self._arr(dtheta), self._arr(third)
-        res = np.zeros((th.shape[0], self.N), self.dtype) if out is None else self._arr(out).copy()
-        status = np.zeros(th.shape[0], int)
-        for k in range(th.shape[0]):
-            status[k] = fn(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(x[k]), self._ptr(res[k]))
-        if np.ndim(theta) == 1:
-            return int(status[0]), res[0]
-        return status, res
-
     def inverse_dynamics(self, theta, dtheta, ddtheta, out=None):
         """(status, u): the joint torques and forces that give ddtheta (P_inverse_dynamics)."""
-        return self._checked("inverse_dynamics", theta, dtheta, ddtheta, out)
+        return self._checked("inverse_dynamics", dict(theta=theta, dtheta=dtheta, ddtheta=ddtheta), out)
 
     def forward_dynamics_ldlt(self, theta, dtheta, u, out=None):
         """(status, ddtheta) by I and Re and their LDL^T."""
-        return self._checked("forward_dynamics_ldlt", theta, dtheta, u, out)
+        return self._checked("forward_dynamics_ldlt", dict(theta=theta, dtheta=dtheta, u=u), out)
 
 
 def load(robot, real: str = "double", alpha=None, directory: Optional[Path] = None,

@@ -131,6 +131,7 @@ int main(int argc, char **argv)
     real *theta = exact_alloc(N), *dtheta = exact_alloc(N), *u = exact_alloc(N);
     real *inertia = exact_alloc(N * N), *Re = exact_alloc(N), *inertia2 = exact_alloc(N * N);
     real *Re2 = exact_alloc(N), *dd = exact_alloc(N), *x = exact_alloc(2 * N);
+    real *dd2 = exact_alloc(N), *tau = exact_alloc(N);
     int *lock = malloc(N * sizeof(int));
     san_sim_stops *stops = malloc(sizeof *stops);
     long t, counts[3] = {0, 0, 0};
@@ -153,6 +154,18 @@ int main(int argc, char **argv)
             for (a = 0; a < N; ++a) {
                 if (memcmp(&dd[a], &(real){(real)(a + 7)}, sizeof(real)) != 0) fail("ddtheta touched on error", t);
             }
+        }
+        {   /* the LDL^T route and inverse dynamics: known codes, output untouched on error */
+            int s2, s3;
+            for (a = 0; a < N; ++a) dd2[a] = tau[a] = (real)(a + 7);
+            s2 = san_forward_dynamics_ldlt(&p, theta, dtheta, u, dd2);
+            s3 = san_inverse_dynamics(&p, theta, dtheta, dd, tau);
+            if (!known(s2) || !known(s3)) fail("unknown status (ldlt or inverse)", t);
+            for (a = 0; a < N; ++a) {
+                if (s2 != san_OK && memcmp(&dd2[a], &(real){(real)(a + 7)}, sizeof(real)) != 0) fail("ldlt output touched on error", t);
+                if (s3 != san_OK && memcmp(&tau[a], &(real){(real)(a + 7)}, sizeof(real)) != 0) fail("inverse output touched on error", t);
+            }
+            if (odds == 0 && (s2 != san_OK || s3 != san_OK)) fail("ldlt or inverse failed on ordinary input", t);
         }
         if (odds == 0) {  /* ordinary robot and state: finite, symmetric, solvable */
             if (!all_finite(inertia, N * N) || !all_finite(Re, N) || !all_finite(inertia2, N * N)
@@ -201,6 +214,6 @@ int main(int argc, char **argv)
     printf("%ld states (%ld OK, %ld NONFINITE, %ld NOT_SPD), %ld simulations: %d failures\n",
            trials, counts[0], counts[1], counts[2], sims, failures);
     free(theta); free(dtheta); free(u); free(inertia); free(Re); free(inertia2); free(Re2);
-    free(dd); free(x); free(lock); free(stops);
+    free(dd); free(x); free(lock); free(stops); free(dd2); free(tau);
     return failures ? 1 : 0;
 }
