@@ -383,6 +383,14 @@ def _stage(path: Path, write):
     return tmp
 
 
+def _under_a_file(path: Path) -> bool:
+    """Some existing parent of path is not a directory."""
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    return not parent.is_dir()
+
+
 def _writable(path: Path) -> bool:
     """path could be created or replaced: not a directory, nearest existing parent writable."""
     if path.is_dir():
@@ -465,8 +473,12 @@ def main(argv=None) -> int:
     if png is not None and csv.resolve() == png.resolve():
         parser.error(f"--csv and --png name the same file {csv}")
     for opt, path in (("--csv", csv), ("--png", png)):
-        if path is not None and not _writable(path):
-            parser.error(f"{opt} {path}: cannot write there")
+        if path is None or _writable(path):
+            continue
+        if _under_a_file(path):  # a bad path, as gen-rp --out <file>: status 2
+            parser.error(f"{opt} {path}: cannot write there (a parent is a file)")
+        # the environment (permissions): status 1, as for gen-rp's --out
+        parser.exit(1, f"gen-rp simulate: error: {opt} {path}: cannot write there (permission denied)\n")
     t_start, shown = time.perf_counter(), [0.0]
 
     def progress(t, total):  # at most once a second, from a second on
