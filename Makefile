@@ -6,7 +6,7 @@ CC      ?= gcc
 CSTRICT := -std=c99 -O2 -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wdouble-promotion -Werror
 LINKS   ?= 3
 
-.PHONY: run test ctest bench goldens deps embedded-deps embedded clean
+.PHONY: run test ctest bench bench-quick bench-big bench-deps goldens deps embedded-deps embedded clean
 
 # Debian packages the project needs: a C/C++ compiler (its ASan/UBSan runtimes come with
 # it), cppcheck for tests/test_static.py, and Python's venv.
@@ -53,9 +53,26 @@ ctest: | deps
 	$(CC) $(CSTRICT) -Igenerated/rp3 tests/c/test_seed.c generated/rp3/rp3.c -lm -o build/test_seed
 	./build/test_seed
 
-bench: $(BIN)/gen-rp
+# The benchmark (bench/bench.py): gen-rp's C against Pinocchio's C++ and CasADi's generated C.
+# SLEEF (Debian libsleef-dev) binds the sine/cosine hook for the trigonometry floor.
+bench-deps: | deps
+	@echo '#include <sleef.h>' | $(CC) -E - >/dev/null 2>&1 \
+	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libsleef-dev; }
+
+# Everything, n = 1..20 (the first run builds Pinocchio's driver, about 2 minutes, and every rp<n>).
+bench: $(BIN)/gen-rp bench-deps
 	$(BIN)/pip install -q ".[bench]"
 	$(BIN)/python bench/bench.py
+
+# Speed and op counts for n <= 6 only, fewer and shorter runs.
+bench-quick: $(BIN)/gen-rp bench-deps
+	$(BIN)/pip install -q ".[bench]"
+	$(BIN)/python bench/bench.py --quick
+
+# Also the compile cost of rp30 and rp40 (today minutes each and several GB).
+bench-big: $(BIN)/gen-rp bench-deps
+	$(BIN)/pip install -q ".[bench]"
+	$(BIN)/python bench/bench.py --big
 
 # Rewrite the checked-in C after an intended change of the generator.
 goldens: $(BIN)/gen-rp

@@ -1,58 +1,90 @@
-// The same 3-link revolute-prismatic arm in Pinocchio (as generator/pin_reference.py):
-// crba + nonLinearEffects, and aba; ns per call, best of 7 runs.
-#include <chrono>
+// Pinocchio (C++) on any gen-rp robot: crba + nonLinearEffects, aba, rnea; ns per call,
+// best of several runs, the same loop and states as bench_rp.c (timing.h).
+// The robot comes from a text file that bench/harness.py writes from
+// gen_rp.pin_reference.build_model(p), so it is the model the tests check:
+//   K (joints), then per joint: RZ|PX parent R[9] p[3] mass lever[3] inertia[9], then gravity[3].
+// The state file is in Pinocchio's coordinate order.
+// Usage: bench_pin MODEL STATES [RUNS TARGET_MS | check]
 #include <cstdio>
+#include <string>
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/aba.hpp>
 
-int main()
+#include "timing.h"
+
+namespace pin = pinocchio;
+
+static pin::Model read_model(const char *path)
 {
-    namespace pin = pinocchio;
     pin::Model model;
-    pin::JointIndex parent = 0;
-    const int n = 3;
-    const double L = 1.0, mu = 2.0, J = 0.0008;
-    for (int i = 0; i < n; ++i) {
-        parent = model.addJoint(parent, pin::JointModelRZ(), pin::SE3::Identity(), "R" + std::to_string(i));
-        model.appendBodyToJoint(parent, pin::Inertia::Zero(), pin::SE3::Identity());
-        parent = model.addJoint(parent, pin::JointModelPX(), pin::SE3::Identity(), "P" + std::to_string(i));
-        const double m = mu * L;
-        Eigen::Matrix3d Ic = Eigen::Matrix3d::Identity() * (J * L);
-        Ic(1, 1) += m * L * L / 12;
-        Ic(2, 2) += m * L * L / 12;
-        model.appendBodyToJoint(parent, pin::Inertia(m, Eigen::Vector3d(-L / 2, 0, 0), Ic),
-                                pin::SE3::Identity());
+    FILE *f = std::fopen(path, "r");
+    if (!f) bench_die("cannot open the model file");
+    int K = 0;
+    if (std::fscanf(f, "%d", &K) != 1 || K < 1) bench_die("bad model file");
+    for (int j = 0; j < K; ++j) {
+        char kind[8];
+        int parent;
+        double v[25];
+        if (std::fscanf(f, "%7s %d", kind, &parent) != 2) bench_die("bad joint line");
+        for (double &x : v)
+            if (std::fscanf(f, "%lf", &x) != 1) bench_die("short joint line");
+        Eigen::Matrix3d R, I3;
+        R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
+        Eigen::Vector3d p(v[9], v[10], v[11]), c(v[13], v[14], v[15]);
+        I3 << v[16], v[17], v[18], v[19], v[20], v[21], v[22], v[23], v[24];
+        pin::JointIndex id;
+        if (std::string(kind) == "RZ")
+            id = model.addJoint(parent, pin::JointModelRZ(), pin::SE3(R, p), "J" + std::to_string(j));
+        else if (std::string(kind) == "PX")
+            id = model.addJoint(parent, pin::JointModelPX(), pin::SE3(R, p), "J" + std::to_string(j));
+        else
+            bench_die("unknown joint type");
+        model.appendBodyToJoint(id, pin::Inertia(v[12], c, I3), pin::SE3::Identity());
     }
-    model.gravity.linear(Eigen::Vector3d(0, -10, 0));
+    Eigen::Vector3d g;
+    if (std::fscanf(f, "%lf %lf %lf", &g[0], &g[1], &g[2]) != 3) bench_die("no gravity");
+    model.gravity.linear(g);
+    std::fclose(f);
+    return model;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 3) bench_die("usage: bench_pin MODEL STATES [RUNS TARGET_MS | check]");
+    pin::Model model = read_model(argv[1]);
+    bench_cfg cfg;
+    bench_states st;
+    bench_args(argc - 1, argv + 1, &cfg, &st);
+    const int N = st.N;
+    if (N != model.nv) bench_die("the state file is for another robot");
     pin::Data data(model);
-    Eigen::VectorXd q(6), v(6), tau(6);
-    q << 0.1, 0.4, 0.2, 0.25, 1.5707963, 0.25;   // pinocchio order: q1 l1 q2 l2 q3 l3
-    v << 0.5, 0.1, -0.3, -0.2, 0.8, 0.3;
-    tau.setOnes();
-    const long reps = 1000000;
-    double best_mr = 1e9, best_fd = 1e9, sink = 0;
-    for (int run = 0; run < 7; ++run) {
-        auto t0 = std::chrono::steady_clock::now();
-        for (long k = 0; k < reps; ++k) {
-            q[0] += 1e-9;
-            pin::crba(model, data, q);
-            pin::nonLinearEffects(model, data, q, v);
-            sink += data.M(1, 1) + data.nle[3];
-        }
-        auto t1 = std::chrono::steady_clock::now();
-        best_mr = std::min(best_mr, std::chrono::duration<double>(t1 - t0).count());
-        t0 = std::chrono::steady_clock::now();
-        for (long k = 0; k < reps; ++k) {
-            q[0] += 1e-9;
-            pin::aba(model, data, q, v, tau);
-            sink += data.ddq[2];
-        }
-        t1 = std::chrono::steady_clock::now();
-        best_fd = std::min(best_fd, std::chrono::duration<double>(t1 - t0).count());
+    std::vector<Eigen::VectorXd> q(st.S), v(st.S), tau(st.S), a(st.S);
+    for (int s = 0; s < st.S; ++s) {
+        q[s] = Eigen::Map<Eigen::VectorXd>(st.theta + s * N, N);
+        v[s] = Eigen::Map<Eigen::VectorXd>(st.dtheta + s * N, N);
+        tau[s] = Eigen::Map<Eigen::VectorXd>(st.u + s * N, N);
+        a[s] = Eigen::Map<Eigen::VectorXd>(st.ddtheta + s * N, N);
     }
-    std::printf("crba+nonLinearEffects %.1f ns\naba %.1f ns\n", 1e9 * best_mr / reps, 1e9 * best_fd / reps);
-    return sink == 12345.0;
+    if (cfg.check) {
+        pin::crba(model, data, q[0]);
+        Eigen::MatrixXd M = data.M;
+        M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+        Eigen::MatrixXd Mr = M.transpose();  // row-major print
+        bench_print("M", Mr.data(), N * N);
+        Eigen::VectorXd x = pin::nonLinearEffects(model, data, q[0], v[0]);
+        bench_print("bias", x.data(), N);
+        x = pin::aba(model, data, q[0], v[0], tau[0]);
+        bench_print("aba", x.data(), N);
+        x = pin::rnea(model, data, q[0], v[0], a[0]);
+        bench_print("rnea", x.data(), N);
+        return 0;
+    }
+    BENCH_TIME(cfg, st, "crba+nonLinearEffects",
+               (pin::crba(model, data, q[s_]), pin::nonLinearEffects(model, data, q[s_], v[s_])));
+    BENCH_TIME(cfg, st, "aba", pin::aba(model, data, q[s_], v[s_], tau[s_]));
+    BENCH_TIME(cfg, st, "rnea", pin::rnea(model, data, q[s_], v[s_], a[s_]));
+    return 0;
 }

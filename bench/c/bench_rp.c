@@ -1,58 +1,113 @@
-/* Times the generated rp3 functions: ns per call, best of 7 runs. */
-#define _POSIX_C_SOURCE 199309L
-#include <stdio.h>
-#include <time.h>
+/* Times the generated functions of any gen-rp robot: ns per call, best of several runs.
+ *
+ * Built by bench/harness.py with -DP=<prefix> -DHEADER='"<prefix>.h"' and, where the
+ * header declares them, -DHAVE_FD_LDLT (P_forward_dynamics_ldlt) and -DHAVE_ID
+ * (P_inverse_dynamics).  BENCH_SINCOS is the sine/cosine pair timed alone, the same
+ * binding as the P_SINCOS of the build (libm's by default); with -DBENCH_TRIG_TABLE the
+ * driver owns the lookup table of trig_table.h and fills it before timing.
+ * Usage: bench_rp STATES [RUNS TARGET_MS | check] */
+#ifndef _POSIX_C_SOURCE
+#define _POSIX_C_SOURCE 199309L  /* clock_gettime */
+#endif
+#include <math.h>
 
-#include "rp3.h"
+#include "timing.h"
+#include HEADER
 
-static double now(void)
+#define CAT_(a, b) a##_##b
+#define CAT(a, b) CAT_(a, b)
+#define F(name) CAT(P, name)
+
+#ifndef BENCH_SINCOS
+#define BENCH_SINCOS(x, s, c) ((s) = sin(x), (c) = cos(x))
+#endif
+
+#ifdef BENCH_TRIG_TABLE
+bench_trig_slot bench_trig_table[BENCH_TRIG_SLOTS];
+#endif
+
+typedef char real_is_double[sizeof(F(real)) == sizeof(double) ? 1 : -1];
+
+int main(int argc, char **argv)
 {
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-int main(void)
-{
-    rp3_params p;
-    rp3_real theta[6] = {0.1, 0.2, 1.5707963, 0.4, 0.25, 0.25};
-    rp3_real dtheta[6] = {0.5, -0.3, 0.8, 0.1, -0.2, 0.3};
-    rp3_real u[6] = {1, 1, 1, 1, 1, 1};
-    rp3_real inertia[36], Re[6], dd[6];
-    volatile rp3_real sink = 0;
-    const long reps = 2000000;
-    double best_mr = 1e9, best_fd = 1e9, best_dy = 1e9;
-    int run;
-    long k;
-    rp3_default_params(&p);
-    for (run = 0; run < 7; ++run) {
-        double t0 = now(), t1;
-        for (k = 0; k < reps; ++k) {
-            theta[0] += 1e-9;
-            rp3_mass_matrix(&p, theta, inertia);
-            rp3_rhs(&p, theta, dtheta, u, Re);
-            sink += inertia[7] + Re[3];
-        }
-        t1 = now();
-        if (t1 - t0 < best_mr) best_mr = t1 - t0;
-        t0 = now();
-        for (k = 0; k < reps; ++k) {
-            theta[0] += 1e-9;
-            rp3_forward_dynamics(&p, theta, dtheta, u, dd);
-            sink += dd[2];
-        }
-        t1 = now();
-        if (t1 - t0 < best_fd) best_fd = t1 - t0;
-        t0 = now();
-        for (k = 0; k < reps; ++k) {
-            theta[0] += 1e-9;
-            rp3_dynamics(&p, theta, dtheta, u, inertia, Re);
-            sink += inertia[7] + Re[3];
-        }
-        t1 = now();
-        if (t1 - t0 < best_dy) best_dy = t1 - t0;
+    bench_cfg cfg;
+    bench_states st;
+    F(params) p;
+    double *inertia, *out;
+    int N, status = 0;
+    bench_args(argc, argv, &cfg, &st);
+    N = st.N;
+    if (N != F(NDOF)) bench_die("the state file is for another robot");
+    inertia = bench_alloc(N * N);
+    out = bench_alloc(N);
+    F(default_params)(&p);
+#ifdef BENCH_TRIG_TABLE
+    {
+        int k;
+        if (st.S * N > BENCH_TRIG_SLOTS / 2) bench_die("too many states for the trig table");
+        for (k = 0; k < st.S * N; ++k) bench_trig_insert(st.theta[k]);
     }
-    printf("mass_matrix+rhs %.1f ns\ndynamics %.1f ns\nforward_dynamics %.1f ns\n",
-           1e9 * best_mr / (double)reps, 1e9 * best_dy / (double)reps, 1e9 * best_fd / (double)reps);
-    return sink == 12345.0;
+#endif
+#define TH (st.theta + s_ * N)
+#define DTH (st.dtheta + s_ * N)
+#define U (st.u + s_ * N)
+#define DDTH (st.ddtheta + s_ * N)
+    if (cfg.check) {
+        const int s_ = 0;
+        F(mass_matrix)(&p, TH, inertia);
+        bench_print("mass_matrix", inertia, N * N);
+        F(rhs)(&p, TH, DTH, U, out);
+        bench_print("rhs", out, N);
+        F(dynamics)(&p, TH, DTH, U, inertia, out);
+        bench_print("dynamics_M", inertia, N * N);
+        bench_print("dynamics_Re", out, N);
+        status |= F(forward_dynamics)(&p, TH, DTH, U, out);
+        bench_print("forward_dynamics", out, N);
+#ifdef HAVE_FD_LDLT
+        status |= F(forward_dynamics_ldlt)(&p, TH, DTH, U, out);
+        bench_print("forward_dynamics_ldlt", out, N);
+#endif
+#ifdef HAVE_ID
+        status |= F(inverse_dynamics)(&p, TH, DTH, DDTH, out);
+        bench_print("inverse_dynamics", out, N);
+#endif
+        printf("status %d\n", status);
+        return 0;
+    }
+    {
+        /* every state must succeed, or the timing would measure an early return */
+        int s_;
+        for (s_ = 0; s_ < st.S; ++s_) {
+            status |= F(forward_dynamics)(&p, TH, DTH, U, out);
+#ifdef HAVE_FD_LDLT
+            status |= F(forward_dynamics_ldlt)(&p, TH, DTH, U, out);
+#endif
+#ifdef HAVE_ID
+            status |= F(inverse_dynamics)(&p, TH, DTH, DDTH, out);
+#endif
+        }
+        if (status) bench_die("a function failed at a benchmark state");
+    }
+    BENCH_TIME(cfg, st, "mass_matrix+rhs",
+               (F(mass_matrix)(&p, TH, inertia), F(rhs)(&p, TH, DTH, U, out)));
+    BENCH_TIME(cfg, st, "dynamics", F(dynamics)(&p, TH, DTH, U, inertia, out));
+    BENCH_TIME(cfg, st, "forward_dynamics", (void)F(forward_dynamics)(&p, TH, DTH, U, out));
+#ifdef HAVE_FD_LDLT
+    BENCH_TIME(cfg, st, "forward_dynamics_ldlt", (void)F(forward_dynamics_ldlt)(&p, TH, DTH, U, out));
+#endif
+#ifdef HAVE_ID
+    BENCH_TIME(cfg, st, "inverse_dynamics", (void)F(inverse_dynamics)(&p, TH, DTH, DDTH, out));
+#endif
+    {
+        double acc = 0;
+        volatile double sink;
+        BENCH_TIME(cfg, st, "sincos", {
+            double sv, cv;
+            BENCH_SINCOS(st.theta[s_ * N], sv, cv);
+            acc += sv + cv;
+        });
+        sink = acc;
+        (void)sink;
+    }
+    return 0;
 }

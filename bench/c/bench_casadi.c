@@ -1,0 +1,77 @@
+/* Times the CasADi-generated functions of bench/casadi_model.py (cas.c): ns per call,
+ * best of several runs, the same loop and states as bench_rp.c.
+ * Usage: bench_casadi STATES [RUNS TARGET_MS | check] */
+#ifndef _POSIX_C_SOURCE
+#define _POSIX_C_SOURCE 199309L  /* clock_gettime */
+#endif
+#include "timing.h"
+#include "cas.h"
+
+/* Work vectors sized by CasADi's own *_work(). */
+typedef struct cas_fn {
+    int (*eval)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
+    int (*work)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
+    const casadi_real **arg;
+    casadi_real **res;
+    casadi_int *iw;
+    casadi_real *w;
+} cas_fn;
+
+static void cas_setup(cas_fn *f)
+{
+    casadi_int n_arg, n_res, n_iw, n_w;
+    f->work(&n_arg, &n_res, &n_iw, &n_w);
+    f->arg = (const casadi_real **)calloc((size_t)n_arg + 1, sizeof(*f->arg));
+    f->res = (casadi_real **)calloc((size_t)n_res + 1, sizeof(*f->res));
+    f->iw = (casadi_int *)calloc((size_t)n_iw + 1, sizeof(*f->iw));
+    f->w = (casadi_real *)calloc((size_t)n_w + 1, sizeof(*f->w));
+    if (!f->arg || !f->res || !f->iw || !f->w) bench_die("out of memory");
+}
+
+#define CALL4(f, a0, a1, a2, a3) \
+    ((f).arg[0] = (a0), (f).arg[1] = (a1), (f).arg[2] = (a2), (f).arg[3] = (a3), \
+     (void)(f).eval((f).arg, (f).res, (f).iw, (f).w, 0))
+
+int main(int argc, char **argv)
+{
+    bench_cfg cfg;
+    bench_states st;
+    cas_fn dyn = {cas_dynamics, cas_dynamics_work, 0, 0, 0, 0};
+    cas_fn aba = {cas_aba, cas_aba_work, 0, 0, 0, 0};
+    cas_fn rnea = {cas_rnea, cas_rnea_work, 0, 0, 0, 0};
+    double *M, *out;
+    int N;
+    bench_args(argc, argv, &cfg, &st);
+    N = st.N;
+    M = bench_alloc(N * N);
+    out = bench_alloc(N);
+    cas_setup(&dyn);
+    cas_setup(&aba);
+    cas_setup(&rnea);
+    dyn.res[0] = M;
+    dyn.res[1] = out;
+    aba.res[0] = out;
+    rnea.res[0] = out;
+#define TH (st.theta + s_ * N)
+#define DTH (st.dtheta + s_ * N)
+#define U (st.u + s_ * N)
+#define DDTH (st.ddtheta + s_ * N)
+    if (cfg.check) {
+        const int s_ = 0;
+        dyn.arg[0] = TH, dyn.arg[1] = DTH, dyn.arg[2] = st.params;
+        dyn.eval(dyn.arg, dyn.res, dyn.iw, dyn.w, 0);
+        bench_print("M", M, N * N);
+        bench_print("bias", out, N);
+        CALL4(aba, TH, DTH, U, st.params);
+        bench_print("aba", out, N);
+        CALL4(rnea, TH, DTH, DDTH, st.params);
+        bench_print("rnea", out, N);
+        return 0;
+    }
+    BENCH_TIME(cfg, st, "crba+rnea",
+               (dyn.arg[0] = TH, dyn.arg[1] = DTH, dyn.arg[2] = st.params,
+                (void)dyn.eval(dyn.arg, dyn.res, dyn.iw, dyn.w, 0)));
+    BENCH_TIME(cfg, st, "aba", CALL4(aba, TH, DTH, U, st.params));
+    BENCH_TIME(cfg, st, "rnea", CALL4(rnea, TH, DTH, DDTH, st.params));
+    return 0;
+}
