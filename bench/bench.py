@@ -310,14 +310,21 @@ def plot(results: dict, path: Path):
               ("Inverse dynamics", [("ours", "inverse_dynamics", "gen-rp inverse_dynamics"),
                                     ("pinocchio", "rnea", "Pinocchio rnea"), ("casadi", "rnea", "CasADi RNEA")])]
     style = {"ours": "-o", "pinocchio": "--s", "casadi": ":^"}
+    # one colour per implementation in every panel; gen-rp's second route lighter
+    colour = {"ours": ["tab:blue", "tab:cyan"], "pinocchio": ["tab:orange"], "casadi": ["tab:green"]}
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), sharey=True)
     for ax, (title, lines) in zip(axes, panels):
+        used = {}
         for who, fn, label in lines:
             ys = [results[n].get(who, {}).get(fn) for n in ns_]
             if any(y is None for y in ys):
                 continue
-            ax.loglog(ns_, ys, style[who], label=label, markersize=4)
+            c = colour[who][min(used.get(who, 0), len(colour[who]) - 1)]
+            used[who] = used.get(who, 0) + 1
+            ax.loglog(ns_, ys, style[who], color=c, label=label, markersize=4)
         ax.set_title(title)
+        ax.set_xticks(ns_)
+        ax.set_xticklabels([str(n) for n in ns_])
         ax.set_xlabel("links n (2n coordinates)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
@@ -326,7 +333,7 @@ def plot(results: dict, path: Path):
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    print(f"Plot: {path.relative_to(ROOT)}")
+    print(f"Plot: {path}")
 
 
 def goals_summary(results: dict):
@@ -360,31 +367,44 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, help="runs per figure and round (best of), default 15")
     ap.add_argument("--target-ms", type=float, help="length of one run, default 2 ms")
     ap.add_argument("--no-pin", action="store_true", help="leave Pinocchio out (its build takes minutes)")
+    ap.add_argument("--only", help="comma-separated sections: derivation, ops, speed, compile")
     args = ap.parse_args(argv)
     sizes = tuple(int(x) for x in args.sizes.split(",")) if args.sizes else (QUICK_SIZES if args.quick else SIZES)
     # many short runs: on a shared machine a 2 ms run often fits between two preemptions
     args.rounds = args.rounds or (2 if args.quick else 3)
     args.runs = args.runs or (9 if args.quick else 15)
     args.target_ms = args.target_ms or 2.0
+    sections = set(args.only.split(",")) if args.only else {"derivation", "ops", "speed", "compile"}
+    unknown = sections - {"derivation", "ops", "speed", "compile"}
+    if unknown:
+        ap.error(f"unknown section(s): {', '.join(sorted(unknown))}")
+    if args.quick:
+        sections -= {"derivation", "compile"}
     os.chdir(ROOT)
     info = machine()
     print_machine(info, args)
-    if not args.quick:
+    if "derivation" in sections:
         derivation_times()
         seed_op_counts()
         end_to_end()
         simulation()
-    print("(generating rp1..rp%d)" % max(sizes), flush=True)
-    generated = {n: generate(Robot(n)) for n in sorted(set(sizes) | set(range(1, max(sizes) + 1)))}
     results = dict(machine=info, speed={}, compile={}, ops={})
-    op_counts(sorted(generated), generated, results["ops"])
-    speed(sizes, args, generated, results["speed"])
-    if not args.quick:
+    generated = {}
+    if sections & {"ops", "speed"}:
+        print("(generating rp1..rp%d)" % max(sizes), flush=True)
+        generated = {n: generate(Robot(n)) for n in sorted(set(sizes) | set(range(1, max(sizes) + 1)))}
+    if "ops" in sections:
+        op_counts(sorted(generated), generated, results["ops"])
+    if "speed" in sections:
+        speed(sizes, args, generated, results["speed"])
+    if "compile" in sections:
         compile_costs(COMPILE_SIZES + (BIG_COMPILE_SIZES if args.big else ()), generated, results["compile"])
         if not args.big:
             print("(rp30 and rp40: `make bench-big` or bench.py --big; today they take minutes and GBs)\n")
-    goals_summary(results["speed"])
-    plot(results["speed"], OUT / "speed.png")
+    OUT.mkdir(parents=True, exist_ok=True)
+    if "speed" in sections:
+        goals_summary(results["speed"])
+        plot(results["speed"], OUT / "speed.png")
     (OUT / "results.json").write_text(json.dumps(results, indent=1, default=str))
     print(f"Numbers: {(OUT / 'results.json').relative_to(ROOT)}")
 
