@@ -242,17 +242,17 @@ def print_floor(results: dict, floors: list):
           "one scalar call per angle; lookup: values computed before timing, looked up per angle "
           "(about a hash and a load), so 'lookup' is the figure with trigonometry nearly free.  "
           "'sincos' is one pair timed alone.\n")
-    header = ["n", "sincos libm", "SLEEF", "lookup"]
-    for f in fns:
-        header += [f"{f} libm"] + (["SLEEF"] if "sleef" in floors else []) + ["lookup", "trig share"]
+    has_sleef = "sleef" in floors
+    cols = "libm / SLEEF / lookup" if has_sleef else "libm / lookup"
+    print(f"Each cell: {cols} ns (trig share = 1 - lookup / libm).\n")
+    header = ["n", "sincos"] + [f"{f}" for f in fns]
     rows = []
     for n, r in results.items():
-        row = [n, ns(r["ours"]["sincos"]), ns(r.get("ours_sleef", {}).get("sincos")), ns(r["ours_table"]["sincos"])]
-        for f in fns:
-            base, free = r["ours"][f], r["ours_table"][f]
-            row += [ns(base)] + ([ns(r["ours_sleef"][f])] if "sleef" in floors else []) + \
-                [ns(free), f"{max(0.0, 1 - free / base):.0%}"]
-        rows.append(row)
+        def cell(f, share=True):
+            vals = [r["ours"][f]] + ([r["ours_sleef"][f]] if has_sleef else []) + [r["ours_table"][f]]
+            text = " / ".join(ns(v) for v in vals)
+            return text + (f" ({max(0.0, 1 - vals[-1] / vals[0]):.0%})" if share else "")
+        rows.append([n, cell("sincos", share=False)] + [cell(f) for f in fns])
     print(table(header, rows) + "\n")
 
 

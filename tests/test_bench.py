@@ -72,3 +72,45 @@ def test_driver_refuses_another_robots_states(h, tmp_path):
     exe = h._ours_exe("libm")
     proc = subprocess.run([str(exe), str(other), "1", "1"], capture_output=True, text=True)
     assert proc.returncode == 2 and "another robot" in proc.stderr
+
+
+def with_stand_ins(robot: Robot):
+    """generate(robot) with P_forward_dynamics_ldlt and P_inverse_dynamics added, as issue 8
+    will add them.  Stand-ins: the LDL^T route under its new name, and inverse dynamics as
+    I ddtheta - Re(u = 0) from P_dynamics."""
+    from gen_rp.render import generate
+
+    g = generate(robot)
+    P, N = robot.name, robot.ndof
+    h_text, c_text = g.files[f"{P}.h"], g.files[f"{P}.c"]
+    decl = (f"int {P}_forward_dynamics_ldlt(const {P}_params *p, const {P}_real theta[{P}_NDOF],\n"
+            f"        const {P}_real dtheta[{P}_NDOF], const {P}_real u[{P}_NDOF], {P}_real ddtheta[{P}_NDOF]);\n"
+            f"int {P}_inverse_dynamics(const {P}_params *p, const {P}_real theta[{P}_NDOF],\n"
+            f"        const {P}_real dtheta[{P}_NDOF], const {P}_real ddtheta[{P}_NDOF], {P}_real u[{P}_NDOF]);\n")
+    h_text = h_text.replace("\n#ifdef __cplusplus\n}", "\n" + decl + "\n#ifdef __cplusplus\n}")
+    c_text += (f"int {P}_forward_dynamics_ldlt(const {P}_params *p, const {P}_real theta[{P}_NDOF],\n"
+               f"        const {P}_real dtheta[{P}_NDOF], const {P}_real u[{P}_NDOF], {P}_real ddtheta[{P}_NDOF])\n"
+               f"{{ return {P}_forward_dynamics(p, theta, dtheta, u, ddtheta); }}\n"
+               f"int {P}_inverse_dynamics(const {P}_params *p, const {P}_real theta[{P}_NDOF],\n"
+               f"        const {P}_real dtheta[{P}_NDOF], const {P}_real ddtheta[{P}_NDOF], {P}_real u[{P}_NDOF])\n"
+               f"{{\n    {P}_real zero[{N}] = {{0}}, I[{N * N}], Re[{N}];\n    int a, b;\n"
+               f"    {P}_dynamics(p, theta, dtheta, zero, I, Re);\n"
+               f"    for (a = 0; a < {N}; ++a) {{\n        u[a] = -Re[a];\n"
+               f"        for (b = 0; b < {N}; ++b) u[a] += I[a * {N} + b] * ddtheta[b];\n    }}\n"
+               f"    return 0;\n}}\n")
+    g.files[f"{P}.h"], g.files[f"{P}.c"] = h_text, c_text
+    return g
+
+
+def test_new_functions_are_picked_up_from_the_header(tmp_path):
+    """When the header declares P_forward_dynamics_ldlt and P_inverse_dynamics (issue 8),
+    the driver times and checks them."""
+    robot = Robot(2)
+    g = with_stand_ins(robot)
+    harness.BUILD = tmp_path
+    h = harness.Harness(robot, g, runs=1, target_ms=0.2)
+    assert h.has_ldlt and h.has_id
+    _positive(h.ours(), {"forward_dynamics_ldlt", "inverse_dynamics"})
+    ours, cas = h.check_ours(), h.check_casadi()
+    np.testing.assert_allclose(cas["rnea"], ours["inverse_dynamics"], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(cas["aba"], ours["forward_dynamics_ldlt"], rtol=0, atol=1e-10)
