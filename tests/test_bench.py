@@ -75,14 +75,16 @@ def test_driver_refuses_another_robots_states(h, tmp_path):
 
 
 def with_stand_ins(robot: Robot):
-    """generate(robot) with P_forward_dynamics_ldlt and P_inverse_dynamics added, as issue 8
-    will add them.  Stand-ins: the LDL^T route under its new name, and inverse dynamics as
-    I ddtheta - Re(u = 0) from P_dynamics."""
+    """generate(robot) with P_forward_dynamics_ldlt and P_inverse_dynamics (issue 8); where
+    the generator lacks them, stand-ins: the LDL^T route under its new name, and inverse
+    dynamics as I ddtheta - Re(u = 0) from P_dynamics."""
     from gen_rp.render import generate
 
     g = generate(robot)
     P, N = robot.name, robot.ndof
     h_text, c_text = g.files[f"{P}.h"], g.files[f"{P}.c"]
+    if f"{P}_inverse_dynamics(" in h_text and f"{P}_forward_dynamics_ldlt(" in h_text:
+        return g  # the generator has them: the real functions
     decl = (f"int {P}_forward_dynamics_ldlt(const {P}_params *p, const {P}_real theta[{P}_NDOF],\n"
             f"        const {P}_real dtheta[{P}_NDOF], const {P}_real u[{P}_NDOF], {P}_real ddtheta[{P}_NDOF]);\n"
             f"int {P}_inverse_dynamics(const {P}_params *p, const {P}_real theta[{P}_NDOF],\n"
