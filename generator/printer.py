@@ -92,3 +92,39 @@ def ldlt_lines(N: int, printer: RpPrinter, ctype: str, fail: str = "return 2;"):
         x = f"sy{i}*r{i}" + "".join(f" - {L(k, i)}*sx{k}" for k in range(i + 1, N))
         out.append(f"const {ctype} sx{i} = {x};")
     return out, [f"sx{i}" for i in range(N)]
+
+
+LDLT_UNROLL_MAX = 12  # larger N: loops (the unrolled O(N^3) lines cost minutes of compile time)
+
+
+def ldlt_loop_lines(N: int, printer: RpPrinter, ctype: str, fail: str = "return 2;"):
+    """The same LDL^T and solve as ldlt_lines, as loops over a[N*N] (L overwrites the
+    strict lower triangle); for large N.  Returns (lines, names of the solution)."""
+    lit = printer.literal
+    tol = lit(sp.Float(8 * N * (2.0**-52 if printer.real == "double" else 2.0**-23), 3))
+    fabs = f"fabs{printer.fn}"
+    return [
+        f"{ctype} dg[{N}], sy[{N}], sx[{N}];",
+        "int i, j, k;",
+        f"for (j = 0; j < {N}; ++j) {{",
+        f"    {ctype} dj = a[j * {N} + j];",
+        f"    for (k = 0; k < j; ++k) dj -= a[j * {N} + k] * a[j * {N} + k] * dg[k];",
+        f"    if (!(dj > {tol}*{fabs}(a[j * {N} + j]))) {fail}",
+        "    dg[j] = dj;",
+        f"    for (i = j + 1; i < {N}; ++i) {{",
+        f"        {ctype} w = a[i * {N} + j];",
+        f"        for (k = 0; k < j; ++k) w -= a[i * {N} + k] * a[j * {N} + k] * dg[k];",
+        f"        a[i * {N} + j] = w / dj;",
+        "    }",
+        "}",
+        f"for (i = 0; i < {N}; ++i) {{  /* L y = b */",
+        f"    {ctype} s = b[i];",
+        f"    for (k = 0; k < i; ++k) s -= a[i * {N} + k] * sy[k];",
+        "    sy[i] = s;",
+        "}",
+        f"for (i = {N} - 1; i >= 0; --i) {{  /* D L^T x = y */",
+        f"    {ctype} s = sy[i] / dg[i];",
+        f"    for (k = i + 1; k < {N}; ++k) s -= a[k * {N} + i] * sx[k];",
+        "    sx[i] = s;",
+        "}",
+    ], [f"sx[{i}]" for i in range(N)]

@@ -24,7 +24,7 @@ from .aba import derive_forward
 from .cse import OpCount
 from .gibbs_appell import Derivation, derive, derive_inverse
 from .ir import Function, Slot, inertia_slots, lower, vector_slots
-from .printer import RpPrinter, ldlt_lines
+from .printer import LDLT_UNROLL_MAX, RpPrinter, ldlt_lines, ldlt_loop_lines
 
 C_KEYWORDS = set("""auto break case char const continue default do double else enum extern
 float for goto if inline int long register restrict return short signed sizeof static
@@ -45,7 +45,7 @@ alloca byteswap endian err error execinfo features getopt malloc memory sgtty sh
 termio values xlocale""".split())
 
 # forward_dynamics is the O(n) articulated-body recursion (aba.py); forward_dynamics_ldlt
-# the LDL^T of I from P_dynamics.  bench/c/bench_fd.c, gcc -O2, rough ns per call (best of
+# the LDL^T of I from P_dynamics.  bench (make bench), gcc -O2, rough ns per call (best of
 # runs on a busy 2-core machine): a tie at n = 1, the recursion ahead from n = 2 on planar
 # and twisted seed chains, 4-14x at n = 20; so P_forward_dynamics is the recursion at every n.
 FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt",
@@ -329,7 +329,8 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     fd = None
     if "forward_dynamics_ldlt" in options.wanted():
         dyn = fns["dynamics"]
-        solve, solution = ldlt_lines(robot.ndof, printer, c.ctype, fail=f"return {P}_ERR_NOT_SPD;")
+        solver = ldlt_lines if robot.ndof <= LDLT_UNROLL_MAX else ldlt_loop_lines
+        solve, solution = solver(robot.ndof, printer, c.ctype, fail=f"return {P}_ERR_NOT_SPD;")
         fd = dict(check_inputs=c.nonfinite(c.checked_inputs(dyn)), solve=solve,
                   check_result=c.nonfinite(solution),
                   store=[f"ddtheta[{k}] = {v};" for k, v in enumerate(solution)])

@@ -140,3 +140,39 @@ def test_c_matches_pinocchio(rng):
         q[k], v[k], a[k], f[k] = theta[b], dtheta[b], ddtheta[b], u[b]
         assert rel_err(dd[b][None], pin.aba(pm, data, q, v, f)[k][None]) <= 1e-11
         assert rel_err(tau[b][None], pin.rnea(pm, data, q, v, a)[k][None]) <= 1e-12
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
+    """N > LDLT_UNROLL_MAX: the LDL^T runs as loops; same answers, strict C and C++."""
+    import subprocess
+
+    from gen_rp.description import Robot
+    from gen_rp.printer import LDLT_UNROLL_MAX
+    from gen_rp.render import generate, write_files
+
+    n = LDLT_UNROLL_MAX // 2 + 1
+    robot = Robot(n, alpha=tuple(rng.uniform(-1, 1, n)))
+    files = generate(robot, Options(real=real)).files
+    assert "for (j = 0; j <" in files[f"rp{n}.c"]
+    write_files(files, tmp_path)
+    for cmd in (["gcc", "-std=c99"], ["g++", "-x", "c++"]):
+        res = subprocess.run([*cmd, "-O1", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
+                              "-Wdouble-promotion", "-Wfloat-equal", "-Werror", "-c", str(tmp_path / f"rp{n}.c"),
+                              "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+    model = load(robot, real=real)
+    p = robot.params()
+    theta, dtheta, u = random_states(rng, p, 50)
+    s1, a = model.forward_dynamics_ldlt(theta, dtheta, u)
+    s2, b = model.forward_dynamics(theta, dtheta, u)
+    assert (s1 == 0).all() and (s2 == 0).all()
+    expect = reference.forward_dynamics(p, theta, dtheta, u)
+    assert rel_err(a, expect) <= (1e-11 if real == "double" else 1e-3)
+    p0 = robot.params()
+    p0.mu[-1] = 0.0
+    p0.J[-1] = 0.0  # a massless tip link: I singular, code 2, output untouched
+    model.params = p0
+    out = np.full(robot.ndof, 7.0, model.dtype)
+    status, _ = model.forward_dynamics_ldlt(theta[0], dtheta[0], u[0], out=out)
+    assert status == 2 and (out == 7.0).all()
