@@ -3,6 +3,7 @@
     gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
            [--alpha A,B,C] [--bake] [--sim]
     gen-rp simulate ...
+    gen-rp compare --links 1..8 ...   (compare.py)
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from pathlib import Path
 
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
+from .methods import METHODS, derive_with
 from .render import FUNCTIONS, Options, check_prefix, generate, seed_ops, write_files
 from .robot_file import load_robot
 
@@ -64,6 +66,8 @@ def _parser() -> argparse.ArgumentParser:
                    "(e.g. 0,pi/2,0); default all 0, the seed's planar arm")
     p.add_argument("--functions", type=_functions, help="comma-separated subset of "
                    f"{','.join(FUNCTIONS)} (default all; what --sim needs is added)")
+    p.add_argument("--method", choices=METHODS, default="gibbs-appell", help="how I and Re are "
+                   "derived (default gibbs-appell); the C has the same interface either way")
     p.add_argument("--bake", action="store_true", help="fold the description's numbers into the "
                    "code (fewer operations); P_params is then not read and p may be NULL")
     p.add_argument("--sim", action="store_true", help="also write <prefix>_sim.h/.c: the RK4 loop "
@@ -78,6 +82,9 @@ def main(argv=None) -> int:
     if argv and argv[0] == "simulate":
         from .simulate import main as simulate_main
         return simulate_main(argv[1:])
+    if argv and argv[0] == "compare":
+        from .compare import main as compare_main
+        return compare_main(argv[1:])
     parser = _parser()
     args = parser.parse_args(argv)
     try:
@@ -104,11 +111,13 @@ def main(argv=None) -> int:
     command = " ".join(["gen-rp"] + source + (["--prefix", prefix] if args.prefix else [])
                        + (["--real", args.real] if args.real != "double" else [])
                        + (["--alpha", robot.alpha_text(",")] if args.alpha else [])
+                       + (["--method", args.method] if args.method != "gibbs-appell" else [])
                        + (["--functions", ",".join(args.functions)] if args.functions else [])
                        + (["--bake"] if args.bake else []) + (["--sim"] if args.sim else []))
     options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, command=command,
                       **({"functions": args.functions} if args.functions else {}))
-    gen = generate(robot, options, progress=progress)
+    derivation = None if args.method == "gibbs-appell" else derive_with(robot, args.method, progress)
+    gen = generate(robot, options, derivation=derivation, progress=progress)
     files = dict(gen.files)
     progress("writing files")
     try:

@@ -6,7 +6,8 @@ its tip), differentiated by SymPy; the rotational energy of the cross-section us
 body angular velocity read off R^T R'.  Then
     I = d2T/dTheta'2,   Re = u - (dI/dt Theta' - dT/dTheta + dV/dTheta).
 No formula is shared with gibbs_appell; the angles appear as sin(q_i), cos(q_i).
-SymEngine does the differentiation (SymPy's is ~10x slower here); `to_sympy` converts.
+SymEngine does the differentiation (SymPy's is ~10x slower here);
+methods.for_generator brings the result to the generator's inputs.
 """
 from __future__ import annotations
 
@@ -66,16 +67,3 @@ def derive_lagrange(robot: Robot) -> Derivation:
     ])
     return Derivation(robot, [], inertia, rhs, method="lagrange")
 
-
-def to_sympy(d: Derivation) -> Derivation:
-    """The same result with SymPy matrices (small n: for exact comparisons)."""
-    r, N = d.robot, d.robot.ndof
-    own = r.theta + r.dtheta + r.u + r.parameters
-    back = {sp.Symbol(s.name): s for s in own}  # SymEngine drops real=True
-
-    def conv(v):
-        return sp.sympify(v).xreplace(back)
-
-    inertia = sp.Matrix(N, N, [conv(v) for v in d.inertia])
-    rhs = sp.Matrix([conv(v) for v in d.rhs])
-    return Derivation(d.robot, [], inertia, rhs, method=d.method)

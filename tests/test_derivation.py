@@ -1,7 +1,6 @@
 """The Gibbs-Appell derivation against Lagrange, the numpy reference and physics."""
 import numpy as np
 import pytest
-import symengine as se
 import sympy as sp
 
 from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_RE_REST, SEED_THETA,
@@ -10,7 +9,8 @@ from gen_rp import reference
 from gen_rp.description import DescriptionError, Robot
 from gen_rp.evaluate import evaluator
 from gen_rp.gibbs_appell import derive
-from gen_rp.lagrange import derive_lagrange, to_sympy
+from gen_rp.lagrange import derive_lagrange
+from gen_rp.methods import derive_with, same_function, trig_difference
 from gen_rp.reference import Params
 
 
@@ -50,36 +50,29 @@ def test_gibbs_appell_equals_lagrange_numerically(rng, n):
     assert rel_err(Re_ga, Re_la) <= 1e-12
 
 
-def _trig_difference(robot, a, b):
-    """a - b as a polynomial in s_i, c_i reduced modulo s_i^2 + c_i^2 = 1 (0 iff equal)."""
-    sub = {}
-    for i, q in enumerate(robot.q):
-        sub.update({sp.sin(q): robot.sin[i], sp.cos(q): robot.cos[i]})
-    own = {sp.Symbol(s.name): s for s in robot.sin + robot.cos + robot.parameters
-           + robot.theta + robot.dtheta + robot.u}
-    d = sp.sympify(se.expand(se.sympify(a - b.xreplace(sub)))).xreplace(own)
-    if d == 0:
-        return d
-    ideal = [s**2 + c**2 - 1 for s, c in zip(robot.sin, robot.cos)]
-    return sp.reduced(d, ideal, *(robot.sin + robot.cos))[1]
-
-
+@pytest.mark.parametrize("method", ["lagrange", "kane"])
 @pytest.mark.parametrize("n,alpha", [(1, (0,)), (2, (0, 0)), (2, (0, sp.pi / 2)), (3, (0, 0, 0))])
-def test_gibbs_appell_equals_lagrange_symbolically(n, alpha):
+def test_gibbs_appell_equals_lagrange_and_kane_symbolically(method, n, alpha):
     robot = Robot(n, alpha)
     I_ga, Re_ga = derive(robot).expanded()
-    la = to_sympy(derive_lagrange(robot))
-    for a, b in zip(list(I_ga) + list(Re_ga), list(la.inertia) + list(la.rhs)):
-        assert _trig_difference(robot, a, b) == 0
+    other = derive_with(robot, method)
+    for a, b in zip(list(I_ga) + list(Re_ga), list(other.inertia) + list(other.rhs)):
+        assert trig_difference(robot, a, b) == {}
 
 
 def test_symbolic_comparison_detects_a_wrong_term():
     """The exact comparison can fail: a term too many in Re and it must."""
     robot = Robot(2)
     _, Re_ga = derive(robot).expanded()
-    la = to_sympy(derive_lagrange(robot))
+    la = derive_with(robot, "lagrange")
     wrong = robot.L[0] * robot.dq[1] ** 2 * robot.sin[1] ** 2
-    assert _trig_difference(robot, Re_ga[0] + wrong, la.rhs[0]) != 0
+    assert trig_difference(robot, Re_ga[0] + wrong, la.rhs[0]) != {}
+    # s^2 + c^2 - 1 is zero, whatever its coefficient
+    assert trig_difference(robot, Re_ga[0] + wrong * (robot.sin[0]**2 + robot.cos[0]**2 - 1), la.rhs[0]) == {}
+    assert same_function(robot, [Re_ga[0] + wrong], [la.rhs[0]]) == "no"
+    assert same_function(robot, [Re_ga[0] + 1e-3 * wrong], [la.rhs[0]]) == "no"
+    assert same_function(robot, [Re_ga[0] + 1e-15 * wrong], [la.rhs[0]]) == "yes (floats)"
+    assert same_function(robot, [Re_ga[0]], [la.rhs[0]]) == "yes"
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
