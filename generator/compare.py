@@ -1,7 +1,8 @@
 """gen-rp compare: Gibbs-Appell against Lagrange and Kane, through the same CSE, printer and C.
 
     gen-rp compare --links 1..8 [--methods gibbs-appell,lagrange,kane] [--budget 120]
-                   [--out out/compare] [--twist 0] [--states 100] [--exact-up-to 3]
+                   [--out out/compare] [--twist 0] [--states 100] [--repeat 3]
+                   [--exact-up-to 3]
 
 --links takes a range 1..8, a list 2,4,6, or both (1..3,6).  Per n and method, one worker
 process derives the seed's chain of n links (twist --twist on every joint), brings the
@@ -21,9 +22,9 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import math
 import os
+import platform
 import signal
 import subprocess
 import sys
@@ -40,6 +41,7 @@ DEFAULT_OUT = Path("out") / "compare"
 DEFAULT_BUDGET = 120.0
 GOAL_FRACTION = 0.1  # issue 9: Gibbs-Appell under 0.1 of the seed's count
 OVER = "over budget"
+TIMING_RUNS = 3  # default runs of the timing harness per (method, n); the least is kept
 
 COLUMNS = ("n", "method", "status", "derive_s", "to_inputs_s", "cse_s", "compile_s",
            "I_adds", "I_muls", "I_divs", "I_calls", "Re_adds", "Re_muls", "Re_divs", "Re_calls",
@@ -51,7 +53,7 @@ COLUMN_MEANING = {
     "compile_s": "gcc of the generated C with the timing harness, s",
     "ops": "adds + muls + divs of P_mass_matrix + P_rhs after CSE",
     "seed_ops": "the seed's formula 157n^2-168n+92 + 197n^2-265n+109",
-    "ns_per_eval": "one P_mass_matrix + P_rhs call in a C loop, ns (best of 7 runs of >= 50 ms)",
+    "ns_per_eval": "one P_mass_matrix + P_rhs call in a C loop, CPU ns (best of --repeat x 21 runs of >= 10 ms)",
     "max_rel_diff": "max over random states of |X - X_GA| / max |X_GA| for X = I, Re (compiled C)",
     "exact": "whether the difference from Gibbs-Appell reduces to 0 mod s^2 + c^2 = 1",
 }
@@ -75,7 +77,7 @@ typedef FN(_real) real;
 static double now(void)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t); /* CPU time: being descheduled does not count */
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
@@ -125,8 +127,8 @@ int main(int argc, char **argv)
         dtheta[k] = (real)(0.5 - 0.1 * k);
         u[k] = 1;
     }
-    while (run(&p, theta, dtheta, u, reps) < 0.05 && reps < (1L << 40)) reps *= 2;
-    for (r = 0; r < 7; ++r) {
+    while (run(&p, theta, dtheta, u, reps) < 0.01 && reps < (1L << 40)) reps *= 2;
+    for (r = 0; r < 21; ++r) {
         double t = run(&p, theta, dtheta, u, reps);
         if (t < best) best = t;
     }
@@ -201,6 +203,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--twist", type=_twist, default="0",
                    help="twist alpha_i of every joint, e.g. pi/2 or 0.4 (default 0, the planar chain)")
     p.add_argument("--states", type=_positive(int), default=100, help="random states for the agreement")
+    p.add_argument("--repeat", type=_positive(int), default=TIMING_RUNS,
+                   help=f"runs of the timing harness, the least kept (default {TIMING_RUNS})")
     p.add_argument("--exact-up-to", type=int, default=3, metavar="N",
                    help="check the difference symbolically for n <= N (default 3)")
     return p
@@ -255,8 +259,8 @@ def run_one(job: dict, states: list) -> dict:
         text = "\n".join(" ".join(repr(float(v)) for v in s) for s in states) + "\n"
         out = subprocess.run([str(exe), "eval"], input=text, check=True, capture_output=True, text=True)
         res["values"] = [[float(v) for v in line.split()] for line in out.stdout.splitlines()]
-        res["ns_per_eval"] = float(subprocess.run([str(exe)], check=True, capture_output=True,
-                                                  text=True).stdout)
+        res["ns_per_eval"] = min(float(subprocess.run([str(exe)], check=True, capture_output=True,
+                                                      text=True).stdout) for _ in range(job["repeat"]))
     _say(job, f"compiled in {res['compile_s']:.2f} s; {res['ns_per_eval']:.1f} ns per evaluation")
     if job["exact"] and method != "gibbs-appell":
         t0 = time.perf_counter()
@@ -267,34 +271,58 @@ def run_one(job: dict, states: list) -> dict:
     return res
 
 
-def _worker(argv) -> int:
-    job = json.loads(argv[0])
-    states = json.loads(sys.stdin.read())
+def _child(job: dict, states: list, conn) -> None:
+    """The body of one worker process: its own process group (so that a stop takes gcc
+    along), the result or the reason it failed sent back through conn."""
+    os.setpgrp()
     try:
         res = run_one(job, states)
     except subprocess.CalledProcessError as exc:
         res = dict(status=f"failed: {Path(exc.cmd[0]).name}: {(exc.stderr or '').strip()[:200]}")
     except Exception as exc:  # reported as the row's status; the other rows go on
         res = dict(status=f"failed: {type(exc).__name__}: {exc}"[:300])
-    print(json.dumps(res))
-    return 0
+    conn.send(res)
+    conn.close()
 
 
-def _run_worker(job: dict, states: list, budget: float):
+_PRELOAD = ["gen_rp.compare", "gen_rp.methods", "gen_rp.render", "gen_rp.lagrange", "gen_rp.kane"]
+
+
+def _context():
+    """Workers fork from a server that has imported SymPy and the package once: each
+    (method, n) starts from the same clean state without paying ~1 s of imports."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(_PRELOAD)
+    warm = ctx.Process(target=os.getpid)  # the server is up and has imported: not on a budget
+    warm.start()
+    warm.join()
+    return ctx
+
+
+def _run_worker(ctx, job: dict, states: list, budget: float):
     """The worker's result, or None if it ran past the budget (it and its children are killed)."""
-    cmd = [sys.executable, "-m", "gen_rp.compare", "worker", json.dumps(job)]
-    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                            start_new_session=True)  # its own process group: gcc goes with it
+    receive, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(job, states, send), daemon=True)
+    proc.start()
+    send.close()
     try:
-        out, _ = proc.communicate(json.dumps(states), timeout=budget)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
-        return None
-    lines = out.strip().splitlines()
-    if proc.returncode != 0 or not lines:
-        return dict(status=f"failed: worker exit status {proc.returncode}")
-    return json.loads(lines[-1])
+        if not receive.poll(budget):
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:  # not yet in its own group
+                proc.kill()
+            proc.join()
+            return None
+        try:
+            return receive.recv()
+        except EOFError:
+            proc.join()
+            return dict(status=f"failed: worker exit status {proc.exitcode}")
+    finally:
+        receive.close()
+        proc.join()
 
 
 # --- the comparison ----------------------------------------------------------------------
@@ -317,11 +345,12 @@ def max_rel_diff(values, reference, N: int) -> float:
 
 
 def compare(ns, methods, budget, out: Path, twist: str = "0", states: int = 100,
-            exact_up_to: int = 3, say=lambda _m: None) -> list:
+            exact_up_to: int = 3, repeat: int = TIMING_RUNS, say=lambda _m: None) -> list:
     """Rows of the comparison (dicts with COLUMNS), running one worker per (method, n)."""
     from .render import seed_ops
 
     rows, over = [], set()
+    ctx = _context()
     for n in ns:
         st = random_states(n, states)
         N = 2 * n
@@ -335,9 +364,10 @@ def compare(ns, methods, budget, out: Path, twist: str = "0", states: int = 100,
                 rows.append(dict(row, status=OVER))
                 say(f"n={n} {method}: {OVER} (skipped)")
                 continue
-            job = dict(n=n, method=method, twist=twist, c_dir=str(c_dir), exact=n <= exact_up_to)
+            job = dict(n=n, method=method, twist=twist, c_dir=str(c_dir), exact=n <= exact_up_to,
+                       repeat=repeat)
             t0 = time.perf_counter()
-            res = _run_worker(job, st, budget)
+            res = _run_worker(ctx, job, st, budget)
             if res is None:
                 over.add(method)
                 rows.append(dict(row, status=OVER))
@@ -519,14 +549,16 @@ def main(argv=None) -> int:
     say(f"comparing {', '.join(args.methods)} for n = {', '.join(map(str, args.links))}; "
         f"budget {args.budget:g} s per method and n; twist {args.twist}")
     rows = compare(args.links, args.methods, args.budget, out, args.twist, args.states,
-                   args.exact_up_to, say)
-    text = table_text(rows)
+                   args.exact_up_to, args.repeat, say)
     goals = goal_lines(rows)
-    note = (f"twist alpha_i = {args.twist} on every joint; ops = adds + muls + divs of "
-            f"P_mass_matrix + P_rhs after CSE; ns: gcc {' '.join(_cflags())}, one state, C loop\n")
-    summary = text + "\n" + note + "".join(f"{g}\n" for g in goals)
-    files = {"compare.csv": csv_text(rows), "compare.txt": summary,
-             "compare.md": table_markdown(rows) + "\n" + note + "".join(f"- {g}\n" for g in goals),
+    notes = [f"The seed's chain (Table 1 numbers), twist alpha_i = {args.twist} on every joint.",
+             f"Machine: {machine()}."]
+    notes += [f"{key}: {text}" for key, text in COLUMN_MEANING.items()]
+    summary = table_text(rows) + "\n" + "".join(f"{x}\n" for x in notes + goals)
+    markdown = (table_markdown(rows) + "\n" + "".join(f"- {x}\n" for x in notes[:2])
+                + "".join(f"- `{k}`: {v}\n" for k, v in COLUMN_MEANING.items())
+                + "".join(f"- {g}\n" for g in goals))
+    files = {"compare.csv": csv_text(rows), "compare.txt": summary, "compare.md": markdown,
              "compare.png": plot_png(rows)}
     try:
         paths = write_outputs(files, out)
@@ -538,12 +570,26 @@ def main(argv=None) -> int:
     return 0
 
 
-def _cflags():
+def machine() -> str:
+    """CPU model, cores, compiler and flags: what the times depend on."""
     from .ffi import CFLAGS
-    return CFLAGS
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        gcc = subprocess.run(["gcc", "-dumpfullversion"], capture_output=True, text=True).stdout.strip()
+    except OSError:
+        gcc = "?"
+    import sympy
+    return (f"{cpu}, {os.cpu_count()} cores; gcc {gcc} {' '.join(CFLAGS)}; Python "
+            f"{platform.python_version()}, SymPy {sympy.__version__}")
 
 
 if __name__ == "__main__":
-    if sys.argv[1:2] == ["worker"]:
-        sys.exit(_worker(sys.argv[2:]))
     sys.exit(main())

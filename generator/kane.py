@@ -39,7 +39,7 @@ def derive_kane(robot: Robot) -> Derivation:
     origin = me.Point("O1")
     origin.set_vel(base, 0)
     gravity = g[0] * base.x + g[1] * base.y + g[2] * base.z
-    frames, joints, bodies, loads = [], [origin], [], []
+    bodies, loads = [], []
     parent, O = base, origin
     for i in range(n):
         twisted = me.ReferenceFrame(f"T{i + 1}")
@@ -66,7 +66,6 @@ def derive_kane(robot: Robot) -> Derivation:
         loads.append((parent, -robot.tau[i] * frame.z))
         loads.append((centre, robot.force[i] * frame.x))
         loads.append((O, -robot.force[i] * frame.x))
-        frames.append(frame)
         parent, O = frame, tip
 
     q_ind = [coord[k] for k in keys]
