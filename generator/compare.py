@@ -5,13 +5,14 @@
                    [--exact-up-to 3]
 
 --links takes a range 1..8, a list 2,4,6, or both (1..3,6).  Per n and method, one worker
-process derives the seed's chain of n links (twist --twist on every joint), brings the
-result to the generator's inputs (methods.for_generator), generates the C exactly as
-`gen-rp --links n --method M` does into OUT/M/rp<n>/, compiles it with a small C harness
-(gcc, ffi.CFLAGS) that times P_mass_matrix + P_rhs in a C loop at one fixed state and
-evaluates both at the random states the parent sends; for n <= --exact-up-to it also
-checks that the difference from Gibbs-Appell reduces to zero symbolically.  A worker
-that runs past --budget seconds is stopped; that method's remaining n show "over budget".
+process (forked from a server that has imported the package once) derives the seed's
+chain of n links (twist --twist on every joint), brings the result to the generator's
+inputs (methods.for_generator), generates the C exactly as `gen-rp --links n --method M`
+does into OUT/M/rp<n>/, and compiles it with a small C harness (gcc, ffi.CFLAGS) that
+times P_mass_matrix + P_rhs in a C loop at one fixed state (CPU time) and evaluates both
+at the random states the parent sends; for n <= --exact-up-to it also checks that the
+difference from Gibbs-Appell reduces to zero symbolically.  A worker that runs past
+--budget seconds is stopped; that method's remaining n show "over budget".
 Gibbs-Appell always runs: it is the reference of the agreement columns.
 Written to OUT, each file atomically: compare.csv, compare.txt (the terminal table),
 compare.md (the same as Markdown) and compare.png (log scale: operations and derivation
@@ -55,7 +56,8 @@ COLUMN_MEANING = {
     "seed_ops": "the seed's formula 157n^2-168n+92 + 197n^2-265n+109",
     "ns_per_eval": "one P_mass_matrix + P_rhs call in a C loop, CPU ns (best of --repeat x 21 runs of >= 10 ms)",
     "max_rel_diff": "max over random states of |X - X_GA| / max |X_GA| for X = I, Re (compiled C)",
-    "exact": "whether the difference from Gibbs-Appell reduces to 0 mod s^2 + c^2 = 1",
+    "exact": "whether the difference from Gibbs-Appell reduces to 0 mod s^2 + c^2 = 1 "
+             "(n <= --exact-up-to; '-': not checked)",
 }
 
 # Times P_mass_matrix + P_rhs, or evaluates them at the states on stdin.  Built with

@@ -134,8 +134,9 @@ def trig_difference(robot: Robot, a, b) -> dict:
     pairs = [(se.Symbol(s.name), se.Symbol(c.name)) for s, c in zip(robot.sin, robot.cos)
              if isinstance(s, sp.Symbol)]
     diff = se.expand(_doubles(a) - _doubles(b))
-    terms = {se.Integer(1): diff} if not isinstance(diff, se.Add) and diff.is_Number else \
-        (diff.as_coefficients_dict() if diff != 0 else {})
+    if diff == 0:
+        return {}
+    terms = {se.Integer(1): diff} if diff.is_Number else diff.as_coefficients_dict()
     out = {}
     for monomial, coeff in terms.items():
         powers = dict(monomial.as_powers_dict()) if monomial != 1 else {}
