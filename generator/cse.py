@@ -132,7 +132,7 @@ def optimize(definitions, outputs, inputs, prefix: str = "x") -> Block:
         emit(sym, expr)
     for expr in reduced[n_defs:]:
         emit_needs(expr)
-    assignments, outs = _inline_trivial(assignments, reduced[n_defs:])
+    assignments, outs = _drop_unused(*_inline_trivial(assignments, reduced[n_defs:]))
     ops = OpCount()
     for _, e in assignments:
         ops += count_ops(e)
@@ -152,6 +152,18 @@ def _inline_trivial(assignments, outputs):
         else:
             kept.append((s, e))
     return kept, [sp.sympify(o).xreplace(sub) for o in outputs]
+
+
+def _drop_unused(assignments, outputs):
+    """Leave out assignments nothing reads: inlining can cancel terms (x*t + x*u with
+    u = -t is 0), and C compilers warn about the unused temporaries."""
+    live = set().union(*(sp.sympify(o).free_symbols for o in outputs))
+    kept = []
+    for s, e in reversed(assignments):
+        if s in live:
+            kept.append((s, e))
+            live |= e.free_symbols
+    return kept[::-1], outputs
 
 
 def _check_bound(expr, known, where):

@@ -114,3 +114,13 @@ def test_method_option(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1 and "--method" in err[0]
     assert not (tmp_path / "bad").exists()
+
+
+def test_cse_drops_temporaries_that_cancel_after_inlining():
+    """Lagrange's sums can cancel once trivial temporaries are inlined (t = -x makes
+    x*w + t*w zero); the temporaries left unread would be -Wunused-variable errors."""
+    from gen_rp.cse import optimize
+
+    x, y, z, t, w, v = sp.symbols("x y z t w v", real=True)
+    block = optimize([(t, -x), (w, 2 * y), (v, x * w + t * w)], [v * z + y], [x, y, z])
+    assert block.assignments == [] and block.outputs == [y]
