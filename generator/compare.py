@@ -360,7 +360,8 @@ def compare(ns, methods, budget, out: Path, twist: str = "0", states: int = 100,
         for method in methods:
             row = dict(n=n, method=method, seed_ops=seed_ops(n))
             c_dir = out / method / f"rp{n}"
-            for stale in (c_dir / f"rp{n}.c", c_dir / f"rp{n}.h"):  # of an earlier run
+            c_files = (c_dir / f"rp{n}.c", c_dir / f"rp{n}.h")
+            for stale in c_files:  # of an earlier run
                 stale.unlink(missing_ok=True)
             if method in over:
                 rows.append(dict(row, status=OVER))
@@ -372,6 +373,8 @@ def compare(ns, methods, budget, out: Path, twist: str = "0", states: int = 100,
             res = _run_worker(ctx, job, st, budget)
             if res is None:
                 over.add(method)
+                for untimed in c_files:  # written before the stop: not what the row reports
+                    untimed.unlink(missing_ok=True)
                 rows.append(dict(row, status=OVER))
                 say(f"n={n} {method}: {OVER} ({budget:g} s); its larger n are skipped")
                 continue
