@@ -67,7 +67,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--functions", type=_functions, help="comma-separated subset of "
                    f"{','.join(FUNCTIONS)} (default all; what --sim needs is added)")
     p.add_argument("--method", choices=METHODS, default="gibbs-appell", help="how I and Re are "
-                   "derived (default gibbs-appell); the C has the same interface either way")
+                   "derived (default gibbs-appell), for P_mass_matrix, P_rhs, P_dynamics and the "
+                   "LDL^T route; the O(n) recursions and the interface are the same either way")
     p.add_argument("--bake", action="store_true", help="fold the description's numbers into the "
                    "code (fewer operations); P_params is then not read and p may be NULL")
     p.add_argument("--sim", action="store_true", help="also write <prefix>_sim.h/.c: the RK4 loop "

@@ -7,8 +7,9 @@
 --links takes a range 1..8, a list 2,4,6, or both (1..3,6).  Per n and method, one worker
 process (forked from a server that has imported the package once) derives the seed's
 chain of n links (twist --twist on every joint), brings the result to the generator's
-inputs (methods.for_generator), generates the C exactly as `gen-rp --links n --method M`
-does into OUT/M/rp<n>/, and compiles it with a small C harness (gcc, ffi.CFLAGS) that
+inputs (methods.for_generator), generates the C exactly as `gen-rp --links n --method M
+--functions mass_matrix,rhs,dynamics,forward_dynamics_ldlt` does (the functions made from
+I and Re) into OUT/M/rp<n>/, and compiles it with a small C harness (gcc, ffi.CFLAGS) that
 times P_mass_matrix + P_rhs in a C loop at one fixed state (CPU time) and evaluates both
 at the random states the parent sends; for n <= --exact-up-to it also checks that the
 difference from Gibbs-Appell reduces to zero symbolically.  A worker that runs past
@@ -42,6 +43,9 @@ DEFAULT_OUT = Path("out") / "compare"
 DEFAULT_BUDGET = 120.0
 GOAL_FRACTION = 0.1  # issue 9: Gibbs-Appell under 0.1 of the seed's count
 OVER = "over budget"
+# The functions made from a derivation's I and Re; P_forward_dynamics (the articulated-body
+# recursion) and P_inverse_dynamics are the same whatever the method, so they are left out.
+FROM_I_AND_RE = ("mass_matrix", "rhs", "dynamics", "forward_dynamics_ldlt")
 TIMING_RUNS = 3  # default runs of the timing harness per (method, n); the least is kept
 
 COLUMNS = ("n", "method", "status", "derive_s", "to_inputs_s", "cse_s", "compile_s",
@@ -238,9 +242,10 @@ def run_one(job: dict, states: list) -> dict:
     prefix = f"rp{n}"
     command = " ".join(["gen-rp", "--links", str(n)]
                        + (["--alpha", robot.alpha_text(",")] if job["twist"] != "0" else [])
-                       + (["--method", method] if method != "gibbs-appell" else []))
+                       + (["--method", method] if method != "gibbs-appell" else [])
+                       + ["--functions", ",".join(FROM_I_AND_RE)])
     t0 = time.perf_counter()
-    gen = generate(robot, Options(prefix=prefix, command=command), derivation=d)
+    gen = generate(robot, Options(prefix=prefix, command=command, functions=FROM_I_AND_RE), derivation=d)
     res["cse_s"] = time.perf_counter() - t0
     for tag, fn in (("I", "mass_matrix"), ("Re", "rhs")):
         c = gen.ops[f"{prefix}_{fn}"]

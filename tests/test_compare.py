@@ -80,7 +80,8 @@ def test_agreement_of_the_compiled_c(run):
 
 def test_c_is_what_gen_rp_method_writes(run, tmp_path):
     _, out, _ = run
-    assert main(["--links", "1", "--alpha", TWIST, "--method", "lagrange", "--out", str(tmp_path), "-q"]) == 0
+    assert main(["--links", "1", "--alpha", TWIST, "--method", "lagrange", "--functions",
+                 "mass_matrix,rhs,dynamics,forward_dynamics_ldlt", "--out", str(tmp_path), "-q"]) == 0
     for name in ("rp1.h", "rp1.c"):
         assert (tmp_path / name).read_bytes() == (out / "lagrange" / "rp1" / name).read_bytes()
 
