@@ -2,7 +2,8 @@
 
     gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
            [--alpha A,B,C] [--bake] [--sim]
-    gen-rp simulate ...          (generator/simulate.py)
+    gen-rp simulate ...                (generator/simulate.py)
+    gen-rp compare --links 1..8 ...    (generator/compare.py)
 
 Exit statuses and the one-line errors: generator/options.py.
 """
@@ -17,6 +18,7 @@ from pathlib import Path
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
 from .ffi import BuildError
+from .methods import METHODS, derive_with
 from .options import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, os_error,
                       out_dir, quiet_broken_pipe)
 from .render import FUNCTIONS, Options, check_prefix, generate, seed_ops, write_files
@@ -54,10 +56,13 @@ def _functions(text: str) -> tuple:
 def _parser() -> argparse.ArgumentParser:
     p = Parser(prog="gen-rp", description="Generate C for the equations of motion I(Theta) "
                "Theta'' = Re of an n-link revolute-prismatic arm (recursive Gibbs-Appell).",
-               usage="gen-rp --links N | --robot FILE [options]\n       gen-rp simulate [options]",
+               usage="gen-rp --links N | --robot FILE [options]\n       gen-rp simulate [options]\n"
+               "       gen-rp compare [options]",
                formatter_class=argparse.RawDescriptionHelpFormatter,
                epilog="subcommands:\n  simulate    run the seed's example (RK4 with joint stops in the "
-               "generated C),\n              write a CSV and a plot; see `gen-rp simulate --help`\n\n"
+               "generated C),\n              write a CSV and a plot; see `gen-rp simulate --help`\n"
+               "  compare     Gibbs-Appell against Lagrange and Kane: ops, time, agreement;\n"
+               "              see `gen-rp compare --help`\n\n"
                + NEGATIVE_VALUES + "\n\nexit status: 0 done, 1 environment failure (cannot write, "
                "no C compiler), 2 bad input,\n130 interrupted; every error is one line on stderr.")
     which = p.add_mutually_exclusive_group(required=True)
@@ -71,6 +76,9 @@ def _parser() -> argparse.ArgumentParser:
                    "(e.g. -pi/2,0,0.3); default all 0, the seed's planar arm")
     p.add_argument("--functions", type=_functions, help="comma-separated subset of "
                    f"{','.join(FUNCTIONS)} (default all; what --sim needs is added)")
+    p.add_argument("--method", choices=METHODS, default="gibbs-appell", help="how I and Re are "
+                   "derived (default gibbs-appell), for P_mass_matrix, P_rhs, P_dynamics and the "
+                   "LDL^T route; the O(n) recursions and the interface are the same either way")
     p.add_argument("--bake", action="store_true", help="fold the description's numbers into the "
                    "code (fewer operations); P_params is then not read and p may be NULL")
     p.add_argument("--sim", action="store_true", help="also write <prefix>_sim.h/.c: the RK4 loop "
@@ -83,12 +91,15 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """gen-rp and gen-rp simulate: every failure one line, with the status of options.py."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    simulate = bool(argv) and argv[0] == "simulate"
-    prog = "gen-rp simulate" if simulate else "gen-rp"
+    sub = argv[0] if argv and argv[0] in ("simulate", "compare") else None
+    prog = f"gen-rp {sub}" if sub else "gen-rp"
     try:
-        if simulate:
+        if sub == "simulate":
             from .simulate import main as simulate_main
             return simulate_main(argv[1:])
+        if sub == "compare":
+            from .compare import main as compare_main
+            return compare_main(argv[1:])
         return _generate(argv)
     except KeyboardInterrupt:
         return fail(prog, "interrupted", EXIT_INTERRUPTED)
@@ -135,11 +146,13 @@ def _generate(argv) -> int:
     command = " ".join(["gen-rp"] + source + (["--prefix", prefix] if args.prefix else [])
                        + (["--real", args.real] if args.real != "double" else [])
                        + (["--alpha", robot.alpha_text(",")] if args.alpha else [])
+                       + (["--method", args.method] if args.method != "gibbs-appell" else [])
                        + (["--functions", ",".join(args.functions)] if args.functions else [])
                        + (["--bake"] if args.bake else []) + (["--sim"] if args.sim else []))
     options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, command=command,
                       **({"functions": args.functions} if args.functions else {}))
-    gen = generate(robot, options, progress=progress)
+    derivation = None if args.method == "gibbs-appell" else derive_with(robot, args.method, progress)
+    gen = generate(robot, options, derivation=derivation, progress=progress)
     files = dict(gen.files)
     progress("writing files")
     try:

@@ -335,7 +335,11 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
                   check_result=c.nonfinite(solution),
                   store=[f"ddtheta[{k}] = {v};" for k, v in enumerate(solution)])
     command = options.command or f"gen-rp --links {robot.n} --prefix {P} --real {options.real}"
+    how = {"gibbs-appell": "the recursive Gibbs-Appell formulation (Korayem & Shafei)",
+           "lagrange": "a Lagrange derivation (the O(n) recursions by Gibbs-Appell)",
+           "kane": "Kane's method, sympy.physics.mechanics (the O(n) recursions by Gibbs-Appell)"}
     g = dict(n=robot.n, N=robot.ndof, real=options.real, version=__version__, describe=_describe(robot),
+             method=how.get(d.method, d.method),
              command=command, op_lines=op_lines, default_lines=c.defaults(), bodies=bodies,
              want=options.wanted(), fd=fd, guarded=guarded, bake=options.bake, fn=printer.fn,
              coords=_coordinate_lines(robot), fields=_struct_fields(robot, f"{P}_NLINKS"),

@@ -343,7 +343,8 @@ static int mixed3_nonfinite(const mixed3_real x)
     return (int)(((bits.u >> 52) & 0x7ffu) == 0x7ffu);
 }
 
-/* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
+/* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
+ * success. */
 int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF])
 {

@@ -124,7 +124,8 @@ static int rp1_nonfinite(const rp1_real x)
     return (int)(((bits.u >> 52) & 0x7ffu) == 0x7ffu);
 }
 
-/* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
+/* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
+ * success. */
 int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF])
 {

@@ -230,7 +230,8 @@ static int rp2_nonfinite(const rp2_real x)
     return (int)(((bits.u >> 52) & 0x7ffu) == 0x7ffu);
 }
 
-/* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
+/* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
+ * success. */
 int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF])
 {

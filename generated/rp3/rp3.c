@@ -360,7 +360,8 @@ static int rp3_nonfinite(const rp3_real x)
     return (int)(((bits.u >> 52) & 0x7ffu) == 0x7ffu);
 }
 
-/* Solves I Theta'' = Re by an unrolled LDL^T; ddtheta is written only on success. */
+/* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
+ * success. */
 int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF])
 {
