@@ -145,7 +145,8 @@ class CBackend:
 
     def nonfinite(self, values) -> str:
         """One branch-free test of many values (integer ORs reassociate freely)."""
-        return " | ".join(f"{self.P}_nonfinite({v})" for v in values)
+        top = 63 if self.printer.real == "double" else 31
+        return f"({' | '.join(f'{self.P}_expbits({v})' for v in values)}) >> {top}"
 
     def input_lines(self, fn: Function) -> list:
         t, lines, trig = self.ctype, [], {}
@@ -344,8 +345,8 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
              want=options.wanted(), fd=fd, guarded=guarded, bake=options.bake, fn=printer.fn,
              coords=_coordinate_lines(robot), fields=_struct_fields(robot, f"{P}_NLINKS"),
              uint="uint64_t" if options.real == "double" else "uint32_t",
-             exp_shift=52 if options.real == "double" else 23,
-             exp_mask="0x7ffu" if options.real == "double" else "0xffu")
+             exp_mask="UINT64_C(0x7ff0000000000000)" if options.real == "double" else "UINT32_C(0x7f800000)",
+             exp_one="UINT64_C(0x0010000000000000)" if options.real == "double" else "UINT32_C(0x00800000)")
     env = _environment(printer)
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NN=f"{P}_NDOF * {P}_NDOF")
     files = {}

@@ -333,14 +333,14 @@ void mixed3_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF
     Re[3] = F3 - S3_x;
 }
 
-/* 1 if x is NaN or infinite.  It tests the exponent bits, so it holds under -ffast-math,
- * and the tests of many values combine by integer ORs, which the compiler reassociates
- * (no serial chain of floating-point adds). */
-static int mixed3_nonfinite(const mixed3_real x)
+/* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
+ * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
+ * ORed (which the compiler reassociates and vectorises) and the top bit tested once. */
+static uint64_t mixed3_expbits(const mixed3_real x)
 {
     union { mixed3_real r; uint64_t u; } bits;
     bits.r = x;
-    return (int)(((bits.u >> 52) & 0x7ffu) == 0x7ffu);
+    return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
 /* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
@@ -350,7 +350,7 @@ int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta
 {
     mixed3_real a[mixed3_NDOF * mixed3_NDOF];
     mixed3_real b[mixed3_NDOF];
-    if (mixed3_nonfinite(theta[0]) | mixed3_nonfinite(theta[1]) | mixed3_nonfinite(theta[2]) | mixed3_nonfinite(theta[3]) | mixed3_nonfinite(dtheta[0]) | mixed3_nonfinite(dtheta[1]) | mixed3_nonfinite(dtheta[2]) | mixed3_nonfinite(dtheta[3]) | mixed3_nonfinite(u[0]) | mixed3_nonfinite(u[1]) | mixed3_nonfinite(u[2]) | mixed3_nonfinite(u[3]) | mixed3_nonfinite(p->gravity[0]) | mixed3_nonfinite(p->gravity[1]) | mixed3_nonfinite(p->gravity[2]) | mixed3_nonfinite(p->L[0]) | mixed3_nonfinite(p->L[1]) | mixed3_nonfinite(p->L[2]) | mixed3_nonfinite(p->mu[0]) | mixed3_nonfinite(p->mu[1]) | mixed3_nonfinite(p->mu[2]) | mixed3_nonfinite(p->J[0][2][2]) | mixed3_nonfinite(p->J[1][2][2]) | mixed3_nonfinite(p->J[2][0][0]) | mixed3_nonfinite(p->J[2][0][1]) | mixed3_nonfinite(p->J[2][0][2]) | mixed3_nonfinite(p->J[2][1][1]) | mixed3_nonfinite(p->J[2][1][2]) | mixed3_nonfinite(p->J[2][2][2]) | mixed3_nonfinite(p->tip_mass[0]) | mixed3_nonfinite(p->tip_mass[1]) | mixed3_nonfinite(p->tip_mass[2])) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(u[0]) | mixed3_expbits(u[1]) | mixed3_expbits(u[2]) | mixed3_expbits(u[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_dynamics(p, theta, dtheta, u, a, b);
     const mixed3_real d0 = a[0];
     if (!(d0 > 7.105427357601002e-15*fabs(a[0]))) return mixed3_ERR_NOT_SPD;
@@ -384,7 +384,7 @@ int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta
     const mixed3_real sx2 = sy2*r2 - L3_2*sx3;
     const mixed3_real sx1 = sy1*r1 - L2_1*sx2 - L3_1*sx3;
     const mixed3_real sx0 = sy0*r0 - L1_0*sx1 - L2_0*sx2 - L3_0*sx3;
-    if (mixed3_nonfinite(sx0) | mixed3_nonfinite(sx1) | mixed3_nonfinite(sx2) | mixed3_nonfinite(sx3)) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(sx0) | mixed3_expbits(sx1) | mixed3_expbits(sx2) | mixed3_expbits(sx3)) >> 63) return mixed3_ERR_NONFINITE;
     ddtheta[0] = sx0;
     ddtheta[1] = sx1;
     ddtheta[2] = sx2;
@@ -397,7 +397,7 @@ int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta
 int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF])
 {
-    if (mixed3_nonfinite(theta[0]) | mixed3_nonfinite(theta[1]) | mixed3_nonfinite(theta[2]) | mixed3_nonfinite(theta[3]) | mixed3_nonfinite(dtheta[0]) | mixed3_nonfinite(dtheta[1]) | mixed3_nonfinite(dtheta[2]) | mixed3_nonfinite(dtheta[3]) | mixed3_nonfinite(u[0]) | mixed3_nonfinite(u[1]) | mixed3_nonfinite(u[2]) | mixed3_nonfinite(u[3]) | mixed3_nonfinite(p->gravity[0]) | mixed3_nonfinite(p->gravity[1]) | mixed3_nonfinite(p->gravity[2]) | mixed3_nonfinite(p->L[0]) | mixed3_nonfinite(p->L[1]) | mixed3_nonfinite(p->L[2]) | mixed3_nonfinite(p->mu[0]) | mixed3_nonfinite(p->mu[1]) | mixed3_nonfinite(p->mu[2]) | mixed3_nonfinite(p->J[0][2][2]) | mixed3_nonfinite(p->J[1][2][2]) | mixed3_nonfinite(p->J[2][0][0]) | mixed3_nonfinite(p->J[2][0][1]) | mixed3_nonfinite(p->J[2][0][2]) | mixed3_nonfinite(p->J[2][1][1]) | mixed3_nonfinite(p->J[2][1][2]) | mixed3_nonfinite(p->J[2][2][2]) | mixed3_nonfinite(p->tip_mass[0]) | mixed3_nonfinite(p->tip_mass[1]) | mixed3_nonfinite(p->tip_mass[2])) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(u[0]) | mixed3_expbits(u[1]) | mixed3_expbits(u[2]) | mixed3_expbits(u[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
     mixed3_real s3, c3;
@@ -559,7 +559,7 @@ int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     const mixed3_real ap3_4 = ar3_4 + c3_4;
     const mixed3_real dd3q = Di3_qq*(-IP3_xz*ap3_0 - IP3_yz*ap3_1 - ap3_4*x9 + uj3q);
     const mixed3_real dd3l = Di3_ll*(-ap3_3*m3 + uj3l);
-    if (mixed3_nonfinite(dd1q) | mixed3_nonfinite(dd3q) | mixed3_nonfinite(dd2l) | mixed3_nonfinite(dd3l)) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(dd1q) | mixed3_expbits(dd3q) | mixed3_expbits(dd2l) | mixed3_expbits(dd3l)) >> 63) return mixed3_ERR_NONFINITE;
     ddtheta[0] = dd1q;
     ddtheta[1] = dd3q;
     ddtheta[2] = dd2l;
@@ -572,7 +572,7 @@ int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
 int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF], mixed3_real u[mixed3_NDOF])
 {
-    if (mixed3_nonfinite(theta[0]) | mixed3_nonfinite(theta[1]) | mixed3_nonfinite(theta[2]) | mixed3_nonfinite(theta[3]) | mixed3_nonfinite(dtheta[0]) | mixed3_nonfinite(dtheta[1]) | mixed3_nonfinite(dtheta[2]) | mixed3_nonfinite(dtheta[3]) | mixed3_nonfinite(ddtheta[0]) | mixed3_nonfinite(ddtheta[1]) | mixed3_nonfinite(ddtheta[2]) | mixed3_nonfinite(ddtheta[3]) | mixed3_nonfinite(p->gravity[0]) | mixed3_nonfinite(p->gravity[1]) | mixed3_nonfinite(p->gravity[2]) | mixed3_nonfinite(p->L[0]) | mixed3_nonfinite(p->L[1]) | mixed3_nonfinite(p->L[2]) | mixed3_nonfinite(p->mu[0]) | mixed3_nonfinite(p->mu[1]) | mixed3_nonfinite(p->mu[2]) | mixed3_nonfinite(p->J[0][2][2]) | mixed3_nonfinite(p->J[1][2][2]) | mixed3_nonfinite(p->J[2][0][0]) | mixed3_nonfinite(p->J[2][0][1]) | mixed3_nonfinite(p->J[2][0][2]) | mixed3_nonfinite(p->J[2][1][1]) | mixed3_nonfinite(p->J[2][1][2]) | mixed3_nonfinite(p->J[2][2][2]) | mixed3_nonfinite(p->tip_mass[0]) | mixed3_nonfinite(p->tip_mass[1]) | mixed3_nonfinite(p->tip_mass[2])) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(ddtheta[0]) | mixed3_expbits(ddtheta[1]) | mixed3_expbits(ddtheta[2]) | mixed3_expbits(ddtheta[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
     mixed3_real s3, c3;
@@ -664,7 +664,7 @@ int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     const mixed3_real chiA2_z = -SA3_z*l2 + TA2_z + TA3_x*s3 + TA3_y*c3;
     const mixed3_real x11 = SA2_x + phiA2_x;
     const mixed3_real chiA1_z = TA1_z + chiA2_z + 0.4*x11;
-    if (mixed3_nonfinite(chiA1_z) | mixed3_nonfinite(TA3_z) | mixed3_nonfinite(x11) | mixed3_nonfinite(SA3_x)) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(chiA1_z) | mixed3_expbits(TA3_z) | mixed3_expbits(x11) | mixed3_expbits(SA3_x)) >> 63) return mixed3_ERR_NONFINITE;
     u[0] = chiA1_z;
     u[1] = TA3_z;
     u[2] = x11;

@@ -114,14 +114,14 @@ void rp1_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     Re[1] = F1 - S1_x;
 }
 
-/* 1 if x is NaN or infinite.  It tests the exponent bits, so it holds under -ffast-math,
- * and the tests of many values combine by integer ORs, which the compiler reassociates
- * (no serial chain of floating-point adds). */
-static int rp1_nonfinite(const rp1_real x)
+/* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
+ * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
+ * ORed (which the compiler reassociates and vectorises) and the top bit tested once. */
+static uint64_t rp1_expbits(const rp1_real x)
 {
     union { rp1_real r; uint64_t u; } bits;
     bits.r = x;
-    return (int)(((bits.u >> 52) & 0x7ffu) == 0x7ffu);
+    return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
 /* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
@@ -131,7 +131,7 @@ int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF
 {
     rp1_real a[rp1_NDOF * rp1_NDOF];
     rp1_real b[rp1_NDOF];
-    if (rp1_nonfinite(theta[0]) | rp1_nonfinite(theta[1]) | rp1_nonfinite(dtheta[0]) | rp1_nonfinite(dtheta[1]) | rp1_nonfinite(u[0]) | rp1_nonfinite(u[1]) | rp1_nonfinite(p->gravity[0]) | rp1_nonfinite(p->gravity[1]) | rp1_nonfinite(p->L[0]) | rp1_nonfinite(p->mu[0]) | rp1_nonfinite(p->J[0][2][2])) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(u[0]) | rp1_expbits(u[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
     rp1_dynamics(p, theta, dtheta, u, a, b);
     const rp1_real d0 = a[0];
     if (!(d0 > 3.552713678800501e-15*fabs(a[0]))) return rp1_ERR_NOT_SPD;
@@ -145,7 +145,7 @@ int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF
     const rp1_real sy1 = b[1] - L1_0*sy0;
     const rp1_real sx1 = sy1*r1;
     const rp1_real sx0 = sy0*r0 - L1_0*sx1;
-    if (rp1_nonfinite(sx0) | rp1_nonfinite(sx1)) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(sx0) | rp1_expbits(sx1)) >> 63) return rp1_ERR_NONFINITE;
     ddtheta[0] = sx0;
     ddtheta[1] = sx1;
     return rp1_OK;
@@ -156,7 +156,7 @@ int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF
 int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF])
 {
-    if (rp1_nonfinite(theta[0]) | rp1_nonfinite(theta[1]) | rp1_nonfinite(dtheta[0]) | rp1_nonfinite(dtheta[1]) | rp1_nonfinite(u[0]) | rp1_nonfinite(u[1]) | rp1_nonfinite(p->gravity[0]) | rp1_nonfinite(p->gravity[1]) | rp1_nonfinite(p->L[0]) | rp1_nonfinite(p->mu[0]) | rp1_nonfinite(p->J[0][2][2])) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(u[0]) | rp1_expbits(u[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
     const rp1_real l1 = theta[1];
@@ -192,7 +192,7 @@ int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real ap1_4 = ar1_4 + c1_4;
     const rp1_real dd1q = Di1_qq*(-ap1_4*x1 + tau1);
     const rp1_real dd1l = Di1_ll*(-ap1_3*mr1 + uj1l);
-    if (rp1_nonfinite(dd1q) | rp1_nonfinite(dd1l)) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(dd1q) | rp1_expbits(dd1l)) >> 63) return rp1_ERR_NONFINITE;
     ddtheta[0] = dd1q;
     ddtheta[1] = dd1l;
     return rp1_OK;
@@ -203,7 +203,7 @@ int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real ddtheta[rp1_NDOF], rp1_real u[rp1_NDOF])
 {
-    if (rp1_nonfinite(theta[0]) | rp1_nonfinite(theta[1]) | rp1_nonfinite(dtheta[0]) | rp1_nonfinite(dtheta[1]) | rp1_nonfinite(ddtheta[0]) | rp1_nonfinite(ddtheta[1]) | rp1_nonfinite(p->gravity[0]) | rp1_nonfinite(p->gravity[1]) | rp1_nonfinite(p->L[0]) | rp1_nonfinite(p->mu[0]) | rp1_nonfinite(p->J[0][2][2])) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(ddtheta[0]) | rp1_expbits(ddtheta[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
     const rp1_real l1 = theta[1];
@@ -226,7 +226,7 @@ int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real aAS1_y = aA1_y + 2.0*dl1*dq1;
     const rp1_real SA1_x = B0_1*aAS1_x - B3_1*(dq1*dq1);
     const rp1_real TA1_z = B3_1*aAS1_y + B7_1*ddq1 + B8_1_zz*ddq1;
-    if (rp1_nonfinite(TA1_z) | rp1_nonfinite(SA1_x)) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(TA1_z) | rp1_expbits(SA1_x)) >> 63) return rp1_ERR_NONFINITE;
     u[0] = TA1_z;
     u[1] = SA1_x;
     return rp1_OK;

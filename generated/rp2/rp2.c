@@ -220,14 +220,14 @@ void rp2_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     Re[3] = F2 - S2_x;
 }
 
-/* 1 if x is NaN or infinite.  It tests the exponent bits, so it holds under -ffast-math,
- * and the tests of many values combine by integer ORs, which the compiler reassociates
- * (no serial chain of floating-point adds). */
-static int rp2_nonfinite(const rp2_real x)
+/* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
+ * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
+ * ORed (which the compiler reassociates and vectorises) and the top bit tested once. */
+static uint64_t rp2_expbits(const rp2_real x)
 {
     union { rp2_real r; uint64_t u; } bits;
     bits.r = x;
-    return (int)(((bits.u >> 52) & 0x7ffu) == 0x7ffu);
+    return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
 /* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
@@ -237,7 +237,7 @@ int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF
 {
     rp2_real a[rp2_NDOF * rp2_NDOF];
     rp2_real b[rp2_NDOF];
-    if (rp2_nonfinite(theta[0]) | rp2_nonfinite(theta[1]) | rp2_nonfinite(theta[2]) | rp2_nonfinite(theta[3]) | rp2_nonfinite(dtheta[0]) | rp2_nonfinite(dtheta[1]) | rp2_nonfinite(dtheta[2]) | rp2_nonfinite(dtheta[3]) | rp2_nonfinite(u[0]) | rp2_nonfinite(u[1]) | rp2_nonfinite(u[2]) | rp2_nonfinite(u[3]) | rp2_nonfinite(p->gravity[0]) | rp2_nonfinite(p->gravity[1]) | rp2_nonfinite(p->L[0]) | rp2_nonfinite(p->L[1]) | rp2_nonfinite(p->mu[0]) | rp2_nonfinite(p->mu[1]) | rp2_nonfinite(p->J[0][2][2]) | rp2_nonfinite(p->J[1][2][2])) return rp2_ERR_NONFINITE;
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(u[0]) | rp2_expbits(u[1]) | rp2_expbits(u[2]) | rp2_expbits(u[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
     rp2_dynamics(p, theta, dtheta, u, a, b);
     const rp2_real d0 = a[0];
     if (!(d0 > 7.105427357601002e-15*fabs(a[0]))) return rp2_ERR_NOT_SPD;
@@ -271,7 +271,7 @@ int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF
     const rp2_real sx2 = sy2*r2 - L3_2*sx3;
     const rp2_real sx1 = sy1*r1 - L2_1*sx2 - L3_1*sx3;
     const rp2_real sx0 = sy0*r0 - L1_0*sx1 - L2_0*sx2 - L3_0*sx3;
-    if (rp2_nonfinite(sx0) | rp2_nonfinite(sx1) | rp2_nonfinite(sx2) | rp2_nonfinite(sx3)) return rp2_ERR_NONFINITE;
+    if ((rp2_expbits(sx0) | rp2_expbits(sx1) | rp2_expbits(sx2) | rp2_expbits(sx3)) >> 63) return rp2_ERR_NONFINITE;
     ddtheta[0] = sx0;
     ddtheta[1] = sx1;
     ddtheta[2] = sx2;
@@ -284,7 +284,7 @@ int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF
 int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF])
 {
-    if (rp2_nonfinite(theta[0]) | rp2_nonfinite(theta[1]) | rp2_nonfinite(theta[2]) | rp2_nonfinite(theta[3]) | rp2_nonfinite(dtheta[0]) | rp2_nonfinite(dtheta[1]) | rp2_nonfinite(dtheta[2]) | rp2_nonfinite(dtheta[3]) | rp2_nonfinite(u[0]) | rp2_nonfinite(u[1]) | rp2_nonfinite(u[2]) | rp2_nonfinite(u[3]) | rp2_nonfinite(p->gravity[0]) | rp2_nonfinite(p->gravity[1]) | rp2_nonfinite(p->L[0]) | rp2_nonfinite(p->L[1]) | rp2_nonfinite(p->mu[0]) | rp2_nonfinite(p->mu[1]) | rp2_nonfinite(p->J[0][2][2]) | rp2_nonfinite(p->J[1][2][2])) return rp2_ERR_NONFINITE;
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(u[0]) | rp2_expbits(u[1]) | rp2_expbits(u[2]) | rp2_expbits(u[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
     rp2_real s2, c2;
@@ -379,7 +379,7 @@ int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     const rp2_real ap2_4 = ar2_4 + c2_4;
     const rp2_real dd2q = Di2_qq*(-It2_22*dd1q - ap2_4*x2 + tau2);
     const rp2_real dd2l = Di2_ll*(-ap2_3*mr2 + uj2l);
-    if (rp2_nonfinite(dd1q) | rp2_nonfinite(dd2q) | rp2_nonfinite(dd1l) | rp2_nonfinite(dd2l)) return rp2_ERR_NONFINITE;
+    if ((rp2_expbits(dd1q) | rp2_expbits(dd2q) | rp2_expbits(dd1l) | rp2_expbits(dd2l)) >> 63) return rp2_ERR_NONFINITE;
     ddtheta[0] = dd1q;
     ddtheta[1] = dd2q;
     ddtheta[2] = dd1l;
@@ -392,7 +392,7 @@ int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real ddtheta[rp2_NDOF], rp2_real u[rp2_NDOF])
 {
-    if (rp2_nonfinite(theta[0]) | rp2_nonfinite(theta[1]) | rp2_nonfinite(theta[2]) | rp2_nonfinite(theta[3]) | rp2_nonfinite(dtheta[0]) | rp2_nonfinite(dtheta[1]) | rp2_nonfinite(dtheta[2]) | rp2_nonfinite(dtheta[3]) | rp2_nonfinite(ddtheta[0]) | rp2_nonfinite(ddtheta[1]) | rp2_nonfinite(ddtheta[2]) | rp2_nonfinite(ddtheta[3]) | rp2_nonfinite(p->gravity[0]) | rp2_nonfinite(p->gravity[1]) | rp2_nonfinite(p->L[0]) | rp2_nonfinite(p->L[1]) | rp2_nonfinite(p->mu[0]) | rp2_nonfinite(p->mu[1]) | rp2_nonfinite(p->J[0][2][2]) | rp2_nonfinite(p->J[1][2][2])) return rp2_ERR_NONFINITE;
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(ddtheta[0]) | rp2_expbits(ddtheta[1]) | rp2_expbits(ddtheta[2]) | rp2_expbits(ddtheta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
     rp2_real s2, c2;
@@ -444,7 +444,7 @@ int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     const rp2_real phiA1_x = SA2_x*c2 - SA2_y*s2;
     const rp2_real phiA1_y = SA2_x*s2 + SA2_y*c2;
     const rp2_real chiA1_z = TA1_z + TA2_z + l1*phiA1_y;
-    if (rp2_nonfinite(chiA1_z) | rp2_nonfinite(TA2_z) | rp2_nonfinite(SA1_x + phiA1_x) | rp2_nonfinite(SA2_x)) return rp2_ERR_NONFINITE;
+    if ((rp2_expbits(chiA1_z) | rp2_expbits(TA2_z) | rp2_expbits(SA1_x + phiA1_x) | rp2_expbits(SA2_x)) >> 63) return rp2_ERR_NONFINITE;
     u[0] = chiA1_z;
     u[1] = TA2_z;
     u[2] = SA1_x + phiA1_x;

@@ -350,14 +350,14 @@ void rp3_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     Re[5] = F3 - S3_x;
 }
 
-/* 1 if x is NaN or infinite.  It tests the exponent bits, so it holds under -ffast-math,
- * and the tests of many values combine by integer ORs, which the compiler reassociates
- * (no serial chain of floating-point adds). */
-static int rp3_nonfinite(const rp3_real x)
+/* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
+ * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
+ * ORed (which the compiler reassociates and vectorises) and the top bit tested once. */
+static uint64_t rp3_expbits(const rp3_real x)
 {
     union { rp3_real r; uint64_t u; } bits;
     bits.r = x;
-    return (int)(((bits.u >> 52) & 0x7ffu) == 0x7ffu);
+    return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
 /* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
@@ -367,7 +367,7 @@ int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF
 {
     rp3_real a[rp3_NDOF * rp3_NDOF];
     rp3_real b[rp3_NDOF];
-    if (rp3_nonfinite(theta[0]) | rp3_nonfinite(theta[1]) | rp3_nonfinite(theta[2]) | rp3_nonfinite(theta[3]) | rp3_nonfinite(theta[4]) | rp3_nonfinite(theta[5]) | rp3_nonfinite(dtheta[0]) | rp3_nonfinite(dtheta[1]) | rp3_nonfinite(dtheta[2]) | rp3_nonfinite(dtheta[3]) | rp3_nonfinite(dtheta[4]) | rp3_nonfinite(dtheta[5]) | rp3_nonfinite(u[0]) | rp3_nonfinite(u[1]) | rp3_nonfinite(u[2]) | rp3_nonfinite(u[3]) | rp3_nonfinite(u[4]) | rp3_nonfinite(u[5]) | rp3_nonfinite(p->gravity[0]) | rp3_nonfinite(p->gravity[1]) | rp3_nonfinite(p->L[0]) | rp3_nonfinite(p->L[1]) | rp3_nonfinite(p->L[2]) | rp3_nonfinite(p->mu[0]) | rp3_nonfinite(p->mu[1]) | rp3_nonfinite(p->mu[2]) | rp3_nonfinite(p->J[0][2][2]) | rp3_nonfinite(p->J[1][2][2]) | rp3_nonfinite(p->J[2][2][2])) return rp3_ERR_NONFINITE;
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(u[0]) | rp3_expbits(u[1]) | rp3_expbits(u[2]) | rp3_expbits(u[3]) | rp3_expbits(u[4]) | rp3_expbits(u[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_dynamics(p, theta, dtheta, u, a, b);
     const rp3_real d0 = a[0];
     if (!(d0 > 1.0658141036401503e-14*fabs(a[0]))) return rp3_ERR_NOT_SPD;
@@ -429,7 +429,7 @@ int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF
     const rp3_real sx2 = sy2*r2 - L3_2*sx3 - L4_2*sx4 - L5_2*sx5;
     const rp3_real sx1 = sy1*r1 - L2_1*sx2 - L3_1*sx3 - L4_1*sx4 - L5_1*sx5;
     const rp3_real sx0 = sy0*r0 - L1_0*sx1 - L2_0*sx2 - L3_0*sx3 - L4_0*sx4 - L5_0*sx5;
-    if (rp3_nonfinite(sx0) | rp3_nonfinite(sx1) | rp3_nonfinite(sx2) | rp3_nonfinite(sx3) | rp3_nonfinite(sx4) | rp3_nonfinite(sx5)) return rp3_ERR_NONFINITE;
+    if ((rp3_expbits(sx0) | rp3_expbits(sx1) | rp3_expbits(sx2) | rp3_expbits(sx3) | rp3_expbits(sx4) | rp3_expbits(sx5)) >> 63) return rp3_ERR_NONFINITE;
     ddtheta[0] = sx0;
     ddtheta[1] = sx1;
     ddtheta[2] = sx2;
@@ -444,7 +444,7 @@ int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF
 int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF])
 {
-    if (rp3_nonfinite(theta[0]) | rp3_nonfinite(theta[1]) | rp3_nonfinite(theta[2]) | rp3_nonfinite(theta[3]) | rp3_nonfinite(theta[4]) | rp3_nonfinite(theta[5]) | rp3_nonfinite(dtheta[0]) | rp3_nonfinite(dtheta[1]) | rp3_nonfinite(dtheta[2]) | rp3_nonfinite(dtheta[3]) | rp3_nonfinite(dtheta[4]) | rp3_nonfinite(dtheta[5]) | rp3_nonfinite(u[0]) | rp3_nonfinite(u[1]) | rp3_nonfinite(u[2]) | rp3_nonfinite(u[3]) | rp3_nonfinite(u[4]) | rp3_nonfinite(u[5]) | rp3_nonfinite(p->gravity[0]) | rp3_nonfinite(p->gravity[1]) | rp3_nonfinite(p->L[0]) | rp3_nonfinite(p->L[1]) | rp3_nonfinite(p->L[2]) | rp3_nonfinite(p->mu[0]) | rp3_nonfinite(p->mu[1]) | rp3_nonfinite(p->mu[2]) | rp3_nonfinite(p->J[0][2][2]) | rp3_nonfinite(p->J[1][2][2]) | rp3_nonfinite(p->J[2][2][2])) return rp3_ERR_NONFINITE;
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(u[0]) | rp3_expbits(u[1]) | rp3_expbits(u[2]) | rp3_expbits(u[3]) | rp3_expbits(u[4]) | rp3_expbits(u[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
     rp3_real s2, c2;
@@ -604,7 +604,7 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     const rp3_real ap3_4 = ar3_4 + c3_4;
     const rp3_real dd3q = Di3_qq*(-It3_22*x14 - ap3_4*x3 + tau3);
     const rp3_real dd3l = Di3_ll*(-ap3_3*mr3 + uj3l);
-    if (rp3_nonfinite(dd1q) | rp3_nonfinite(dd2q) | rp3_nonfinite(dd3q) | rp3_nonfinite(dd1l) | rp3_nonfinite(dd2l) | rp3_nonfinite(dd3l)) return rp3_ERR_NONFINITE;
+    if ((rp3_expbits(dd1q) | rp3_expbits(dd2q) | rp3_expbits(dd3q) | rp3_expbits(dd1l) | rp3_expbits(dd2l) | rp3_expbits(dd3l)) >> 63) return rp3_ERR_NONFINITE;
     ddtheta[0] = dd1q;
     ddtheta[1] = dd2q;
     ddtheta[2] = dd3q;
@@ -619,7 +619,7 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF], rp3_real u[rp3_NDOF])
 {
-    if (rp3_nonfinite(theta[0]) | rp3_nonfinite(theta[1]) | rp3_nonfinite(theta[2]) | rp3_nonfinite(theta[3]) | rp3_nonfinite(theta[4]) | rp3_nonfinite(theta[5]) | rp3_nonfinite(dtheta[0]) | rp3_nonfinite(dtheta[1]) | rp3_nonfinite(dtheta[2]) | rp3_nonfinite(dtheta[3]) | rp3_nonfinite(dtheta[4]) | rp3_nonfinite(dtheta[5]) | rp3_nonfinite(ddtheta[0]) | rp3_nonfinite(ddtheta[1]) | rp3_nonfinite(ddtheta[2]) | rp3_nonfinite(ddtheta[3]) | rp3_nonfinite(ddtheta[4]) | rp3_nonfinite(ddtheta[5]) | rp3_nonfinite(p->gravity[0]) | rp3_nonfinite(p->gravity[1]) | rp3_nonfinite(p->L[0]) | rp3_nonfinite(p->L[1]) | rp3_nonfinite(p->L[2]) | rp3_nonfinite(p->mu[0]) | rp3_nonfinite(p->mu[1]) | rp3_nonfinite(p->mu[2]) | rp3_nonfinite(p->J[0][2][2]) | rp3_nonfinite(p->J[1][2][2]) | rp3_nonfinite(p->J[2][2][2])) return rp3_ERR_NONFINITE;
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(ddtheta[0]) | rp3_expbits(ddtheta[1]) | rp3_expbits(ddtheta[2]) | rp3_expbits(ddtheta[3]) | rp3_expbits(ddtheta[4]) | rp3_expbits(ddtheta[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
     rp3_real s2, c2;
@@ -702,7 +702,7 @@ int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     const rp3_real phiA1_x = c2*x9 - s2*x10;
     const rp3_real phiA1_y = c2*x10 + s2*x9;
     const rp3_real chiA1_z = TA1_z + chiA2_z + l1*phiA1_y;
-    if (rp3_nonfinite(chiA1_z) | rp3_nonfinite(chiA2_z) | rp3_nonfinite(TA3_z) | rp3_nonfinite(SA1_x + phiA1_x) | rp3_nonfinite(x9) | rp3_nonfinite(SA3_x)) return rp3_ERR_NONFINITE;
+    if ((rp3_expbits(chiA1_z) | rp3_expbits(chiA2_z) | rp3_expbits(TA3_z) | rp3_expbits(SA1_x + phiA1_x) | rp3_expbits(x9) | rp3_expbits(SA3_x)) >> 63) return rp3_ERR_NONFINITE;
     u[0] = chiA1_z;
     u[1] = chiA2_z;
     u[2] = TA3_z;
