@@ -517,25 +517,10 @@ def plot_png(rows) -> bytes:
 
 
 def write_outputs(files: dict, out_dir: Path) -> list:
-    """Write every file (text or bytes) or none, each to a temporary name first (as
-    render.write_files)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    staged = []
-    try:
-        for name, data in files.items():
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out_dir)
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data if isinstance(data, bytes) else data.encode("utf-8"))
-            staged.append((tmp, out_dir / name))
-    except BaseException:
-        for tmp, _ in staged:
-            os.unlink(tmp)
-        raise
-    for tmp, final in staged:
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, final)
-    return [final for _, final in staged]
+    """Write every file (text or bytes) or none (render.write_files)."""
+    from .render import write_files
+
+    return write_files(files, out_dir)
 
 
 def main(argv=None) -> int:

@@ -424,10 +424,10 @@ def write_files(files: dict, out_dir: Path) -> list:
     out_dir.mkdir(parents=True, exist_ok=True)
     staged = []
     try:
-        for name, text in files.items():
+        for name, data in files.items():  # text (written with \n line ends) or bytes
             fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out_dir)
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-                fh.write(text)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data if isinstance(data, bytes) else data.encode("utf-8"))
             staged.append((tmp, out_dir / name))
     except BaseException:
         for tmp, _ in staged:
