@@ -18,6 +18,7 @@ import re
 from dataclasses import dataclass, field, replace
 from typing import Optional
 
+import numpy as np
 import sympy as sp
 
 MAX_LINKS = 40
@@ -29,7 +30,6 @@ SEED_MU = 2.0
 SEED_J = 0.0008
 SEED_GRAVITY = (0.0, -10.0, 0.0)
 
-J_ENTRIES = ("xx", "xy", "xz", "yy", "yz", "zz")
 _AXES = "xyz"
 _J_INDEX = {(0, 0): "xx", (0, 1): "xy", (0, 2): "xz", (1, 1): "yy", (1, 2): "yz", (2, 2): "zz"}
 
@@ -240,7 +240,6 @@ class Link:
             raise DescriptionError("J must be finite")
         if any(abs(J[a][b] - J[b][a]) > 1e-12 * max(1.0, abs(J[a][b])) for a in range(3) for b in range(3)):
             raise DescriptionError("J must be symmetric")
-        import numpy as np
         if np.linalg.eigvalsh(np.array(J)).min() < -1e-12 * max(1.0, np.abs(J).max()):
             raise DescriptionError("J must be positive semi-definite")
         if self.joint == "P":
@@ -249,7 +248,13 @@ class Link:
             object.__setattr__(self, "angle", angle_value(self.angle, "angle"))
         elif self.angle is not None:
             raise DescriptionError("angle is only for a P joint")
-        self._fixed("extension", self.joint == "R")
+        if self.joint == "R":
+            v = self.extension
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise DescriptionError(f"a R joint needs a finite extension, got {v!r}")
+            object.__setattr__(self, "extension", float(v))
+        elif self.extension is not None:
+            raise DescriptionError("extension is only for a R joint")
         if self.joint == "R" and not 0.0 <= self.extension <= self.L:
             raise DescriptionError(f"extension {self.extension} of an R joint must lie in [0, L = {self.L}]")
         for key in ("angle_stops", "extension_stops"):
@@ -263,15 +268,6 @@ class Link:
             if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
                 raise DescriptionError(f"{key} must have lower < upper, got {v!r}")
             object.__setattr__(self, key, (lo, hi))
-
-    def _fixed(self, key, needed):
-        v = getattr(self, key)
-        if needed:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise DescriptionError(f"a {self.joint} joint needs a finite {key}, got {v!r}")
-            object.__setattr__(self, key, float(v))
-        elif v is not None:
-            raise DescriptionError(f"{key} is only for a {'P' if key == 'angle' else 'R'} joint")
 
     @property
     def free(self) -> tuple:
@@ -335,11 +331,6 @@ class Robot:
     def __repr__(self):
         return f"Robot(name={self.name!r}, joints={self.joints!r})"
 
-    def with_links(self, **changes) -> "Robot":
-        """The same robot with some fields of every link replaced (e.g. L=...)."""
-        return Robot(links=[replace(ln, **changes) for ln in self.links], gravity=self.gravity_value,
-                     name=self.name, source=self.source, payload=self.payload or None)
-
     @property
     def seed_chain(self) -> bool:
         """Made by Robot(n, alpha): all RP joints with the seed's numbers."""
@@ -384,9 +375,6 @@ class Robot:
     # s_i, c_i stand for sin(q_i), cos(q_i): computed once per state
     sin = property(lambda self: self._per_link("s", "q", lambda i: _trig_number(sp.sin, self._fixed_angle(i))))
     cos = property(lambda self: self._per_link("c", "q", lambda i: _trig_number(sp.cos, self._fixed_angle(i))))
-
-    def _theta_of(self, per_link) -> list:
-        return [per_link[c.link] for c in self.coords]
 
     def _kind_list(self, qs, ls) -> list:
         return [(qs if c.kind == "q" else ls)[c.link] for c in self.coords]

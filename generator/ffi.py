@@ -113,7 +113,6 @@ class Model:
         # None for a function that Options.functions left out
         self._mass = getattr(self.lib, f"{prefix}_mass_matrix", None)
         self._rhs = getattr(self.lib, f"{prefix}_rhs", None)
-        self._fd = getattr(self.lib, f"{prefix}_forward_dynamics", None)
         self._dyn = getattr(self.lib, f"{prefix}_dynamics", None)
 
     @property

@@ -23,7 +23,7 @@ from .description import Robot
 from .aba import derive_forward
 from .cse import OpCount
 from .gibbs_appell import Derivation, derive, derive_inverse
-from .ir import Function, Slot, inertia_slots, lower, vector_slots
+from .ir import Function, Slot, Source, inertia_slots, lower, vector_slots
 from .printer import LDLT_UNROLL_MAX, RpPrinter, ldlt_lines, ldlt_loop_lines
 
 C_KEYWORDS = set("""auto break case char const continue default do double else enum extern
@@ -216,8 +216,7 @@ class CBackend:
         for e in self.robot.entries():
             where = [e.index] + ([e.index[::-1]] if len(e.index) == 2 and e.index[0] != e.index[1] else [])
             for idx in where:
-                acc = f"p->{e.param.name}" + ("" if e.link is None else f"[{e.link}]")
-                out.append(f"{acc}{''.join(f'[{k}]' for k in idx)} = {lit(e.value)};")
+                out.append(f"{self.read(Source('p', (e.param.name, e.link, *idx)))} = {lit(e.value)};")
         return out
 
 

@@ -28,13 +28,26 @@ class SimError(RuntimeError):
         self.code, self.t = code, t
 
 
-def default_stops(p: Params):
-    """(lower, upper) per coordinate of Theta, each (N,): none on the angles, [0, L_i] on
-    the extensions (a robot file's own stops: description.Robot.stops())."""
+def default_stops(p: Params, robot=None):
+    """(lower, upper) per coordinate of Theta, each (N,): a robot's own (Robot.stops(),
+    from its file) or, without one, none on the angles; the default extension stops
+    [0, L_i] follow the lengths in p."""
     n, free = p.n, p.free
     lower = np.where(free < n, -np.inf, 0.0)
     upper = np.where(free < n, np.inf, np.asarray(p.L, float)[np.maximum(free - n, 0)])
+    if robot is not None:
+        for c in robot.coords:
+            stops = robot.links[c.link].angle_stops if c.kind == "q" else robot.links[c.link].extension_stops
+            if stops is not None:
+                lower[c.index], upper[c.index] = stops
     return lower, upper
+
+
+def stops_or_default(p: Params, lower, upper, robot=None):
+    """The stops given, each side defaulting to default_stops(p, robot), as float arrays."""
+    d_lo, d_hi = default_stops(p, robot)
+    return (d_lo if lower is None else np.asarray(lower, float),
+            d_hi if upper is None else np.asarray(upper, float))
 
 
 def reduced_accel(I, Re, lock, tol=ROUND_OFF):
@@ -165,11 +178,7 @@ def simulate(p: Params, x0, u, dt: float, steps: int, lower=None, upper=None, lo
     the compiled Model.dynamics makes it fast.  log: a list that gets (t, h) for every
     sub-step taken.  Raises SimError on a failure, as P_simulate returns it."""
     N = p.ndof
-    if lower is None or upper is None:
-        d_lo, d_hi = default_stops(p)
-        lower = d_lo if lower is None else lower
-        upper = d_hi if upper is None else upper
-    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    lower, upper = stops_or_default(p, lower, upper)
     u = np.asarray(u, float)
     x = np.array(x0, float)
     lock = np.zeros(N, int) if lock is None else np.array(lock, int)

@@ -32,7 +32,7 @@ from .description import MAX_LINKS, PARAMETERS, DescriptionError, Robot
 from .options import NEGATIVE_VALUES, Parser, out_file
 from .reference import Params
 from .sim_reference import (MAX_EVENTS_BASE, MAX_EVENTS_PER_N, HELD_FOR_STEP, SimError,
-                            default_stops, inelastic_catch, reduced_accel, settle)
+                            default_stops, inelastic_catch, reduced_accel, settle, stops_or_default)
 
 SEED_MATLAB_SECONDS = 38.23  # seed section 7: 1.5 s simulated on a Core 2 Duo E7500
 CHUNK = 20000                # steps per C call; progress is shown between calls
@@ -164,7 +164,7 @@ def setup(args, parser):
     for J in p.J:
         if np.linalg.eigvalsh(J).min() < -1e-12 * max(1.0, np.abs(J).max()):
             parser.error("--J must be positive semi-definite (a cross-section inertia)")
-    lower, upper = stops_for(robot, p)  # the default extension stops follow --L
+    lower, upper = default_stops(p, robot)  # the default extension stops follow --L
     theta0 = _sized(parser, "theta0", args.theta0, N, default_state(robot, lower, upper))
     outside = [c.name for c, v, lo, hi in zip(robot.coords, theta0, lower, upper) if not lo <= v <= hi]
     if outside:
@@ -173,16 +173,6 @@ def setup(args, parser):
     dtheta0 = _sized(parser, "dtheta0", args.dtheta0, N, [0.0] * N)
     u = _sized(parser, "u", args.u, N, [1.0] * N)
     return robot, p, np.r_[theta0, dtheta0], u, lower, upper
-
-
-def stops_for(robot: Robot, p: Params):
-    """(lower, upper) per coordinate: the robot's, with the default extension stops
-    [0, L_i] following the lengths in p."""
-    lower, upper = (np.array(v, float) for v in robot.stops())
-    for c in robot.coords:
-        if c.kind == "l" and robot.links[c.link].extension_stops is None:
-            upper[c.index] = p.L[c.link]
-    return lower, upper
 
 
 def default_state(robot: Robot, lower, upper):
@@ -235,13 +225,11 @@ def run(p: Params, x0, u, dt: float, duration: float, real="double", progress=No
         lower=None, upper=None, robot=None):
     """RK4 in C: (t, X (len(t), 4n), stats, seconds spent in the C loop).
 
-    t is time_grid(dt, duration); stops lower/upper per coordinate (default_stops(p)).
+    t is time_grid(dt, duration); stops lower/upper per coordinate (default_stops(p, robot)).
     robot: the description (default: the seed's chain with p's twists).
     Raises SimError (code, t) when P_simulate fails."""
     model = _model(robot, p, real, True)
-    d_lo, d_hi = default_stops(p)
-    lower = d_lo if lower is None else np.asarray(lower, float)
-    upper = d_hi if upper is None else np.asarray(upper, float)
+    lower, upper = stops_or_default(p, lower, upper, robot)
     grid = time_grid(dt, duration)
     steps = len(grid) - 1 if abs(grid[-1] - grid[-2] - dt) <= 1e-9 * dt else len(grid) - 2
     x, lock = np.array(x0, float), None
@@ -281,9 +269,7 @@ def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rt
 
     model = _model(robot, p, real, False)
     N = p.ndof
-    d_lo, d_hi = default_stops(p)
-    lower = d_lo if lower is None else np.asarray(lower, float)
-    upper = d_hi if upper is None else np.asarray(upper, float)
+    lower, upper = stops_or_default(p, lower, upper, robot)
     u = np.asarray(u, float)
     grid = time_grid(dt, duration)
     lock = np.zeros(N, int)

@@ -192,3 +192,19 @@ def test_sim_header_records_the_command_that_made_it(tmp_path):
     assert res.returncode == 0, res.stderr
     for name in ("arm.h", "arm_sim.h", "arm_sim.c"):
         assert "gen-rp --links 2 --prefix arm --sim" in (tmp_path / name).read_text(), name
+
+
+def test_run_without_stops_uses_the_robot_files_stops():
+    """simulate.run(robot=...) defaults to the file's stops, not [0, L] (spatial.toml:
+    extension_stops [0.1, 0.7] and angle_stops [-2.5, 2.5] on link 1)."""
+    from gen_rp.sim_reference import default_stops
+    from gen_rp.simulate import run
+
+    robot = load_robot(ROOT / "examples" / "spatial.toml")
+    p = robot.params()
+    lower, upper = default_stops(p, robot)
+    np.testing.assert_array_equal(lower, [-2.5, -np.inf, -np.inf, -np.inf, 0.1, 0, 0, 0])
+    np.testing.assert_array_equal(upper, [2.5, np.inf, np.inf, np.inf, 0.7, 0.6, 0.5, 0.3])
+    x0 = np.r_[0, 0, 0, 0, 0.15, 0.3, 0.25, 0.15, 0, 0, 0, 0, -2.0, 0, 0, 0]  # l1 heads for its stop
+    _, X, stats, _ = run(p, x0, np.zeros(8), 1e-3, 0.2, robot=robot)
+    assert stats["contacts"] >= 1 and X[:, 4].min() >= 0.1 - 1e-12
