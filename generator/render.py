@@ -145,7 +145,7 @@ class CBackend:
 
     def nonfinite(self, values) -> str:
         """One branch-free test of many values (integer ORs reassociate freely)."""
-        top = 63 if self.printer.real == "double" else 31
+        top = _exponent_bits(self.printer.real)["exp_top"]
         return f"({' | '.join(f'{self.P}_expbits({v})' for v in values)}) >> {top}"
 
     def input_lines(self, fn: Function) -> list:
@@ -218,6 +218,14 @@ class CBackend:
             for idx in where:
                 out.append(f"{self.read(Source('p', (e.param.name, e.link, *idx)))} = {lit(e.value)};")
         return out
+
+
+def _exponent_bits(real: str) -> dict:
+    """The integer type and constants of the finiteness test (util.jinja's expbits)."""
+    if real == "double":
+        return dict(uint="uint64_t", exp_mask="UINT64_C(0x7ff0000000000000)",
+                    exp_one="UINT64_C(0x0010000000000000)", exp_top=63)
+    return dict(uint="uint32_t", exp_mask="UINT32_C(0x7f800000)", exp_one="UINT32_C(0x00800000)", exp_top=31)
 
 
 def _struct_fields(robot: Robot, n_dim) -> list:
@@ -343,9 +351,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
              command=command, op_lines=op_lines, default_lines=c.defaults(), bodies=bodies,
              want=options.wanted(), fd=fd, guarded=guarded, bake=options.bake, fn=printer.fn,
              coords=_coordinate_lines(robot), fields=_struct_fields(robot, f"{P}_NLINKS"),
-             uint="uint64_t" if options.real == "double" else "uint32_t",
-             exp_mask="UINT64_C(0x7ff0000000000000)" if options.real == "double" else "UINT32_C(0x7f800000)",
-             exp_one="UINT64_C(0x0010000000000000)" if options.real == "double" else "UINT32_C(0x00800000)")
+             **_exponent_bits(options.real))
     env = _environment(printer)
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NN=f"{P}_NDOF * {P}_NDOF")
     files = {}
@@ -387,7 +393,7 @@ def generate_sim(robot: Robot, prefix: Optional[str] = None, real: str = "double
                        f"s->upper[{k}] = {huge if hi is None else printer.literal(float(hi))};"]
     g = dict(n=robot.n, version=__version__, describe=_describe(robot),
              command=command or f"gen-rp --links {robot.n} --prefix {P} --real {real} --sim",
-             op_lines=[], fn=printer.fn, stop_lines=stop_lines,
+             op_lines=[], fn=printer.fn, stop_lines=stop_lines, **_exponent_bits(real),
              tol=1e-10 if real == "double" else 1e-4,           # round-off band of a reaction
              dip=1e-6 if real == "double" else 1e-4,            # Hermite extremum beyond a stop
              release_g=1e-6 if real == "double" else 1e-3,      # release root: reaction / swing

@@ -335,7 +335,7 @@ void mixed3_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF
 
 /* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
  * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
- * ORed (which the compiler reassociates and vectorises) and the top bit tested once. */
+ * ORed (integer ORs reassociate freely: no serial chain) and the top bit tested once. */
 static uint64_t mixed3_expbits(const mixed3_real x)
 {
     union { mixed3_real r; uint64_t u; } bits;

@@ -116,7 +116,7 @@ void rp1_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 
 /* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
  * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
- * ORed (which the compiler reassociates and vectorises) and the top bit tested once. */
+ * ORed (integer ORs reassociate freely: no serial chain) and the top bit tested once. */
 static uint64_t rp1_expbits(const rp1_real x)
 {
     union { rp1_real r; uint64_t u; } bits;

@@ -222,7 +222,7 @@ void rp2_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 
 /* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
  * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
- * ORed (which the compiler reassociates and vectorises) and the top bit tested once. */
+ * ORed (integer ORs reassociate freely: no serial chain) and the top bit tested once. */
 static uint64_t rp2_expbits(const rp2_real x)
 {
     union { rp2_real r; uint64_t u; } bits;

@@ -352,7 +352,7 @@ void rp3_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 
 /* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
  * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
- * ORed (which the compiler reassociates and vectorises) and the top bit tested once. */
+ * ORed (integer ORs reassociate freely: no serial chain) and the top bit tested once. */
 static uint64_t rp3_expbits(const rp3_real x)
 {
     union { rp3_real r; uint64_t u; } bits;
