@@ -149,3 +149,27 @@ def test_power_balance_within_the_c(case):
     rhs = u @ dtheta - dI / 2 + dtheta @ Re_rest
     scale = np.abs(dtheta) @ (np.abs(Re) + np.abs(Re_rest) + np.abs(u)) + abs(dI) + 1
     assert abs(lhs - rhs) <= 1e-8 * scale, (lhs, rhs)
+
+
+@SETTINGS
+@given(shape=st.lists(st.integers(0, 7), min_size=0, max_size=3),
+       dtype=st.sampled_from(["float64", "float32", "int64", "bool", "complex128"]),
+       which=st.sampled_from(["mass_matrix", "rhs", "dynamics", "forward_dynamics", "inverse_dynamics"]))
+def test_any_array_shape_is_taken_or_refused_never_misread(shape, dtype, which):
+    """Over random shapes and dtypes: (N,) and (B, N) real arrays give results of the
+    matching shape; anything else is a ValueError naming an argument, never a bad read."""
+    model = _robot(("planar", 3))[1]
+    N = model.N
+    a = np.full(shape, 0.3).astype(dtype)
+    ok = dtype in ("float64", "float32", "int64") and (a.shape == (N,) or (a.ndim == 2 and a.shape[1] == N))
+    fn = getattr(model, which)
+    args = (a,) if which == "mass_matrix" else (a, np.zeros(a.shape), np.zeros(a.shape))
+    if not ok:
+        with pytest.raises(ValueError, match="theta|dtheta|u|ddtheta"):
+            fn(*args)
+        return
+    out = fn(*args)
+    res = out[1] if which in ("forward_dynamics", "inverse_dynamics") else out
+    res = res[0] if which == "dynamics" else res
+    lead = a.shape[:-1]
+    assert np.shape(res)[:len(lead)] == lead and np.all(np.isfinite(res))
