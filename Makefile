@@ -24,7 +24,7 @@ embedded-deps:
 	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(EMBEDDED_PKGS); } \
 	  || echo "embedded-deps: could not install $(EMBEDDED_PKGS)"
 
-SOURCES := pyproject.toml $(wildcard generator/*.py templates/*.jinja templates/*.py)
+SOURCES := pyproject.toml $(wildcard generator/*.py generator/*/*.py generator/*/*/*.py templates/*/*.jinja templates/*/*.py)
 
 # A plain (non-editable) install, as users get it; redone when a source changes.
 $(BIN)/gen-rp: $(SOURCES) | deps

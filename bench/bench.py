@@ -28,7 +28,8 @@ from harness import (CFLAGS, PIN_FLAGS, ROOT, Harness, build_pinocchio, compile_
                      machine, sleef_available)
 
 from gen_rp.description import Robot  # noqa: E402
-from gen_rp.render import Options, generate, seed_ops  # noqa: E402
+from gen_rp.options import Options
+from gen_rp.pipeline import generate, seed_ops
 
 SIZES = (1, 2, 3, 4, 6, 8, 10, 15, 20)
 QUICK_SIZES = (1, 2, 3, 4, 6)
@@ -81,8 +82,8 @@ def print_machine(info: dict, args):
 
 
 def derivation_times():
-    from gen_rp.gibbs_appell import derive
-    from gen_rp.lagrange import derive_lagrange
+    from gen_rp.derive.gibbs_appell import derive
+    from gen_rp.derive.lagrange import derive_lagrange
 
     print("## Derivation time (s)")
     rows = []
@@ -124,7 +125,7 @@ def end_to_end():
 
 
 def simulation():
-    from gen_rp.reference import Params
+    from gen_rp.params import Params
     from gen_rp.simulate import SEED_MATLAB_SECONDS, run
 
     p = Params.seed(3)
@@ -273,7 +274,7 @@ def op_counts(sizes, generated: dict, results: dict):
     from casadi_model import Chain, op_count
 
     print("## Operations per function: adds + muls + divs (sin/cos calls apart), gen-rp's count "
-          "(render.generate(...).ops) and CasADi's SX instructions")
+          "(pipeline.generate(...).ops) and CasADi's SX instructions")
     names = None
     rows = []
     for n in sizes:

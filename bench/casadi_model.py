@@ -1,6 +1,6 @@
 """CasADi SX models of a gen-rp robot, the symbolic peer of the benchmark.
 
-The robot is the chain of generator/pin_reference.py (each link: a revolute joint about z,
+The robot is the chain of generator/checks/pinocchio.py (each link: a revolute joint about z,
 placed with the twist, then a prismatic joint along x carrying the rod; R and P links keep
 one of the two), written with Featherstone's spatial algebra in CasADi SX:
 

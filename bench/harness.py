@@ -28,7 +28,8 @@ from typing import Optional
 import numpy as np
 
 from gen_rp.description import Robot
-from gen_rp.render import Generated, generate, write_files
+from gen_rp.pipeline import Generated, generate
+from gen_rp.files import write_files
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH_C = ROOT / "bench" / "c"
@@ -257,7 +258,7 @@ class Harness:
 
     # Pinocchio --------------------------------------------------------------------------
     def _pin_inputs(self):
-        from gen_rp.pin_reference import build_model, order
+        from gen_rp.checks.pinocchio import build_model, order
 
         p = self.robot.params()
         model = build_model(p)

@@ -1,8 +1,8 @@
 """gen-rp: recursive Gibbs-Appell equations of motion for revolute-prismatic arms, as C.
 
-Pipeline, one module per stage:
-    description -> gibbs_appell (derivation) -> cse -> printer -> render (templates) -> C
-with lagrange and reference as independent checks and ffi to load the C.
+The pipeline, one stage per place (docs/development.md):
+    description, params -> derive/ -> cse, ir -> backends/c/ (printer, templates/c/) -> C files
+pipeline.py runs it; ffi.py loads the C; checks/ holds the oracles, which no product module imports.
 """
 
 __version__ = "0.1.0"

@@ -18,10 +18,12 @@ from pathlib import Path
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
 from .ffi import BuildError
-from .methods import METHODS, derive_with
-from .options import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, os_error,
+from .derive.methods import METHODS, derive_with
+from .console import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, os_error,
                       out_dir, quiet_broken_pipe)
-from .render import FUNCTIONS, Options, check_prefix, generate, seed_ops, write_files
+from .options import FUNCTIONS, Options, check_prefix
+from .pipeline import generate, seed_ops
+from .files import write_files
 from .robot_file import load_robot
 
 PROGRESS_FROM = 6  # links; smaller robots generate in well under a second

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .description import MAX_LINKS, DescriptionError, Robot, angle_text, angle_value
-from .methods import METHODS
+from .derive.methods import METHODS
 
 DEFAULT_OUT = Path("out") / "compare"
 DEFAULT_BUDGET = 120.0
@@ -54,7 +54,7 @@ COLUMNS = ("n", "method", "status", "derive_s", "to_inputs_s", "cse_s", "compile
 COLUMN_MEANING = {
     "derive_s": "the method's own derivation, s",
     "to_inputs_s": "methods.for_generator (sin/cos -> s/c, SymEngine -> SymPy), s",
-    "cse_s": "render.generate: CSE, lowering and printing of the C, s",
+    "cse_s": "pipeline.generate: CSE, lowering and printing of the C, s",
     "compile_s": "gcc of the generated C with the timing harness, s",
     "ops": "adds + muls + divs of P_mass_matrix + P_rhs after CSE",
     "seed_ops": "the seed's formula 157n^2-168n+92 + 197n^2-265n+109",
@@ -223,9 +223,11 @@ def _say(job, text):
 
 def run_one(job: dict, states: list) -> dict:
     """Derive, generate, write, compile, time and evaluate one method at one n."""
-    from .gibbs_appell import derive
-    from .methods import deriver, for_generator, same_function
-    from .render import Options, generate, write_files
+    from .derive.gibbs_appell import derive
+    from .derive.methods import deriver, for_generator, same_function
+    from .options import Options
+    from .pipeline import generate
+    from .files import write_files
     from .ffi import CFLAGS
 
     n, method = job["n"], job["method"]
@@ -292,7 +294,7 @@ def _child(job: dict, states: list, conn) -> None:
     conn.close()
 
 
-_PRELOAD = ["gen_rp.compare", "gen_rp.methods", "gen_rp.render", "gen_rp.lagrange", "gen_rp.kane"]
+_PRELOAD = ["gen_rp.compare", "gen_rp.derive.methods", "gen_rp.pipeline", "gen_rp.derive.lagrange", "gen_rp.derive.kane"]
 
 
 def _context():
@@ -354,7 +356,7 @@ def max_rel_diff(values, reference, N: int) -> float:
 def compare(ns, methods, budget, out: Path, twist: str = "0", states: int = 100,
             exact_up_to: int = 3, repeat: int = TIMING_RUNS, say=lambda _m: None) -> list:
     """Rows of the comparison (dicts with COLUMNS), running one worker per (method, n)."""
-    from .render import seed_ops
+    from .pipeline import seed_ops
 
     rows, over = [], set()
     ctx = _context()
@@ -487,7 +489,7 @@ def plot_png(rows) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .render import seed_ops
+    from .pipeline import seed_ops
 
     fig, (ax_ops, ax_t) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=100)
     colors = {"gibbs-appell": "tab:blue", "lagrange": "tab:red", "kane": "tab:green"}
@@ -517,8 +519,8 @@ def plot_png(rows) -> bytes:
 
 
 def write_outputs(files: dict, out_dir: Path) -> list:
-    """Write every file (text or bytes) or none (render.write_files)."""
-    from .render import write_files
+    """Write every file (text or bytes) or none (files.write_files)."""
+    from .files import write_files
 
     return write_files(files, out_dir)
 

@@ -21,73 +21,14 @@ from typing import Optional
 import numpy as np
 import sympy as sp
 
+from .params import (PARAM, PARAMETERS, SEED_GRAVITY, SEED_J, SEED_L, SEED_MU, Entry, Param,  # noqa: F401
+                     Params)
+
 MAX_LINKS = 40
 JOINTS = ("RP", "R", "P")
 
-# Seed, section 7, Table 1.
-SEED_L = 1.0
-SEED_MU = 2.0
-SEED_J = 0.0008
-SEED_GRAVITY = (0.0, -10.0, 0.0)
-
-_AXES = "xyz"
-_J_INDEX = {(0, 0): "xx", (0, 1): "xy", (0, 2): "xz", (1, 1): "yy", (1, 2): "yz", (2, 2): "zz"}
-
-
 class DescriptionError(ValueError):
     """A robot description that makes no sense (bad n, twist, parameter, file)."""
-
-
-# --- the parameter table -----------------------------------------------------------------
-@dataclass(frozen=True)
-class Param:
-    """One field of P_params.  shape () is a scalar, (3,) a vector, (3, 3) a symmetric
-    matrix of which only the upper triangle is read."""
-
-    name: str        # C field, Params attribute, TOML key
-    per_link: bool
-    shape: tuple
-    unit: str
-    meaning: str
-    stem: str        # symbol stem: L -> L1, J -> J1xx, gravity -> gx
-
-    def indices(self):
-        """The entries that are read, as index tuples within one link (or the global)."""
-        if self.shape == ():
-            return [()]
-        if self.shape == (3,):
-            return [(a,) for a in range(3)]
-        return [(a, b) for a in range(3) for b in range(a, 3)]
-
-    def symbol_name(self, link: Optional[int], index: tuple) -> str:
-        link_text = "" if link is None else str(link + 1)
-        if self.shape == ():
-            return f"{self.stem}{link_text}"
-        if self.shape == (3,):
-            return f"{self.stem}{link_text}{_AXES[index[0]]}"
-        return f"{self.stem}{link_text}{_J_INDEX[index]}"
-
-
-# The order of the P_params struct: the seed's contract first, new fields after it.
-PARAMETERS = (
-    Param("gravity", False, (3,), "m/s^2", "gravity in the base frame", "g"),
-    Param("L", True, (), "m", "total length of link i", "L"),
-    Param("mu", True, (), "kg/m", "mass per unit length of link i", "mu"),
-    Param("J", True, (3, 3), "kg m", "cross-section inertia per unit length of link i, frame i", "J"),
-    Param("tip_mass", True, (), "kg", "point mass at the tip O_{i+1} of link i (a payload)", "mt"),
-)
-PARAM = {p.name: p for p in PARAMETERS}
-
-
-@dataclass(frozen=True)
-class Entry:
-    """One number of P_params: parameter, link (None for a global), index, symbol, value."""
-
-    param: Param
-    link: Optional[int]
-    index: tuple
-    symbol: sp.Symbol
-    value: float
 
 
 @dataclass(frozen=True)
@@ -455,8 +396,7 @@ class Robot:
         return sp.Matrix([self.param_symbol("gravity", None, (a,)) for a in range(3)])
 
     def params(self):
-        """The description's numbers as a numpy reference.Params."""
-        from .reference import Params
+        """The description's numbers as a numpy Params."""
         return Params.from_robot(self)
 
     # --- geometry ----------------------------------------------------------------------

@@ -19,8 +19,11 @@ from typing import Optional
 import numpy as np
 
 from .description import Robot
-from .reference import Params
-from .render import FUNCTIONS, Options, cdef, generate, write_files
+from .params import Params
+from .options import FUNCTIONS, Options
+from .backends.c.cdef import cdef
+from .pipeline import generate
+from .files import write_files
 
 CFLAGS = ["-std=c99", "-O2"]
 

@@ -1,5 +1,5 @@
 """The language-neutral step after CSE: functions as straight-line code over logical inputs
-and outputs.  A backend (render.py for C) decides every spelling: how an input is read,
+and outputs.  A backend (backends/c/backend.py for C) decides every spelling: how an input is read,
 how an output slot is stored, how a pivot check fails.
 
     Source("theta", (k,))             theta[k]

@@ -1,113 +1,89 @@
-"""Command-line plumbing shared by gen-rp and gen-rp simulate.
-
-Exit statuses (README): 0 success; 2 bad input, nothing written (also a path of the wrong
-kind: --out naming a file, --csv naming a folder; and for simulate any output it finds it
-cannot write before the run); 1 the environment failed (gen-rp's --out folder cannot be
-made or written, no working C compiler, an unwritable GEN_RP_CACHE, a write that failed)
-or the simulation failed; 130 interrupted (Ctrl-C). Every failure is one line on stderr:
-`<prog>: error: <what>`.
-"""
+"""How to generate: Options, the public functions, and the rules for a C prefix."""
 from __future__ import annotations
 
-import argparse
-import os
-import sys
-from pathlib import Path
+import keyword
+import re
+from dataclasses import dataclass
+from typing import Optional
 
-EXIT_ENVIRONMENT = 1
-EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
+from .backends.c.printer import RpPrinter
+from .description import Robot
 
-NEGATIVE_VALUES = ("A value may start with '-': --alpha -pi/2,0,0 and --alpha=-pi/2,0,0\n"
-                   "both work, as do --theta0 -0.5,0,0,... and --u -1,...")
+C_KEYWORDS = set("""auto break case char const continue default do double else enum extern
+float for goto if inline int long register restrict return short signed sizeof static
+struct switch typedef union unsigned void volatile while _Bool _Complex _Imaginary
+bool true false asm class delete new operator private protected public template this
+throw try catch virtual namespace using friend typename mutable explicit""".split())
+_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}\Z")
+# Stems of the C (C99..C23), POSIX and common system headers: `<prefix>.h` in a folder on
+# the include path would shadow them (`-I<out>` and `#include <math.h>` reads ours).
+# Compared without case, as macOS and Windows file systems do.
+C_HEADERS = set("""assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp
+signal stdalign stdarg stdatomic stdbit stdbool stdckdint stddef stdint stdio stdlib stdnoreturn
+string tgmath threads time uchar wchar wctype
+aio cpio dirent dlfcn fcntl fmtmsg fnmatch ftw glob grp iconv langinfo libgen libintl monetary
+mqueue ndbm netdb nl_types poll pthread pwd regex sched search semaphore spawn strings stropts
+syslog tar termios trace ulimit unistd utime utmp utmpx wordexp
+alloca byteswap endian err error execinfo features getopt malloc memory sgtty shadow sysexits
+termio values xlocale""".split())
 
-
-class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit 2) and option values that start with '-'.
-
-    argparse reads `--u -1,2` as the option --u without its value followed by an option
-    `-1,2` ("expected one argument"); it only lets plain negative numbers such as -1 or
-    -0.5 through. Values of options that take one are attached first (`--u=-1,2`)."""
-
-    def error(self, message):
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
-
-    def parse_args(self, args=None, namespace=None):
-        args = sys.argv[1:] if args is None else list(args)
-        return super().parse_args(attach_values(self, args), namespace)
-
-
-def attach_values(parser: argparse.ArgumentParser, argv: list) -> list:
-    """`--opt -x` -> `--opt=-x` (and `-o -x` -> `-o-x`) for options that take one value,
-    when -x is not itself an option of the parser nor starts with `--`. Stops at `--`."""
-    takes_value = {}
-    for action in parser._actions:
-        if action.option_strings and action.nargs is None and isinstance(action, argparse._StoreAction):
-            for opt in action.option_strings:
-                takes_value[opt] = True
-    known = set(parser._option_string_actions)
-
-    def resolve(opt):
-        if opt in takes_value or not opt.startswith("--") or not parser.allow_abbrev:
-            return opt
-        hits = [o for o in known if o.startswith(opt)]  # argparse's unique-prefix rule
-        return hits[0] if len(hits) == 1 else opt
-
-    out, i = [], 0
-    while i < len(argv):
-        tok = argv[i]
-        if tok == "--":
-            out += argv[i:]
-            break
-        opt = resolve(tok) if tok.startswith("-") and "=" not in tok else None
-        nxt = argv[i + 1] if i + 1 < len(argv) else None
-        if (opt in takes_value and nxt is not None and nxt.startswith("-")
-                and not nxt.startswith("--") and nxt.split("=", 1)[0] not in known):
-            out.append(f"{opt}={nxt}" if opt.startswith("--") else f"{opt}{nxt}")
-            i += 2
-            continue
-        out.append(tok)
-        i += 1
-    return out
+# forward_dynamics is the O(n) articulated-body recursion (aba.py); forward_dynamics_ldlt
+# the LDL^T of I from P_dynamics.  bench (make bench), gcc -O2, rough ns per call (best of
+# runs on a busy 2-core machine): a tie at n = 1, the recursion ahead from n = 2 on planar
+# and twisted seed chains, 4-14x at n = 20; so P_forward_dynamics is the recursion at every n.
+FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt",
+             "inverse_dynamics")
+METHODS = ("gibbs-appell",)
 
 
-def out_dir(text: str) -> Path:
-    """--out: a folder, existing or to be made; not empty, not an existing file."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("an empty path is not a folder (write --out . for this one)")
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
-    return path
+def check_prefix(prefix: str) -> str:
+    """A prefix becomes C identifiers: letters, digits, '_', starting with a letter."""
+    if not _IDENT.match(prefix or ""):
+        raise ValueError(f"prefix {prefix!r} is not a C identifier (letter first, then letters, "
+                         "digits or '_', at most 31 characters)")
+    if prefix in C_KEYWORDS or keyword.iskeyword(prefix):
+        raise ValueError(f"prefix {prefix!r} is a reserved word")
+    if prefix.lower() in C_HEADERS:
+        raise ValueError(f"prefix {prefix!r} would write {prefix}.h, which shadows the standard "
+                         f"header <{prefix.lower()}.h>")
+    return prefix
 
 
-def out_file(text: str) -> Path:
-    """--csv, --png: a file to write; not empty, not an existing folder."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("an empty path is not a file name")
-    path = Path(text)
-    if path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file name")
-    return path
+@dataclass(frozen=True)
+class Options:
+    """How to generate, in one place.
 
+    prefix:    C prefix of every public name (default: the robot's name, rp<n> for --links)
+    real:      "double" or "float": the C type of every number
+    functions: which public functions to emit (forward_dynamics_ldlt brings dynamics along,
+               sim brings forward_dynamics and dynamics)
+    bake:      fold the description's numbers into the code; P_params is then not read
+    sim:       also emit P_sim.h/.c, the RK4 loop with joint stops
+    command:   the command line recorded in the files' preamble
+    """
 
-def fail(prog: str, message: str, status: int) -> int:
-    """Print the one line and return the exit status."""
-    print(f"{prog}: error: {' '.join(str(message).split())}", file=sys.stderr)
-    return status
+    prefix: Optional[str] = None
+    real: str = "double"
+    functions: tuple = FUNCTIONS
+    bake: bool = False
+    sim: bool = False
+    command: Optional[str] = None
 
+    def __post_init__(self):
+        if self.prefix is not None:
+            check_prefix(self.prefix)
+        RpPrinter(self.real)  # validates the real type
+        unknown = set(self.functions) - set(FUNCTIONS)
+        if unknown:
+            raise ValueError(f"unknown function(s): {', '.join(sorted(unknown))}")
 
-def os_error(exc: OSError) -> str:
-    """An OSError as one short line: what went wrong and with which path."""
-    if getattr(exc, "filename", None):
-        return f"cannot use {str(exc.filename)!r}: {exc.strerror or exc}"
-    return str(exc.strerror or exc)
+    def prefix_for(self, robot: Robot) -> str:
+        return check_prefix(self.prefix or robot.name)
 
-
-def quiet_broken_pipe():
-    """stdout closed by the reader (`gen-rp ... | head -1`): no second complaint at exit."""
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError):
-        pass
+    def wanted(self) -> tuple:
+        want = set(self.functions)
+        if self.sim:  # the RK4 loop calls both
+            want |= {"forward_dynamics", "dynamics"}
+        if "forward_dynamics_ldlt" in want:
+            want.add("dynamics")
+        return tuple(f for f in FUNCTIONS if f in want)

@@ -81,7 +81,7 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
     unknown = sorted(set(data) - set(TOP_KEYS))
     if unknown:
         raise DescriptionError(f"{where}: unknown key {unknown[0]!r} (known: {', '.join(TOP_KEYS)})")
-    from .render import check_prefix
+    from .options import check_prefix
 
     name = data.get("name", Path(where).stem)
     if not isinstance(name, str):

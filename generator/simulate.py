@@ -4,7 +4,7 @@
 
 Stops: each coordinate k of Theta may have lower[k] <= Theta_k <= upper[k] (P_sim_stops;
 +-inf for none).  Here the angles have none and extension i has [0, L_i], following --L.
-The rules (templates/sim.h.jinja): a contact is located within the step and perfectly
+The rules (templates/c/sim.h.jinja): a contact is located within the step and perfectly
 inelastic, then the coordinate is held; which coordinates at a stop are held follows the
 sign of the stops' reactions (held while pushed, let go where the reaction would pull,
 located by root-finding); a coordinate let go and caught again within one step is held
@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from .description import MAX_LINKS, PARAMETERS, DescriptionError, Robot
-from .options import NEGATIVE_VALUES, Parser, out_file
-from .reference import Params
-from .sim_reference import (MAX_EVENTS_BASE, MAX_EVENTS_PER_N, HELD_FOR_STEP, SimError,
+from .console import NEGATIVE_VALUES, Parser, out_file
+from .params import Params
+from .stops import (MAX_EVENTS_BASE, MAX_EVENTS_PER_N, HELD_FOR_STEP, SimError,
                             default_stops, inelastic_catch, reduced_accel, settle, stops_or_default)
 
 SEED_MATLAB_SECONDS = 38.23  # seed section 7: 1.5 s simulated on a Core 2 Duo E7500
@@ -261,7 +261,7 @@ def run_adaptive(p: Params, x0, u, dt: float, duration: float, real="double", rt
                  atol=1e-12, progress=None, lower=None, upper=None, robot=None):
     """The same model by scipy's DOP853 over the compiled P_dynamics, the contacts and
     releases as located events, and the same rule for which coordinates a stop holds
-    (sim_reference.settle: by the sign of the reaction).
+    (stops.settle: by the sign of the reaction).
 
     Returns (t = time_grid(dt, duration), X on that grid, stats, seconds); for
     cross-checks and stiff cases.  Raises SimError on a failure."""

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from gen_rp.description import Robot
-from gen_rp.reference import Params
+from gen_rp.params import Params
 
 SEED_THETA = np.array([0.0, 0.0, np.pi / 2, 0.4, 0.25, 0.25])
 SEED_DTHETA = np.array([0.5, -0.3, 0.8, 0.1, -0.2, 0.3])

@@ -8,11 +8,11 @@ import pytest
 import sympy as sp
 
 from conftest import rel_err
-from gen_rp import reference
-from gen_rp.aba import derive_forward
+from gen_rp.checks import reference
+from gen_rp.derive.aba import derive_forward
 from gen_rp.description import Link, Robot
-from gen_rp.evaluate import evaluator, recursion_evaluator
-from gen_rp.gibbs_appell import Recursion, derive, derive_inverse
+from gen_rp.checks.evaluate import evaluator, recursion_evaluator
+from gen_rp.derive.gibbs_appell import Recursion, derive, derive_inverse
 
 
 def random_robot(rng, n, joints=None, payload=True):
@@ -118,7 +118,7 @@ def test_massless_tip_link_has_a_zero_pivot():
 @pytest.mark.parametrize("n,joints", [(3, None), (4, ("RP", "R", "P", "RP"))])
 def test_pinocchio_rnea_and_aba_agree(n, joints):
     pin = pytest.importorskip("pinocchio")
-    from gen_rp.pin_reference import build_model, order
+    from gen_rp.checks.pinocchio import build_model, order
 
     rng = np.random.default_rng(7 + n)
     robot = random_robot(rng, n, joints)

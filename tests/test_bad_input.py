@@ -17,7 +17,7 @@ import pytest
 from gen_rp import cli
 from gen_rp.description import DescriptionError
 from gen_rp.ffi import load
-from gen_rp.reference import Params
+from gen_rp.params import Params
 
 ROOT = Path(__file__).resolve().parents[1]
 

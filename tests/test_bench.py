@@ -78,7 +78,7 @@ def with_stand_ins(robot: Robot):
     """generate(robot) with P_forward_dynamics_ldlt and P_inverse_dynamics (issue 8); where
     the generator lacks them, stand-ins: the LDL^T route under its new name, and inverse
     dynamics as I ddtheta - Re(u = 0) from P_dynamics."""
-    from gen_rp.render import generate
+    from gen_rp.pipeline import generate
 
     g = generate(robot)
     P, N = robot.name, robot.ndof

@@ -7,13 +7,15 @@ import pytest
 
 from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_THETA, random_case,
                       random_states, rel_err)
-from gen_rp import reference
+from gen_rp.checks import reference
 from gen_rp.description import Robot
-from gen_rp.evaluate import evaluator
+from gen_rp.checks.evaluate import evaluator
 from gen_rp.ffi import load
-from gen_rp.lagrange import derive_lagrange
-from gen_rp.reference import Params
-from gen_rp.render import generate, generate_sim, write_files
+from gen_rp.derive.lagrange import derive_lagrange
+from gen_rp.params import Params
+from gen_rp.pipeline import generate
+from gen_rp.backends.c.sim import generate_sim
+from gen_rp.files import write_files
 
 ROOT = Path(__file__).resolve().parents[1]
 STRICT = ["-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
@@ -131,7 +133,7 @@ def test_plain_c_seed_example(tmp_path):
 def test_c_matches_pinocchio(rng, n, twist):
     """An established library, modelled apart (revolute + prismatic joint per link)."""
     pytest.importorskip("pinocchio")
-    from gen_rp.pin_reference import dynamics
+    from gen_rp.checks.pinocchio import dynamics
 
     robot, p = random_case(rng, n, twist=twist)
     model = load(n, alpha=robot.alpha, prefix=f"rp{n}pin")

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from conftest import random_case, random_robot, random_states, rel_err, robot_states
-from gen_rp import reference
-from gen_rp.evaluate import recursion_evaluator
+from gen_rp.checks import reference
+from gen_rp.checks.evaluate import recursion_evaluator
 from gen_rp.ffi import load
-from gen_rp.gibbs_appell import derive_inverse
-from gen_rp.reference import Params
-from gen_rp.render import Options
+from gen_rp.derive.gibbs_appell import derive_inverse
+from gen_rp.params import Params
+from gen_rp.options import Options
 
 
 def _check(model, p, states, tol):
@@ -123,7 +123,7 @@ def test_forward_dynamics_alone_needs_no_mass_matrix(tmp_path):
 
 def test_c_matches_pinocchio(rng):
     pin = pytest.importorskip("pinocchio")
-    from gen_rp.pin_reference import build_model, order
+    from gen_rp.checks.pinocchio import build_model, order
 
     robot = random_robot(rng, 4, joints=("RP", "R", "P", "RP"))
     model = load(robot)
@@ -148,8 +148,9 @@ def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
     import subprocess
 
     from gen_rp.description import Robot
-    from gen_rp.printer import LDLT_UNROLL_MAX
-    from gen_rp.render import generate, write_files
+    from gen_rp.backends.c.printer import LDLT_UNROLL_MAX
+    from gen_rp.pipeline import generate
+    from gen_rp.files import write_files
 
     n = LDLT_UNROLL_MAX // 2 + 1
     robot = Robot(n, alpha=tuple(rng.uniform(-1, 1, n)))

@@ -5,13 +5,13 @@ import sympy as sp
 
 from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_RE_REST, SEED_THETA,
                       random_case, random_states, rel_err)
-from gen_rp import reference
+from gen_rp.checks import reference
 from gen_rp.description import DescriptionError, Robot
-from gen_rp.evaluate import evaluator
-from gen_rp.gibbs_appell import derive
-from gen_rp.lagrange import derive_lagrange
-from gen_rp.methods import derive_with, same_function, trig_difference
-from gen_rp.reference import Params
+from gen_rp.checks.evaluate import evaluator
+from gen_rp.derive.gibbs_appell import derive
+from gen_rp.derive.lagrange import derive_lagrange
+from gen_rp.derive.methods import derive_with, same_function, trig_difference
+from gen_rp.params import Params
 
 
 def evaluate(d):

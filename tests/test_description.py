@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from conftest import random_robot, rel_err, robot_states
-from gen_rp import pin_reference, reference
+from gen_rp.checks import pinocchio as pin_reference, reference
 from gen_rp.description import DescriptionError, Link, Robot
-from gen_rp.evaluate import evaluator
+from gen_rp.checks.evaluate import evaluator
 from gen_rp.ffi import load
-from gen_rp.lagrange import derive_lagrange
-from gen_rp.render import Options, generate
+from gen_rp.derive.lagrange import derive_lagrange
+from gen_rp.options import Options
+from gen_rp.pipeline import generate
 from gen_rp.robot_file import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -172,7 +173,7 @@ def test_simulate_a_robot_file_names_columns_by_its_coordinates(tmp_path):
 def test_simulate_a_twisted_chain_follows_its_twists():
     """The C loop runs the twisted robot (not the planar one): it agrees with the Python
     twin over the numpy reference of the same twists, and differs from the planar run."""
-    from gen_rp.sim_reference import simulate as twin
+    from gen_rp.checks.simulator import simulate as twin
     from gen_rp.simulate import run
 
     robot = Robot(3, alpha=(0, "pi/2", 0.4))
@@ -197,7 +198,7 @@ def test_sim_header_records_the_command_that_made_it(tmp_path):
 def test_run_without_stops_uses_the_robot_files_stops():
     """simulate.run(robot=...) defaults to the file's stops, not [0, L] (spatial.toml:
     extension_stops [0.1, 0.7] and angle_stops [-2.5, 2.5] on link 1)."""
-    from gen_rp.sim_reference import default_stops
+    from gen_rp.checks.simulator import default_stops
     from gen_rp.simulate import run
 
     robot = load_robot(ROOT / "examples" / "spatial.toml")

@@ -15,7 +15,8 @@ import sympy as sp
 from gen_rp import cli, description
 from gen_rp.description import DescriptionError, Robot, parse_angle
 from gen_rp.ffi import load, status_codes
-from gen_rp.render import Options, check_prefix, generate
+from gen_rp.options import Options, check_prefix
+from gen_rp.pipeline import generate
 
 ROOT = Path(__file__).resolve().parents[1]
 C99_HEADERS = ("assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp "
@@ -225,7 +226,7 @@ def test_status_codes_come_from_the_header(model):
 
 
 def test_params_of_the_wrong_shape_leave_the_struct_alone(model):
-    from gen_rp.reference import Params
+    from gen_rp.params import Params
     p = Params.seed(3)
     p.L = np.array([1.0, 2.0, 3.0, 4.0])  # one too many: once silently cut to 3
     before = model.params.L.copy()

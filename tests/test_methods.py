@@ -3,16 +3,18 @@ import pytest
 import sympy as sp
 
 from conftest import random_case, random_robot, random_states, rel_err, robot_states
-from gen_rp import reference
+from gen_rp.checks import reference
 from gen_rp.cli import main
 from gen_rp.description import Robot
-from gen_rp.evaluate import evaluator
+from gen_rp.checks.evaluate import evaluator
 from gen_rp.ffi import Model, build
-from gen_rp.gibbs_appell import Derivation, derive
+from gen_rp.derive.gibbs_appell import Derivation, derive
 from gen_rp.ir import sources
-from gen_rp.kane import derive_kane
-from gen_rp.methods import METHODS, derive_with, deriver, for_generator
-from gen_rp.render import Options, generate, write_files
+from gen_rp.derive.kane import derive_kane
+from gen_rp.derive.methods import METHODS, derive_with, deriver, for_generator
+from gen_rp.options import Options
+from gen_rp.pipeline import generate
+from gen_rp.files import write_files
 
 
 def evaluate(d):

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from conftest import random_robot  # noqa: E402
-from gen_rp import reference  # noqa: E402
+from gen_rp.checks import reference  # noqa: E402
 from gen_rp.description import Robot  # noqa: E402
 from gen_rp.ffi import load  # noqa: E402
 

@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from conftest import SEED_THETA
-from gen_rp import reference
+from gen_rp.checks import reference
 from gen_rp.ffi import load
-from gen_rp.reference import Params
-from gen_rp.sim_reference import simulate as python_simulate
+from gen_rp.params import Params
+from gen_rp.checks.simulator import simulate as python_simulate
 
 
 def _energy(p, X):

@@ -9,10 +9,10 @@ import pytest
 from conftest import SEED_THETA, random_case
 from gen_rp.description import Robot
 from gen_rp.ffi import load
-from gen_rp.reference import Params
-from gen_rp.render import generate_sim
-from gen_rp.sim_reference import SimError, default_stops
-from gen_rp.sim_reference import simulate as python_simulate
+from gen_rp.params import Params
+from gen_rp.backends.c.sim import generate_sim
+from gen_rp.checks.simulator import SimError, default_stops
+from gen_rp.checks.simulator import simulate as python_simulate
 
 ARGS, STALL, BLOWUP = 10, 11, 12
 

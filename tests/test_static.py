@@ -16,7 +16,8 @@ import pytest
 
 from gen_rp.description import Robot
 from gen_rp.ffi import cache_dir
-from gen_rp.render import Options, generate
+from gen_rp.options import Options
+from gen_rp.pipeline import generate
 from gen_rp.robot_file import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]

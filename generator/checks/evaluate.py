@@ -6,8 +6,8 @@ import symengine as se
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
-from .description import Robot
-from .reference import Params
+from ..description import Robot
+from ..params import Params
 
 
 def _inputs(robot: Robot, p: Params, theta, dtheta, u, ddtheta=None) -> dict:

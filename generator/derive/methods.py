@@ -1,6 +1,6 @@
 """The derivation methods by name, and how any of them reaches the generator's inputs.
 
-The generator (render.generate) reads s_i, c_i for sin(q_i), cos(q_i), the extensions,
+The generator (pipeline.generate) reads s_i, c_i for sin(q_i), cos(q_i), the extensions,
 rates, forces and parameters, all real SymPy symbols (description.Robot).  Gibbs-Appell
 derives in exactly those; Lagrange (SymEngine) and Kane (sympy.physics.mechanics) write
 sin(q_i), cos(q_i) and, for SymEngine, symbols without assumptions.  `for_generator`
@@ -15,7 +15,7 @@ from typing import Callable, Optional
 import symengine as se
 import sympy as sp
 
-from .description import Robot
+from ..description import Robot
 from .gibbs_appell import Derivation, derive
 
 METHODS = ("gibbs-appell", "lagrange", "kane")

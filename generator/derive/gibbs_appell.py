@@ -17,7 +17,7 @@ from typing import Callable, Optional
 
 import sympy as sp
 
-from .description import Robot
+from ..description import Robot
 from .symbolic import X, Z, ZERO, Namer, cross, skew, substitute_all
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .reference import Params
+from ..params import Params
 
 
 def build_model(p: Params):

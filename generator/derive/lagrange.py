@@ -14,7 +14,7 @@ from __future__ import annotations
 import symengine as se
 import sympy as sp
 
-from .description import Robot
+from ..description import Robot
 from .gibbs_appell import Derivation
 
 

@@ -29,7 +29,7 @@ from typing import Callable, Optional
 
 import sympy as sp
 
-from .description import Robot
+from ..description import Robot
 from .gibbs_appell import Recursion
 from .symbolic import X, Z, Namer, cross
 

@@ -7,86 +7,9 @@ Arrays: theta, dtheta, ddtheta, u are (B, 2n) or (2n,); parameters as in Params.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from .description import SEED_GRAVITY, SEED_J, SEED_L, SEED_MU
-
-
-@dataclass
-class Params:
-    """The numbers of a robot, SI units: the fields of PARAMETERS (description.py) by name,
-    L (n,), mu (n,), J (n, 3, 3), gravity (3,), tip_mass (n,), and its fixed geometry:
-    alpha (n,), joints ("RP" | "R" | "P" per link), angle / extension (n,): the fixed
-    coordinates of P / R joints (ignored elsewhere).  Theta holds the free coordinates,
-    as description.Robot orders them."""
-
-    L: np.ndarray
-    mu: np.ndarray
-    J: np.ndarray
-    gravity: np.ndarray
-    alpha: np.ndarray
-    tip_mass: np.ndarray = None
-    joints: tuple = None
-    angle: np.ndarray = None
-    extension: np.ndarray = None
-
-    def __post_init__(self):
-        n = len(self.L)
-        self.L, self.mu = np.asarray(self.L, float), np.asarray(self.mu, float)
-        self.J, self.gravity = np.asarray(self.J, float), np.asarray(self.gravity, float)
-        self.alpha = np.zeros(n) if self.alpha is None else np.asarray(self.alpha, float)
-        self.tip_mass = np.zeros(n) if self.tip_mass is None else np.asarray(self.tip_mass, float)
-        self.joints = ("RP",) * n if self.joints is None else tuple(self.joints)
-        self.angle = np.zeros(n) if self.angle is None else np.asarray(self.angle, float)
-        self.extension = np.zeros(n) if self.extension is None else np.asarray(self.extension, float)
-
-    @classmethod
-    def seed(cls, n: int, alpha=None) -> "Params":
-        return cls(np.full(n, SEED_L), np.full(n, SEED_MU), np.tile(np.eye(3) * SEED_J, (n, 1, 1)),
-                   np.array(SEED_GRAVITY), np.zeros(n) if alpha is None else np.asarray(alpha, float))
-
-    @classmethod
-    def from_robot(cls, robot) -> "Params":
-        links = robot.links
-        return cls(np.array([ln.L for ln in links]), np.array([ln.mu for ln in links]),
-                   np.array([ln.J for ln in links]), np.array(robot.gravity_value),
-                   np.array([float(ln.twist) for ln in links]), np.array([ln.tip_mass for ln in links]),
-                   robot.joints, np.array([float(ln.angle or 0) for ln in links]),
-                   np.array([ln.extension or 0.0 for ln in links]))
-
-    def value(self, entry) -> float:
-        """The number for one description.Entry (a symbol of the equations)."""
-        v = getattr(self, entry.param.name)
-        v = v if entry.link is None else v[entry.link]
-        for k in entry.index:
-            v = v[k]
-        return float(v)
-
-    @property
-    def n(self) -> int:
-        return len(self.L)
-
-    @property
-    def free(self) -> np.ndarray:
-        """Indices of Theta's coordinates in the full layout [q_1..q_n, l_1..l_n]."""
-        n = self.n
-        return np.array([i for i in range(n) if self.joints[i] != "P"]
-                        + [n + i for i in range(n) if self.joints[i] != "R"], int)
-
-    @property
-    def ndof(self) -> int:
-        return len(self.free)
-
-    def full(self, theta, rates: bool = False):
-        """Free Theta (B, N) -> (B, 2n): fixed coordinates at their values (rates: 0)."""
-        theta = np.atleast_2d(np.asarray(theta, float))
-        out = np.zeros((theta.shape[0], 2 * self.n))
-        if not rates:
-            out[:] = np.r_[self.angle, self.extension]
-        out[:, self.free] = theta
-        return out
+from ..params import Params  # noqa: F401  (the checks take the description's numbers)
 
 
 def _rot(alpha, q):

@@ -19,7 +19,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics import mechanics as me
 
-from .description import Robot
+from ..description import Robot
 from .gibbs_appell import Derivation
 
 

@@ -1,0 +1,1 @@
+"""Output languages.  Each backend turns ir.Function bodies into files."""

@@ -1,0 +1,1 @@
+"""The C backend: every C spelling (names, reads, stores, checks, the solver, defaults)."""

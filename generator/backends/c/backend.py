@@ -1,0 +1,151 @@
+"""The C backend: every C spelling of an ir.Function (reads, lvalues, checks, defaults),
+the Jinja environment of templates/c/, and the description's lines in the preamble."""
+from __future__ import annotations
+
+from dataclasses import replace
+from importlib import resources
+from typing import Optional
+
+import jinja2
+import sympy as sp
+
+from ...description import Robot
+from ...ir import Function, Slot, Source
+from .printer import RpPrinter
+
+
+def _environment(printer: Optional[RpPrinter] = None) -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(resources.files("gen_rp.backends.c.templates"))),
+        undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+        keep_trailing_newline=True, autoescape=False)
+    env.filters["real"] = (printer or RpPrinter()).literal  # 0.5 -> 0.5 or 0.5F
+    return env
+
+
+class CBackend:
+    """Every C spelling of a Function: input reads, output lvalues, checks, the solver."""
+
+    def __init__(self, robot: Robot, P: str, printer: RpPrinter):
+        self.robot, self.P, self.printer = robot, P, printer
+        self.ctype = f"{P}_real"
+        self.N = robot.ndof
+
+    def read(self, src) -> str:
+        if src.arg == "p":
+            name, link, *idx = src.index
+            return f"p->{name}" + ("" if link is None else f"[{link}]") + "".join(f"[{k}]" for k in idx)
+        return f"{src.arg}[{src.index[0]}]"
+
+    def lvalues(self, slot: Slot) -> list:
+        if slot.arg == "inertia":
+            a, b = slot.index
+            return [f"inertia[{a * self.N + b}]"] + ([f"inertia[{b * self.N + a}]"] if a != b else [])
+        return [f"{slot.arg}[{slot.index[0]}]"]
+
+    def nonfinite(self, values) -> str:
+        """One branch-free test of many values (integer ORs reassociate freely)."""
+        top = _exponent_bits(self.printer.real)["exp_top"]
+        return f"({' | '.join(f'{self.P}_expbits({v})' for v in values)}) >> {top}"
+
+    def input_lines(self, fn: Function) -> list:
+        t, lines, trig = self.ctype, [], {}
+        for sym, src in fn.reads:
+            if src.trig:
+                trig.setdefault(src.index[0], {})[src.trig] = sym.name
+        for k in sorted(trig):  # one hook call per angle: sin and cos together
+            s, c = trig[k].get("sin"), trig[k].get("cos")
+            s_name, c_name = s or f"s_unused{k}", c or f"c_unused{k}"
+            lines.append(f"{t} {s_name}, {c_name};")
+            lines.append(f"{self.P}_SINCOS(theta[{k}], {s_name}, {c_name});")
+            lines += [f"(void){v};" for v, used in ((s_name, s), (c_name, c)) if not used]
+        for sym, src in fn.reads:
+            if not src.trig:
+                lines.append(f"const {t} {sym.name} = {self.read(src)};")
+        return lines
+
+    def body(self, fn: Function, store: bool = True) -> list:
+        """Reads, temporaries and (if store) the stores of the outputs."""
+        pr, t = self.printer, self.ctype
+        lines = [f"(void){a};" for a in fn.unused_args]
+        lines += self.input_lines(fn)
+        lines += [f"const {t} {sym.name} = {pr.doprint(expr)};" for sym, expr in fn.temporaries]
+        if store:
+            lines += [f"{' = '.join(self.lvalues(slot))} = {pr.doprint(sp.sympify(e))};"
+                      for slot, e in fn.outputs]
+        return lines
+
+    def checked_body(self, fn: Function, fail: str) -> list:
+        """body(fn, store=False) with each check `if (!(check > 0)) fail` right after the
+        last line it reads, so that a failure returns before anything is stored."""
+        lines = self.body(fn, store=False)
+        first = len(lines) - len(fn.temporaries)  # temporaries come last, in order
+        where = {sym: first + k for k, (sym, _) in enumerate(fn.temporaries)}
+        after = {}
+        for check in fn.checks:
+            at = max((where[s] for s in sp.sympify(check).free_symbols if s in where), default=first - 1)
+            text = f"if (!({self.printer.doprint(check)} > {self.printer.literal(0)})) {fail}"
+            after.setdefault(at, []).append(text)
+        out = list(after.get(-1, []))
+        for k, line in enumerate(lines):
+            out += [line] + after.get(k, [])
+        return out
+
+    def guarded(self, fn: Function, fail: Optional[str] = None) -> dict:
+        """Template values of a function that returns P_OK or an error and stores its
+        outputs only on success: the input test, the body (with its pivot checks), the
+        test of the result and the stores."""
+        values = [self.printer.doprint(sp.sympify(e)) for _, e in fn.outputs]
+        return dict(check_inputs=self.nonfinite(self.checked_inputs(fn)),
+                    body=self.checked_body(fn, fail) if fn.checks else self.body(fn, store=False),
+                    check_result=self.nonfinite(values),
+                    store=[f"{' = '.join(self.lvalues(slot))} = {v};" for (slot, _), v in zip(fn.outputs, values)])
+
+    def checked_inputs(self, fn: Function) -> list:
+        """The distinct input values a function reads, as C expressions."""
+        seen = []
+        for _, src in fn.reads:
+            where = self.read(replace(src, trig=None))
+            if where not in seen:
+                seen.append(where)
+        return seen
+
+    def defaults(self) -> list:
+        """P_default_params: the description's numbers, both triangles of each matrix."""
+        lit, out = self.printer.literal, []
+        for e in self.robot.entries():
+            where = [e.index] + ([e.index[::-1]] if len(e.index) == 2 and e.index[0] != e.index[1] else [])
+            for idx in where:
+                out.append(f"{self.read(Source('p', (e.param.name, e.link, *idx)))} = {lit(e.value)};")
+        return out
+
+
+def _exponent_bits(real: str) -> dict:
+    """The integer type and constants of the finiteness test (util.jinja's expbits)."""
+    if real == "double":
+        return dict(uint="uint64_t", exp_mask="UINT64_C(0x7ff0000000000000)",
+                    exp_one="UINT64_C(0x0010000000000000)", exp_top=63)
+    return dict(uint="uint32_t", exp_mask="UINT32_C(0x7f800000)", exp_one="UINT32_C(0x00800000)", exp_top=31)
+
+
+def _struct_fields(robot: Robot, n_dim) -> list:
+    """(C declarator, comment) of each P_params field, from the parameter table."""
+    out = []
+    for prm in robot.param_table:
+        dims = ([f"[{n_dim}]"] if prm.per_link else []) + [f"[{d}]" for d in prm.shape]
+        note = " (upper triangle read)" if prm.shape == (3, 3) else ""
+        out.append((f"{prm.name}{''.join(dims)}", f"{prm.meaning}, {prm.unit}{note}"))
+    return out
+
+
+def _coordinate_lines(robot: Robot) -> list:
+    out = []
+    for c in robot.coords:
+        out.append(f"theta[{c.index}] = {c.name} ({c.unit}), u[{c.index}] = {c.force_name} ({c.force_unit})")
+    return out
+
+
+def _describe(robot: Robot) -> str:
+    joints = ", ".join(robot.joints)
+    return (f"{robot.n} links ({joints}), twists alpha = ({robot.alpha_text()}), "
+            f"Theta = [{', '.join(c.name for c in robot.coords)}]")

@@ -1,0 +1,1 @@
+"""Symbolic models of a robot description: the derivations of the equations of motion."""
