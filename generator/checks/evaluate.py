@@ -88,3 +88,28 @@ def recursion_evaluator(rec):
         return out[:, :N], out[:, N:]
 
     return run
+
+
+def jacobians_evaluator(jac):
+    """f(params, theta, dtheta, x) -> {name: (B, rows, cols)} for a derivatives.Jacobians;
+    x binds to u and to ddtheta, as in recursion_evaluator."""
+    robot = jac.robot
+    N = robot.ndof
+    zero = np.zeros(N)
+    symbols = list(_inputs(robot, robot.params(), zero, zero, zero, zero))
+    names = list(jac.matrices)
+    flat = [e for k in names for e in jac.matrices[k]]
+    fn = compile_numpy(jac.definitions, flat, symbols)
+
+    def run(p: Params, theta, dtheta, x):
+        vals = _inputs(robot, p, theta, dtheta, x, x)
+        B = np.atleast_2d(np.asarray(theta)).shape[0]
+        out = [np.broadcast_to(np.asarray(o, float), (B,)) for o in fn(*[vals[s] for s in symbols])]
+        result, at = {}, 0
+        for k in names:
+            rows, cols = jac.matrices[k].shape
+            result[k] = np.stack(out[at: at + rows * cols], axis=1).reshape(B, rows, cols)
+            at += rows * cols
+        return result
+
+    return run

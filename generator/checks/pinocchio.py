@@ -67,3 +67,40 @@ def dynamics(p: Params, theta, dtheta, u):
     M = np.triu(M) + np.triu(M, 1).T
     nle = pin.nonLinearEffects(model, data, q, v)
     return M[np.ix_(k, k)], np.asarray(u) - nle[k]
+
+
+def _state(p: Params, *vectors):
+    """Pinocchio's model, data, the index map and the vectors in Pinocchio's order."""
+    model = build_model(p)
+    k = order(p)
+    out = []
+    for x in vectors:
+        y = np.zeros(len(k))
+        y[k] = x
+        out.append(y)
+    return model, model.createData(), k, out
+
+
+def rnea_derivatives(p: Params, theta, dtheta, ddtheta):
+    """(u, du/dtheta, du/ddtheta, I) from computeRNEADerivatives, in gen-rp's ordering
+    (row-major [i][j] = d u_i / d x_j)."""
+    import pinocchio as pin
+
+    model, data, k, (q, v, a) = _state(p, theta, dtheta, ddtheta)
+    u = pin.rnea(model, data, q, v, a)
+    dq, dv, M = (np.array(m) for m in pin.computeRNEADerivatives(model, data, q, v, a))
+    M = np.triu(M) + np.triu(M, 1).T
+    ix = np.ix_(k, k)
+    return u[k], dq[ix], dv[ix], M[ix]
+
+
+def aba_derivatives(p: Params, theta, dtheta, u):
+    """(ddtheta, dFD/dtheta, dFD/ddtheta, I^-1) from computeABADerivatives, gen-rp's ordering."""
+    import pinocchio as pin
+
+    model, data, k, (q, v, tau) = _state(p, theta, dtheta, u)
+    dd = pin.aba(model, data, q, v, tau)
+    dq, dv, Minv = (np.array(m) for m in pin.computeABADerivatives(model, data, q, v, tau))
+    Minv = np.triu(Minv) + np.triu(Minv, 1).T  # Pinocchio fills the upper triangle
+    ix = np.ix_(k, k)
+    return dd[k], dq[ix], dv[ix], Minv[ix]
