@@ -22,6 +22,7 @@ from .description import Robot
 from .params import Params
 from .options import FUNCTIONS, Options
 from .backends.c.cdef import cdef
+from .ffi_derivatives import DerivativesMixin
 from .pipeline import generate
 from .files import write_files
 
@@ -97,7 +98,7 @@ def _shape(shape) -> str:
     return "(" + ", ".join(map(str, shape)) + ("," if len(shape) == 1 else "") + ")"
 
 
-class Model:
+class Model(DerivativesMixin):
     """The generated functions of one robot, over numpy arrays.
 
     Every array is checked against the model before C sees it: theta, dtheta, u are (N,)

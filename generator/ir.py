@@ -7,6 +7,7 @@ how an output slot is stored, how a pivot check fails.
     Source("p", ("J", i, a, b))       parameter J of link i, entry (a, b)
     Slot("inertia", (a, b))           I[a, b] and, by symmetry, I[b, a]
     Slot("Re", (k,))                  Re[k]
+    Slot("du_dtheta", (i * N + j,))   a matrix output, row-major (matrix_slots)
 """
 from __future__ import annotations
 
@@ -43,6 +44,7 @@ class Function:
     outputs: list                   # (Slot, expr)
     ops: OpCount = field(default_factory=OpCount)
     checks: list = field(default_factory=list)  # temporaries that must be > 0 (pivots)
+    blocks: Optional["Blocks"] = None  # independent parts a backend may emit apart
 
     @property
     def unused_args(self) -> list:
@@ -98,3 +100,63 @@ def inertia_slots(inertia: sp.Matrix):
 
 def vector_slots(arg: str, values):
     return [(Slot(arg, (k,)), v) for k, v in enumerate(values)]
+
+
+def matrix_slots(arg: str, M: sp.Matrix):
+    """Every entry of M as a slot of a row-major array: [i][j] at i * cols + j."""
+    return [(Slot(arg, (i * M.cols + j,)), M[i, j]) for i in range(M.rows) for j in range(M.cols)]
+
+
+@dataclass
+class Blocks:
+    """A Function's temporaries and outputs as a shared part and independent blocks (the
+    directions of forward-mode derivatives): a block reads the inputs, the shared part
+    and itself only, so a backend may emit each apart (small functions compile fast).
+    blocks: [(keys, temporaries, [(k, expr)])], k the position in Function.outputs;
+    rest: the outputs of no block (numbers)."""
+
+    shared: list
+    blocks: list
+    rest: list
+
+
+def independent_blocks(fn: Function, keys: dict) -> Optional[Blocks]:
+    """Split fn by `keys` (symbol -> key, e.g. the direction of a derivative symbol): a
+    temporary belongs to the keys it depends on; keys met together are merged.  None if
+    that leaves fewer than two blocks."""
+    tags, parent = {}, {}
+
+    def root(k):
+        while parent.setdefault(k, k) != k:
+            k = parent[k]
+        return k
+
+    def tag(expr, own=None):
+        t = {root(keys[own])} if own in keys else set()
+        for a in sp.sympify(expr).free_symbols:
+            t |= {root(k) for k in tags.get(a, ())}
+        for k in list(t)[1:]:  # met together: one block
+            parent[root(k)] = root(next(iter(t)))
+        return {root(k) for k in t}
+
+    for sym, expr in fn.temporaries:
+        tags[sym] = tag(expr, sym)
+    out_tags = [tag(e) for _, e in fn.outputs]
+    shared = [(s, e) for s, e in fn.temporaries if not tags[s]]
+    groups = {}
+    for sym, expr in fn.temporaries:
+        if tags[sym]:
+            groups.setdefault(root(next(iter(tags[sym]))), ([], []))[0].append((sym, expr))
+    rest = []
+    for k, ((_, e), t) in enumerate(zip(fn.outputs, out_tags)):
+        if t:
+            groups.setdefault(root(next(iter(t))), ([], []))[1].append((k, e))
+        else:
+            rest.append((k, e))
+    if len(groups) < 2:
+        return None
+    members = {}
+    for k in parent:
+        members.setdefault(root(k), []).append(k)
+    blocks = [(tuple(members.get(r, [r])), temps, outs) for r, (temps, outs) in groups.items()]
+    return Blocks(shared, blocks, rest)

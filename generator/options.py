@@ -32,7 +32,13 @@ termio values xlocale""".split())
 # runs on a busy 2-core machine): a tie at n = 1, the recursion ahead from n = 2 on planar
 # and twisted seed chains, 4-14x at n = 20; so P_forward_dynamics is the recursion at every n.
 FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt",
-             "inverse_dynamics")
+             "inverse_dynamics", "inverse_dynamics_derivatives", "forward_dynamics_derivatives",
+             "rk4_step")
+# What a function calls in C, so it is emitted too (forward_dynamics_ldlt: P_dynamics;
+# the derivatives, issue 17: dFD/dx = -I^-1 dID/dx at ddtheta = FD(x)).
+NEEDS = {"forward_dynamics_ldlt": ("dynamics",),
+         "forward_dynamics_derivatives": ("forward_dynamics", "inverse_dynamics_derivatives", "mass_matrix"),
+         "rk4_step": ("forward_dynamics", "forward_dynamics_derivatives")}
 METHODS = ("gibbs-appell",)
 
 
@@ -55,8 +61,8 @@ class Options:
 
     prefix:    C prefix of every public name (default: the robot's name, rp<n> for --links)
     real:      "double" or "float": the C type of every number
-    functions: which public functions to emit (forward_dynamics_ldlt brings dynamics along,
-               sim brings forward_dynamics and dynamics)
+    functions: which public functions to emit (each brings what it calls, NEEDS: as
+               forward_dynamics_ldlt brings dynamics; sim brings forward_dynamics and dynamics)
     bake:      fold the description's numbers into the code; P_params is then not read
     sim:       also emit P_sim.h/.c, the RK4 loop with joint stops
     command:   the command line recorded in the files' preamble
@@ -84,6 +90,9 @@ class Options:
         want = set(self.functions)
         if self.sim:  # the RK4 loop calls both
             want |= {"forward_dynamics", "dynamics"}
-        if "forward_dynamics_ldlt" in want:
-            want.add("dynamics")
+        while True:  # what the wanted functions call, transitively
+            more = {f for w in want for f in NEEDS.get(w, ())} - want
+            if not more:
+                break
+            want |= more
         return tuple(f for f in FUNCTIONS if f in want)

@@ -8,15 +8,17 @@ from typing import Callable, Optional
 import sympy as sp
 
 from . import __version__
+from .backends.c.derivatives import blocked, composed_ops
 from .backends.c.backend import CBackend, _coordinate_lines, _describe, _environment, _exponent_bits, _struct_fields
 from .backends.c.ldlt import LDLT_UNROLL_MAX, ldlt_lines, ldlt_loop_lines
 from .backends.c.printer import RpPrinter
 from .backends.c.sim import generate_sim
 from .cse import OpCount
 from .derive.aba import derive_forward
+from .derive.derivatives import inverse_dynamics_derivatives
 from .derive.gibbs_appell import Derivation, derive, derive_inverse
 from .description import Robot
-from .ir import inertia_slots, lower, vector_slots
+from .ir import independent_blocks, inertia_slots, lower, matrix_slots, vector_slots
 from .options import Options
 
 
@@ -45,6 +47,7 @@ def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None
             say(f"common subexpressions: {name}")
             fns[name] = lower(robot, name, args, d.definitions, outputs, bake)
     fns.update(_lower_recursions(robot, options, say))
+    fns.update(_lower_derivatives(robot, options, say))
     return fns
 
 
@@ -76,6 +79,33 @@ def _lower_recursions(robot: Robot, options: Options, say) -> dict:
     return fns
 
 
+# The derivatives (issue 17), row-major [i][j] = d out_i / d in_j.  Lowered: the inverse
+# dynamics' (forward mode through its recursion).  Composed in C (templates/c/
+# derivatives.c.jinja) from functions of this table: forward_dynamics_derivatives (FD,
+# inverse_dynamics_derivatives at FD, mass_matrix, an LDL^T solve of 3N right-hand sides)
+# and rk4_step (four of those).
+DERIVATIVE_SPECS = {
+    "inverse_dynamics_derivatives": ("p", "theta", "dtheta", "ddtheta", "du_dtheta", "du_ddtheta"),
+    "forward_dynamics_derivatives": ("p", "theta", "dtheta", "u", "ddtheta", "dfd_dtheta", "dfd_ddtheta",
+                                     "dfd_du"),
+    "rk4_step": ("p", "x", "u", "dt", "x_next", "A", "B"),
+}
+
+
+def _lower_derivatives(robot: Robot, options: Options, say) -> dict:
+    if "inverse_dynamics_derivatives" not in options.wanted():
+        return {}
+    say("forward-mode derivatives of inverse dynamics")
+    rec = derive_inverse(robot, progress=say)
+    rec = rec.substitute(robot.parameter_values()) if options.bake else rec
+    jac = inverse_dynamics_derivatives(robot, rec, progress=say)
+    outputs = [slot for arg, M in jac.matrices.items() for slot in matrix_slots(arg, M)]
+    name = "inverse_dynamics_derivatives"
+    fn = lower(robot, name, DERIVATIVE_SPECS[name], jac.definitions, outputs, options.bake)
+    fn.blocks = independent_blocks(fn, jac.directions)  # one per direction: fast to compile
+    return {name: fn}
+
+
 def ldlt_ops(N: int) -> OpCount:
     """Operations of printer.ldlt_lines(N), its pivot checks included (fabs as a call)."""
     c = OpCount()
@@ -102,6 +132,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     ops = {f"{P}_{name}": fn.ops for name, fn in fns.items()}
     if "forward_dynamics_ldlt" in options.wanted():
         ops[f"{P}_forward_dynamics_ldlt"] = fns["dynamics"].ops + ldlt_ops(robot.ndof)
+    ops.update(composed_ops(P, robot.ndof, ops, options.wanted()))
     op_lines = [f"{name}: {count} (sin/cos included in calls)" for name, count in ops.items()]
     if "mass_matrix" in fns and "rhs" in fns:
         total = fns["mass_matrix"].ops + fns["rhs"].ops
@@ -109,7 +140,9 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
                         f"the seed's algorithm: {seed_ops(robot.n)}")
     plain = ("mass_matrix", "rhs", "dynamics")
     bodies = {name: c.body(fn) for name, fn in fns.items() if name in plain}
-    guarded = {name: c.guarded(fn, f"return {P}_ERR_NOT_SPD;") for name, fn in fns.items() if name not in plain}
+    guarded = {name: c.guarded(fn, f"return {P}_ERR_NOT_SPD;") for name, fn in fns.items()
+               if name not in plain and not fn.blocks}
+    in_blocks = {name: blocked(c, fn) for name, fn in fns.items() if fn.blocks}
     fd = None
     if "forward_dynamics_ldlt" in options.wanted():
         dyn = fns["dynamics"]
@@ -125,7 +158,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     g = dict(n=robot.n, N=robot.ndof, real=options.real, version=__version__, describe=_describe(robot),
              method=how.get(d.method, d.method),
              command=command, op_lines=op_lines, default_lines=c.defaults(), bodies=bodies,
-             want=options.wanted(), fd=fd, guarded=guarded, bake=options.bake, fn=printer.fn,
+             want=options.wanted(), fd=fd, guarded=guarded, blocked=in_blocks, bake=options.bake, fn=printer.fn,
              coords=_coordinate_lines(robot), fields=_struct_fields(robot, f"{P}_NLINKS"),
              **_exponent_bits(options.real))
     env = _environment(printer)

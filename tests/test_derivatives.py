@@ -111,7 +111,7 @@ def test_a_wrong_seed_is_caught():
     rec = derive_inverse(robot)
     N = robot.ndof
     dirs = [("theta", k) for k in range(N)] + [("dtheta", k) for k in range(N)]
-    defs, rows = derivatives.forward_mode(rec.definitions, list(rec.outputs), seeds, dirs)
+    defs, rows, _ = derivatives.forward_mode(rec.definitions, list(rec.outputs), seeds, dirs)
     good = inverse_dynamics_derivatives(robot, rec)
     bad = derivatives.Jacobians(robot, defs, {"du_dtheta": good.matrices["du_dtheta"].__class__(
         N, N, lambda i, j: rows[i][j])}, rec.inputs, "bad")

@@ -9,7 +9,10 @@
  * mixed3_dynamics: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics: 110 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_inverse_dynamics_derivatives: 169 adds, 246 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_derivatives: 462 adds, 673 muls, 21 divs, 14 calls (sin/cos included in calls)
+ * mixed3_rk4_step: 3768 adds, 4772 muls, 85 divs, 56 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
 #include "mixed3.h"
@@ -669,5 +672,640 @@ int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     u[1] = TA3_z;
     u[2] = x11;
     u[3] = SA3_x;
+    return mixed3_OK;
+}
+
+/* d/dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_inverse_dynamics_derivatives_0(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real dq3 = v[3];
+    const mixed3_real x2 = v[9];
+    const mixed3_real B3_3 = v[10];
+    const mixed3_real B8_3_xx = v[12];
+    const mixed3_real B8_3_xy = v[13];
+    const mixed3_real B8_3_xz = v[14];
+    const mixed3_real B8_3_yz = v[15];
+    const mixed3_real x8 = v[19];
+    const mixed3_real x9 = v[20];
+    const mixed3_real x10 = v[21];
+    const mixed3_real x11 = v[22];
+    const mixed3_real x16 = v[25];
+    const mixed3_real x17 = v[26];
+    const mixed3_real x20 = v[30];
+    const mixed3_real SA3_x = v[34];
+    const mixed3_real x22 = v[35];
+    const mixed3_real x23 = v[36];
+    const mixed3_real x24 = v[37];
+    const mixed3_real SA3_y = v[40];
+    const mixed3_real x27 = v[41];
+    const mixed3_real TA3_x = v[46];
+    const mixed3_real Dp_TA3_x_wp3_x = v[47];
+    const mixed3_real Dp_TA3_x_wp3_y = v[48];
+    const mixed3_real TA3_y = v[52];
+    const mixed3_real Dp_TA3_y_dw3_y = v[53];
+    const mixed3_real Dp_TA3_y_wp3_x = v[54];
+    const mixed3_real Dp_TA3_y_wp3_y = v[55];
+    const mixed3_real Dp_TA3_z_wp3_x = v[57];
+    const mixed3_real Dp_TA3_z_wp3_y = v[58];
+    const mixed3_real Dt1_dw3_x = -dq3*x8 + x11;
+    const mixed3_real Dt1_dw3_y = -dq3*x9 - x10;
+    const mixed3_real Dt1_aAS3_z = x20*x8;
+    const mixed3_real Dt1_SA3_x = x17*x2 + x23*x8;
+    const mixed3_real Dt1_SA3_y = -x16*x2 + x22*x9 - x27*x8;
+    const mixed3_real Dt1_SA3_z = -B3_3*Dt1_dw3_y + Dt1_aAS3_z*x2 + x24*x9;
+    const mixed3_real Dt1_TA3_x = B8_3_xx*Dt1_dw3_x + B8_3_xy*Dt1_dw3_y + Dp_TA3_x_wp3_x*x9 - Dp_TA3_x_wp3_y*x8;
+    const mixed3_real Dt1_TA3_y = -B3_3*Dt1_aAS3_z + B8_3_xy*Dt1_dw3_x + Dp_TA3_y_dw3_y*Dt1_dw3_y + Dp_TA3_y_wp3_x*x9 - Dp_TA3_y_wp3_y*x8;
+    const mixed3_real Dt1_TA3_z = -B3_3*x16 + B8_3_xz*Dt1_dw3_x + B8_3_yz*Dt1_dw3_y + Dp_TA3_z_wp3_x*x9 - Dp_TA3_z_wp3_y*x8;
+    const mixed3_real Dt1_phiA2_x = Dt1_SA3_x*c3 - Dt1_SA3_y*s3 - SA3_x*s3 - SA3_y*c3;
+    const mixed3_real Dt1_chiA2_z = -Dt1_SA3_z*l2 + Dt1_TA3_x*s3 + Dt1_TA3_y*c3 + TA3_x*c3 - TA3_y*s3;
+    const mixed3_real Dt1_chiA1_z = Dt1_chiA2_z + 0.4*Dt1_phiA2_x;
+    res[1] = Dt1_chiA1_z;
+    res[5] = Dt1_TA3_z;
+    res[9] = Dt1_phiA2_x;
+    res[13] = Dt1_SA3_x;
+}
+
+/* d/ddtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_inverse_dynamics_derivatives_1(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real dq3 = v[3];
+    const mixed3_real B3_2 = v[7];
+    const mixed3_real x2 = v[9];
+    const mixed3_real B3_3 = v[10];
+    const mixed3_real B8_3_xx = v[12];
+    const mixed3_real B8_3_xy = v[13];
+    const mixed3_real B8_3_xz = v[14];
+    const mixed3_real B8_3_yz = v[15];
+    const mixed3_real Dp_aAp3_x_dq1 = v[23];
+    const mixed3_real x15 = v[24];
+    const mixed3_real x19 = v[29];
+    const mixed3_real x20 = v[30];
+    const mixed3_real x22 = v[35];
+    const mixed3_real x23 = v[36];
+    const mixed3_real x24 = v[37];
+    const mixed3_real x27 = v[41];
+    const mixed3_real Dp_TA3_x_wp3_x = v[47];
+    const mixed3_real Dp_TA3_x_wp3_y = v[48];
+    const mixed3_real Dp_TA3_y_dw3_y = v[53];
+    const mixed3_real Dp_TA3_y_wp3_x = v[54];
+    const mixed3_real Dp_TA3_y_wp3_y = v[55];
+    const mixed3_real Dp_TA3_z_wp3_x = v[57];
+    const mixed3_real Dp_TA3_z_wp3_y = v[58];
+    const mixed3_real Dv0_dw3_x = c3*dq3;
+    const mixed3_real Dv0_dw3_y = -dq3*s3;
+    const mixed3_real Dv0_aA3_x = Dp_aAp3_x_dq1*c3;
+    const mixed3_real Dv0_aA3_y = -Dp_aAp3_x_dq1*s3;
+    const mixed3_real Dv0_TA2_z = B3_2*x15;
+    const mixed3_real Dv0_aAS3_z = -c3*x20 - x15;
+    const mixed3_real Dv0_SA3_x = Dv0_aA3_x*x2 - c3*x23;
+    const mixed3_real Dv0_SA3_y = Dv0_aA3_y*x2 + c3*x27 + s3*x22;
+    const mixed3_real Dv0_SA3_z = -B3_3*Dv0_dw3_y + Dv0_aAS3_z*x2 + s3*x24;
+    const mixed3_real Dv0_TA3_x = B8_3_xx*Dv0_dw3_x + B8_3_xy*Dv0_dw3_y + Dp_TA3_x_wp3_x*s3 + Dp_TA3_x_wp3_y*c3;
+    const mixed3_real Dv0_TA3_y = -B3_3*Dv0_aAS3_z + B8_3_xy*Dv0_dw3_x + Dp_TA3_y_dw3_y*Dv0_dw3_y + Dp_TA3_y_wp3_x*s3 + Dp_TA3_y_wp3_y*c3;
+    const mixed3_real Dv0_TA3_z = B3_3*Dv0_aA3_y + B8_3_xz*Dv0_dw3_x + B8_3_yz*Dv0_dw3_y + Dp_TA3_z_wp3_x*s3 + Dp_TA3_z_wp3_y*c3;
+    const mixed3_real Dv0_phiA2_x = Dv0_SA3_x*c3 - Dv0_SA3_y*s3;
+    const mixed3_real Dv0_chiA2_z = -Dv0_SA3_z*l2 + Dv0_TA2_z + Dv0_TA3_x*s3 + Dv0_TA3_y*c3;
+    const mixed3_real x52 = Dv0_phiA2_x - x19;
+    const mixed3_real Dv0_chiA1_z = Dv0_chiA2_z + 0.4*x52;
+    res[16] = Dv0_chiA1_z;
+    res[20] = Dv0_TA3_z;
+    res[24] = x52;
+    res[28] = Dv0_SA3_x;
+}
+
+/* d/dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_inverse_dynamics_derivatives_2(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real B3_1 = v[5];
+    const mixed3_real x0 = v[6];
+    const mixed3_real B3_2 = v[7];
+    const mixed3_real x2 = v[9];
+    const mixed3_real B3_3 = v[10];
+    const mixed3_real x5 = v[16];
+    const mixed3_real x6 = v[17];
+    const mixed3_real Dt0_aA3_x = c3*x5;
+    const mixed3_real Dt0_aA3_y = -s3*x5;
+    const mixed3_real Dt0_TA1_z = B3_1*x5;
+    const mixed3_real Dt0_SA2_x = x0*x5;
+    const mixed3_real Dt0_TA2_z = -B3_2*x6;
+    const mixed3_real Dt0_SA3_x = Dt0_aA3_x*x2;
+    const mixed3_real Dt0_SA3_y = Dt0_aA3_y*x2;
+    const mixed3_real Dt0_SA3_z = x2*x6;
+    const mixed3_real Dt0_TA3_y = -B3_3*x6;
+    const mixed3_real Dt0_TA3_z = B3_3*Dt0_aA3_y;
+    const mixed3_real Dt0_phiA2_x = Dt0_SA3_x*c3 - Dt0_SA3_y*s3;
+    const mixed3_real Dt0_chiA2_z = -Dt0_SA3_z*l2 + Dt0_TA2_z + Dt0_TA3_y*c3;
+    const mixed3_real x50 = Dt0_SA2_x + Dt0_phiA2_x;
+    const mixed3_real Dt0_chiA1_z = Dt0_TA1_z + Dt0_chiA2_z + 0.4*x50;
+    res[0] = Dt0_chiA1_z;
+    res[4] = Dt0_TA3_z;
+    res[8] = x50;
+    res[12] = Dt0_SA3_x;
+}
+
+/* d/dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_inverse_dynamics_derivatives_3(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real ddq1 = v[4];
+    const mixed3_real x0 = v[6];
+    const mixed3_real Dp_B7_2_l2 = v[8];
+    const mixed3_real x2 = v[9];
+    const mixed3_real B3_3 = v[10];
+    const mixed3_real x7 = v[18];
+    const mixed3_real aAS2_y = v[27];
+    const mixed3_real SA3_z = v[44];
+    const mixed3_real Dt2_aA3_x = -c3*x7;
+    const mixed3_real Dt2_aA3_y = s3*x7;
+    const mixed3_real Dt2_SA2_x = -x0*x7;
+    const mixed3_real Dt2_TA2_z = Dp_B7_2_l2*ddq1 + aAS2_y*x0;
+    const mixed3_real Dt2_SA3_x = Dt2_aA3_x*x2;
+    const mixed3_real Dt2_SA3_y = Dt2_aA3_y*x2;
+    const mixed3_real Dt2_SA3_z = -ddq1*x2;
+    const mixed3_real Dt2_TA3_y = B3_3*ddq1;
+    const mixed3_real Dt2_TA3_z = B3_3*Dt2_aA3_y;
+    const mixed3_real Dt2_phiA2_x = Dt2_SA3_x*c3 - Dt2_SA3_y*s3;
+    const mixed3_real Dt2_chiA2_z = -Dt2_SA3_z*l2 + Dt2_TA2_z + Dt2_TA3_y*c3 - SA3_z;
+    const mixed3_real x51 = Dt2_SA2_x + Dt2_phiA2_x;
+    const mixed3_real Dt2_chiA1_z = Dt2_chiA2_z + 0.4*x51;
+    res[2] = Dt2_chiA1_z;
+    res[6] = Dt2_TA3_z;
+    res[10] = x51;
+    res[14] = Dt2_SA3_x;
+}
+
+/* d/dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_inverse_dynamics_derivatives_4(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real x2 = v[9];
+    const mixed3_real Dp_B7_3_l3 = v[11];
+    const mixed3_real aAS3_y = v[31];
+    const mixed3_real aAS3_z = v[32];
+    const mixed3_real x21 = v[33];
+    const mixed3_real x26 = v[39];
+    const mixed3_real x29 = v[43];
+    const mixed3_real Dt3_SA3_x = x2*x21;
+    const mixed3_real Dt3_SA3_y = x2*x26;
+    const mixed3_real Dt3_SA3_z = x2*x29;
+    const mixed3_real Dt3_TA3_y = -Dp_B7_3_l3*x29 - aAS3_z*x2;
+    const mixed3_real Dt3_TA3_z = Dp_B7_3_l3*x26 + aAS3_y*x2;
+    const mixed3_real Dt3_phiA2_x = Dt3_SA3_x*c3 - Dt3_SA3_y*s3;
+    const mixed3_real Dt3_chiA2_z = -Dt3_SA3_z*l2 + Dt3_TA3_y*c3;
+    const mixed3_real Dt3_chiA1_z = Dt3_chiA2_z + 0.4*Dt3_phiA2_x;
+    res[3] = Dt3_chiA1_z;
+    res[7] = Dt3_TA3_z;
+    res[11] = Dt3_phiA2_x;
+    res[15] = Dt3_SA3_x;
+}
+
+/* d/ddtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_inverse_dynamics_derivatives_5(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real x2 = v[9];
+    const mixed3_real B3_3 = v[10];
+    const mixed3_real x8 = v[19];
+    const mixed3_real x20 = v[30];
+    const mixed3_real x25 = v[38];
+    const mixed3_real x27 = v[41];
+    const mixed3_real x36 = v[45];
+    const mixed3_real Dp_TA3_x_dq3 = v[49];
+    const mixed3_real x41 = v[50];
+    const mixed3_real x45 = v[51];
+    const mixed3_real Dp_TA3_y_dw3_y = v[53];
+    const mixed3_real Dp_TA3_y_dq3 = v[56];
+    const mixed3_real Dv1_SA3_y = x2*x20;
+    const mixed3_real Dv1_SA3_z = 2.0*x27;
+    const mixed3_real Dv1_TA3_x = Dp_TA3_x_dq3 - x36 + x41;
+    const mixed3_real Dv1_TA3_y = Dp_TA3_y_dq3 - Dp_TA3_y_dw3_y*x8 + x45;
+    const mixed3_real Dv1_TA3_z = B3_3*x20;
+    const mixed3_real Dv1_phiA2_x = -Dv1_SA3_y*s3 - c3*x25;
+    const mixed3_real Dv1_chiA2_z = -Dv1_SA3_z*l2 + Dv1_TA3_x*s3 + Dv1_TA3_y*c3;
+    const mixed3_real Dv1_chiA1_z = Dv1_chiA2_z + 0.4*Dv1_phiA2_x;
+    res[17] = Dv1_chiA1_z;
+    res[21] = Dv1_TA3_z;
+    res[25] = Dv1_phiA2_x;
+}
+
+/* d/ddtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_inverse_dynamics_derivatives_6(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real dq3 = v[3];
+    const mixed3_real x9 = v[20];
+    const mixed3_real x23 = v[36];
+    const mixed3_real x28 = v[42];
+    const mixed3_real Dv3_SA3_y = dq3*x28;
+    const mixed3_real Dv3_SA3_z = -x28*x9;
+    const mixed3_real Dv3_phiA2_x = -Dv3_SA3_y*s3;
+    const mixed3_real Dv3_chiA2_z = -Dv3_SA3_z*l2 + c3*x23;
+    const mixed3_real Dv3_chiA1_z = Dv3_chiA2_z + 0.4*Dv3_phiA2_x;
+    res[19] = Dv3_chiA1_z;
+    res[27] = Dv3_phiA2_x;
+}
+
+/* d/ddtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_inverse_dynamics_derivatives_7(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real x2 = v[9];
+    const mixed3_real B3_3 = v[10];
+    const mixed3_real x18 = v[28];
+    const mixed3_real x19 = v[29];
+    const mixed3_real Dv2_SA3_z = -x18*x2;
+    const mixed3_real Dv2_TA3_y = B3_3*x18;
+    const mixed3_real Dv2_chiA2_z = -Dv2_SA3_z*l2 + Dv2_TA3_y*c3 + x19;
+    res[18] = Dv2_chiA2_z;
+}
+
+/* du/dtheta, du/ddtheta (row-major [i][j] = du_i/dx_j) by forward mode through the O(n)
+ * Gibbs-Appell recursion of P_inverse_dynamics, a function per direction; written only
+ * on success. */
+int mixed3_inverse_dynamics_derivatives(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF],
+        mixed3_real du_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real du_ddtheta[mixed3_NDOF * mixed3_NDOF])
+{
+    mixed3_real v[59], res[32];
+    uint64_t bits = 0;
+    int i;
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(ddtheta[0]) | mixed3_expbits(ddtheta[1]) | mixed3_expbits(ddtheta[2]) | mixed3_expbits(ddtheta[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real dq1 = dtheta[0];
+    const mixed3_real dq3 = dtheta[1];
+    const mixed3_real dl2 = dtheta[2];
+    const mixed3_real dl3 = dtheta[3];
+    const mixed3_real ddq1 = ddtheta[0];
+    const mixed3_real ddq3 = ddtheta[1];
+    const mixed3_real ddl2 = ddtheta[2];
+    const mixed3_real ddl3 = ddtheta[3];
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real J3xx = p->J[2][0][0];
+    const mixed3_real J3xy = p->J[2][0][1];
+    const mixed3_real J3xz = p->J[2][0][2];
+    const mixed3_real J3yy = p->J[2][1][1];
+    const mixed3_real J3yz = p->J[2][1][2];
+    const mixed3_real J3zz = p->J[2][2][2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    const mixed3_real B0_1 = L1*mu1;
+    const mixed3_real B3_1 = B0_1*(0.4 - (1.0/2.0)*L1) + 0.4*mt1;
+    const mixed3_real B0_2 = L2*mu2;
+    const mixed3_real x0 = B0_2 + mt2;
+    const mixed3_real x1 = l2*mt2;
+    const mixed3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2) + x1;
+    const mixed3_real Dp_B7_2_l2 = B0_2*(-L2 + 2.0*l2) + 2.0*x1;
+    const mixed3_real B0_3 = L3*mu3;
+    const mixed3_real x2 = B0_3 + mt3;
+    const mixed3_real x3 = l3*mt3;
+    const mixed3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3) + x3;
+    const mixed3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3)) + (l3*l3)*mt3;
+    const mixed3_real Dp_B7_3_l3 = B0_3*(-L3 + 2.0*l3) + 2.0*x3;
+    const mixed3_real B8_3_xx = J3xx*L3;
+    const mixed3_real B8_3_xy = J3xy*L3;
+    const mixed3_real B8_3_xz = J3xz*L3;
+    const mixed3_real B8_3_yy = J3yy*L3;
+    const mixed3_real B8_3_yz = J3yz*L3;
+    const mixed3_real B8_3_zz = J3zz*L3;
+    const mixed3_real x5 = c1*gx + gy*s1;
+    const mixed3_real x6 = -c1*gy + gx*s1;
+    const mixed3_real x7 = (dq1*dq1);
+    const mixed3_real aAp2_x = -x5 - 0.4*x7;
+    const mixed3_real aAp2_y = 0.4*ddq1 + x6;
+    const mixed3_real x8 = dq1*s3;
+    const mixed3_real x9 = c3*dq1;
+    const mixed3_real x10 = ddq1*s3;
+    const mixed3_real dw3_x = dq3*x9 + x10;
+    const mixed3_real x11 = c3*ddq1;
+    const mixed3_real x12 = dq3*x8;
+    const mixed3_real dw3_y = x11 - x12;
+    const mixed3_real aAp3_x = aAp2_y + ddl2 - l2*x7;
+    const mixed3_real Dp_aAp3_x_dq1 = -2.0*dq1*l2;
+    const mixed3_real x14 = 2.0*dl2;
+    const mixed3_real aAp3_y = -aAp2_x + ddq1*l2 + dq1*x14;
+    const mixed3_real x15 = 0.8*dq1 + x14;
+    const mixed3_real x16 = aAp3_x*c3 - gz*s3;
+    const mixed3_real x17 = -aAp3_x*s3 - c3*gz;
+    const mixed3_real aAS2_y = -aAp2_x + 2.0*dl2*dq1;
+    const mixed3_real x18 = 2.0*dq1;
+    const mixed3_real x19 = B3_2*x18;
+    const mixed3_real aAS3_x = ddl3 + x16;
+    const mixed3_real x20 = 2.0*dl3;
+    const mixed3_real aAS3_y = dq3*x20 + x17;
+    const mixed3_real aAS3_z = -aAp3_y - x20*x9;
+    const mixed3_real x21 = -(dq3*dq3) - (x9*x9);
+    const mixed3_real SA3_x = B3_3*x21 + aAS3_x*x2;
+    const mixed3_real x22 = B3_3*x9;
+    const mixed3_real x23 = 2.0*x22;
+    const mixed3_real x24 = B3_3*dq3;
+    const mixed3_real x25 = 2.0*x24;
+    const mixed3_real x26 = ddq3 + x8*x9;
+    const mixed3_real SA3_y = B3_3*x26 + aAS3_y*x2;
+    const mixed3_real x27 = B3_3*x8;
+    const mixed3_real x28 = 2.0*x2;
+    const mixed3_real x29 = -dw3_y + x12;
+    const mixed3_real SA3_z = B3_3*x29 + aAS3_z*x2;
+    const mixed3_real x30 = B8_3_yz*x9;
+    const mixed3_real x31 = B8_3_xz*x8;
+    const mixed3_real x32 = B8_3_zz*dq3;
+    const mixed3_real x33 = x31 + x32;
+    const mixed3_real x34 = x30 + x33;
+    const mixed3_real x35 = B8_3_yz*dq3;
+    const mixed3_real x36 = B8_3_xy*x8;
+    const mixed3_real x37 = B8_3_yy*x9;
+    const mixed3_real x38 = x36 + x37;
+    const mixed3_real TA3_x = B8_3_xx*dw3_x + B8_3_xy*dw3_y + B8_3_xz*ddq3 - dq3*(x35 + x38) + x34*x9;
+    const mixed3_real x39 = B8_3_xy*dq3;
+    const mixed3_real x40 = B8_3_xz*x9;
+    const mixed3_real Dp_TA3_x_wp3_x = -x39 + x40;
+    const mixed3_real Dp_TA3_x_wp3_y = -B8_3_yy*dq3 + 2.0*x30 + x33;
+    const mixed3_real Dp_TA3_x_dq3 = B8_3_zz*x9 - 2.0*x35 - x38;
+    const mixed3_real x41 = B8_3_xx*x9;
+    const mixed3_real x43 = B8_3_xz*dq3;
+    const mixed3_real x44 = B8_3_xx*x8;
+    const mixed3_real x45 = B8_3_xy*x9;
+    const mixed3_real x46 = x44 + x45;
+    const mixed3_real TA3_y = -B3_3*aAS3_z - B7_3*x29 + B8_3_xy*dw3_x + B8_3_yy*dw3_y + B8_3_yz*ddq3 + dq3*(x43 + x46) - x34*x8;
+    const mixed3_real Dp_TA3_y_dw3_y = B7_3 + B8_3_yy;
+    const mixed3_real Dp_TA3_y_wp3_x = -B7_3*dq3 + B8_3_xx*dq3 - x30 - 2.0*x31 - x32;
+    const mixed3_real x47 = -B8_3_yz*x8;
+    const mixed3_real Dp_TA3_y_wp3_y = x39 + x47;
+    const mixed3_real x48 = -B7_3*x8;
+    const mixed3_real Dp_TA3_y_dq3 = -B8_3_zz*x8 + 2.0*x43 + x46 + x48;
+    const mixed3_real Dp_TA3_z_wp3_x = B7_3*x9 + x35 + 2.0*x36 + x37 - x41;
+    const mixed3_real Dp_TA3_z_wp3_y = B8_3_yy*x8 - x43 - x44 - 2.0*x45 - x48;
+    v[0] = s3;
+    v[1] = c3;
+    v[2] = l2;
+    v[3] = dq3;
+    v[4] = ddq1;
+    v[5] = B3_1;
+    v[6] = x0;
+    v[7] = B3_2;
+    v[8] = Dp_B7_2_l2;
+    v[9] = x2;
+    v[10] = B3_3;
+    v[11] = Dp_B7_3_l3;
+    v[12] = B8_3_xx;
+    v[13] = B8_3_xy;
+    v[14] = B8_3_xz;
+    v[15] = B8_3_yz;
+    v[16] = x5;
+    v[17] = x6;
+    v[18] = x7;
+    v[19] = x8;
+    v[20] = x9;
+    v[21] = x10;
+    v[22] = x11;
+    v[23] = Dp_aAp3_x_dq1;
+    v[24] = x15;
+    v[25] = x16;
+    v[26] = x17;
+    v[27] = aAS2_y;
+    v[28] = x18;
+    v[29] = x19;
+    v[30] = x20;
+    v[31] = aAS3_y;
+    v[32] = aAS3_z;
+    v[33] = x21;
+    v[34] = SA3_x;
+    v[35] = x22;
+    v[36] = x23;
+    v[37] = x24;
+    v[38] = x25;
+    v[39] = x26;
+    v[40] = SA3_y;
+    v[41] = x27;
+    v[42] = x28;
+    v[43] = x29;
+    v[44] = SA3_z;
+    v[45] = x36;
+    v[46] = TA3_x;
+    v[47] = Dp_TA3_x_wp3_x;
+    v[48] = Dp_TA3_x_wp3_y;
+    v[49] = Dp_TA3_x_dq3;
+    v[50] = x41;
+    v[51] = x45;
+    v[52] = TA3_y;
+    v[53] = Dp_TA3_y_dw3_y;
+    v[54] = Dp_TA3_y_wp3_x;
+    v[55] = Dp_TA3_y_wp3_y;
+    v[56] = Dp_TA3_y_dq3;
+    v[57] = Dp_TA3_z_wp3_x;
+    v[58] = Dp_TA3_z_wp3_y;
+    mixed3_inverse_dynamics_derivatives_0(v, res);
+    mixed3_inverse_dynamics_derivatives_1(v, res);
+    mixed3_inverse_dynamics_derivatives_2(v, res);
+    mixed3_inverse_dynamics_derivatives_3(v, res);
+    mixed3_inverse_dynamics_derivatives_4(v, res);
+    mixed3_inverse_dynamics_derivatives_5(v, res);
+    mixed3_inverse_dynamics_derivatives_6(v, res);
+    mixed3_inverse_dynamics_derivatives_7(v, res);
+    res[22] = 0.0;
+    res[23] = x25;
+    res[26] = 0.0;
+    res[29] = -x25;
+    res[30] = 0.0;
+    res[31] = 0.0;
+    for (i = 0; i < 32; ++i) bits |= mixed3_expbits(res[i]);
+    if (bits >> 63) return mixed3_ERR_NONFINITE;
+    for (i = 0; i < 16; ++i) du_dtheta[i] = res[0 + i];
+    for (i = 0; i < 16; ++i) du_ddtheta[i] = res[16 + i];
+    return mixed3_OK;
+}
+
+/* L D L^T of the symmetric a (L overwrites its strict lower triangle, D goes to d): 0, or 1
+ * if a pivot is not clearly positive. */
+static int mixed3_deriv_ldlt(mixed3_real a[mixed3_NDOF * mixed3_NDOF], mixed3_real d[mixed3_NDOF])
+{
+    int i, j, k;
+    for (j = 0; j < mixed3_NDOF; ++j) {
+        mixed3_real dj = a[j * mixed3_NDOF + j];
+        for (k = 0; k < j; ++k) dj -= a[j * mixed3_NDOF + k] * a[j * mixed3_NDOF + k] * d[k];
+        if (!(dj > 7.105427357601002e-15 * fabs(a[j * mixed3_NDOF + j]))) return 1;
+        d[j] = dj;
+        for (i = j + 1; i < mixed3_NDOF; ++i) {
+            mixed3_real w = a[i * mixed3_NDOF + j];
+            for (k = 0; k < j; ++k) w -= a[i * mixed3_NDOF + k] * a[j * mixed3_NDOF + k] * d[k];
+            a[i * mixed3_NDOF + j] = w / dj;
+        }
+    }
+    return 0;
+}
+
+/* b <- s (L D L^T)^-1 b for the NDOF x NDOF row-major b, all columns at once. */
+static void mixed3_deriv_solve(const mixed3_real a[mixed3_NDOF * mixed3_NDOF], const mixed3_real d[mixed3_NDOF],
+        mixed3_real b[mixed3_NDOF * mixed3_NDOF], const mixed3_real s)
+{
+    int i, k, c;
+    for (i = 0; i < mixed3_NDOF; ++i) {  /* L y = b */
+        for (k = 0; k < i; ++k) {
+            const mixed3_real l = a[i * mixed3_NDOF + k];
+            for (c = 0; c < mixed3_NDOF; ++c) b[i * mixed3_NDOF + c] -= l * b[k * mixed3_NDOF + c];
+        }
+    }
+    for (i = 0; i < mixed3_NDOF; ++i) {  /* D z = y, with the sign s */
+        const mixed3_real r = s / d[i];
+        for (c = 0; c < mixed3_NDOF; ++c) b[i * mixed3_NDOF + c] *= r;
+    }
+    for (i = mixed3_NDOF - 1; i >= 0; --i) {  /* L^T x = z */
+        for (k = i + 1; k < mixed3_NDOF; ++k) {
+            const mixed3_real l = a[k * mixed3_NDOF + i];
+            for (c = 0; c < mixed3_NDOF; ++c) b[i * mixed3_NDOF + c] -= l * b[k * mixed3_NDOF + c];
+        }
+    }
+}
+
+/* dFD/dx = -I^-1 dID/dx at ddtheta = FD(x), dFD/du = I^-1; outputs written only on success. */
+int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF],
+        mixed3_real dfd_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_ddtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_du[mixed3_NDOF * mixed3_NDOF])
+{
+    mixed3_real dd[mixed3_NDOF], a[mixed3_NDOF * mixed3_NDOF], d[mixed3_NDOF], jq[mixed3_NDOF * mixed3_NDOF], jv[mixed3_NDOF * mixed3_NDOF], minv[mixed3_NDOF * mixed3_NDOF];
+    uint64_t bits = 0;
+    int i, status = mixed3_forward_dynamics(p, theta, dtheta, u, dd);
+    if (status) return status;
+    status = mixed3_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);
+    if (status) return status;
+    mixed3_mass_matrix(p, theta, a);
+    if (mixed3_deriv_ldlt(a, d)) return mixed3_ERR_NOT_SPD;
+    for (i = 0; i < mixed3_NDOF * mixed3_NDOF; ++i) minv[i] = i % (mixed3_NDOF + 1) ? 0.0 : 1.0;
+    mixed3_deriv_solve(a, d, jq, -1.0);
+    mixed3_deriv_solve(a, d, jv, -1.0);
+    mixed3_deriv_solve(a, d, minv, 1.0);
+    for (i = 0; i < mixed3_NDOF * mixed3_NDOF; ++i) bits |= mixed3_expbits(jq[i]) | mixed3_expbits(jv[i]) | mixed3_expbits(minv[i]);
+    if (bits >> 63) return mixed3_ERR_NONFINITE;
+    for (i = 0; i < mixed3_NDOF; ++i) ddtheta[i] = dd[i];
+    for (i = 0; i < mixed3_NDOF * mixed3_NDOF; ++i) {
+        dfd_dtheta[i] = jq[i];
+        dfd_ddtheta[i] = jv[i];
+        dfd_du[i] = minv[i];
+    }
+    return mixed3_OK;
+}
+
+/* One RK4 step and its Jacobians.  Stage s: x_s = x + c_s dt k_{s-1}, k_s = f(x_s); with
+ * P_s = dx_s/dx, dk_s/dx = [P_s below; F_theta P_s above + F_dtheta P_s below] (F the
+ * dFD of stage s), P_{s+1} = 1 + c_{s+1} dt dk_s/dx; likewise Q_s = dx_s/du with
+ * dk_s/du = [Q_s below; F_theta Q_s above + F_dtheta Q_s below + I^-1], Q_1 = 0.  Then
+ * x_next = x + dt/6 sum w_s k_s, A = 1 + dt/6 sum w_s dk_s/dx, B = dt/6 sum w_s dk_s/du. */
+int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF], const mixed3_real u[mixed3_NDOF],
+        const mixed3_real dt, mixed3_real x_next[2 * mixed3_NDOF], mixed3_real A[4 * mixed3_NDOF * mixed3_NDOF], mixed3_real B[2 * mixed3_NDOF * mixed3_NDOF])
+{
+    const mixed3_real c[4] = { 0.0, 0.5, 0.5, 1.0 };
+    const mixed3_real w[4] = { 1.0, 2.0, 2.0, 1.0 };
+    mixed3_real xs[2 * mixed3_NDOF], k[2 * mixed3_NDOF] = {0}, acc[2 * mixed3_NDOF] = {0}, fq[mixed3_NDOF * mixed3_NDOF], fv[mixed3_NDOF * mixed3_NDOF], minv[mixed3_NDOF * mixed3_NDOF];
+    mixed3_real px[4 * mixed3_NDOF * mixed3_NDOF], kx[2 * mixed3_NDOF * mixed3_NDOF], ax[4 * mixed3_NDOF * mixed3_NDOF] = {0};
+    mixed3_real qu[2 * mixed3_NDOF * mixed3_NDOF] = {0}, ku[mixed3_NDOF * mixed3_NDOF], bu[2 * mixed3_NDOF * mixed3_NDOF] = {0};
+    uint64_t bits = mixed3_expbits(dt);
+    const int want_a = A != 0, want_b = B != 0;
+    const int nx = 2 * mixed3_NDOF;
+    const mixed3_real sixth = dt / 6.0;
+    int s, i, j, m, status;
+    if (bits >> 63) return mixed3_ERR_NONFINITE;  /* x and u: P_forward_dynamics checks */
+    for (i = 0; i < nx * nx; ++i) px[i] = i % (nx + 1) ? 0.0 : 1.0;
+    for (s = 0; s < 4; ++s) {
+        const mixed3_real h = c[s] * dt, next = s < 3 ? c[s + 1] * dt : 0.0;
+        for (i = 0; i < nx; ++i) xs[i] = s ? x[i] + h * k[i] : x[i];
+        for (i = 0; i < mixed3_NDOF; ++i) k[i] = xs[mixed3_NDOF + i];
+        status = want_a || want_b
+            ? mixed3_forward_dynamics_derivatives(p, xs, xs + mixed3_NDOF, u, k + mixed3_NDOF, fq, fv, minv)
+            : mixed3_forward_dynamics(p, xs, xs + mixed3_NDOF, u, k + mixed3_NDOF);
+        if (status) return status;
+        for (i = 0; i < nx; ++i) acc[i] += w[s] * k[i];
+        if (want_a) {
+            for (i = 0; i < mixed3_NDOF; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+                for (j = 0; j < nx; ++j) {
+                    mixed3_real sum = 0.0;
+                    if (s == 0) {  /* P = 1 */
+                        sum = j < mixed3_NDOF ? fq[i * mixed3_NDOF + j] : fv[i * mixed3_NDOF + j - mixed3_NDOF];
+                    }
+                    for (m = 0; s && m < mixed3_NDOF; ++m) {
+                        sum += fq[i * mixed3_NDOF + m] * px[m * nx + j] + fv[i * mixed3_NDOF + m] * px[(mixed3_NDOF + m) * nx + j];
+                    }
+                    kx[i * nx + j] = sum;
+                }
+            }
+            for (i = 0; i < mixed3_NDOF * nx; ++i) {
+                ax[i] += w[s] * px[mixed3_NDOF * nx + i];     /* dk/dx above: P below */
+                ax[mixed3_NDOF * nx + i] += w[s] * kx[i];
+                px[i] = (i % nx == i / nx ? 1.0 : 0.0) + next * px[mixed3_NDOF * nx + i];
+                px[mixed3_NDOF * nx + i] = (i % nx == mixed3_NDOF + i / nx ? 1.0 : 0.0) + next * kx[i];
+            }
+        }
+        if (want_b) {
+            for (i = 0; i < mixed3_NDOF; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+                for (j = 0; j < mixed3_NDOF; ++j) {
+                    mixed3_real sum = minv[i * mixed3_NDOF + j];
+                    for (m = 0; s && m < mixed3_NDOF; ++m) {  /* Q = 0 at the first stage */
+                        sum += fq[i * mixed3_NDOF + m] * qu[m * mixed3_NDOF + j] + fv[i * mixed3_NDOF + m] * qu[(mixed3_NDOF + m) * mixed3_NDOF + j];
+                    }
+                    ku[i * mixed3_NDOF + j] = sum;
+                }
+            }
+            for (i = 0; i < mixed3_NDOF * mixed3_NDOF; ++i) {
+                bu[i] += w[s] * qu[mixed3_NDOF * mixed3_NDOF + i];
+                bu[mixed3_NDOF * mixed3_NDOF + i] += w[s] * ku[i];
+                qu[i] = next * qu[mixed3_NDOF * mixed3_NDOF + i];
+                qu[mixed3_NDOF * mixed3_NDOF + i] = next * ku[i];
+            }
+        }
+    }
+    for (i = 0; i < nx; ++i) {
+        acc[i] = x[i] + sixth * acc[i];
+        bits |= mixed3_expbits(acc[i]);
+    }
+    if (want_a) {
+        for (i = 0; i < nx * nx; ++i) {
+            ax[i] = (i % (nx + 1) ? 0.0 : 1.0) + sixth * ax[i];
+            bits |= mixed3_expbits(ax[i]);
+        }
+    }
+    if (want_b) {
+        for (i = 0; i < nx * mixed3_NDOF; ++i) {
+            bu[i] = sixth * bu[i];
+            bits |= mixed3_expbits(bu[i]);
+        }
+    }
+    if (bits >> 63) return mixed3_ERR_NONFINITE;
+    for (i = 0; i < nx; ++i) x_next[i] = acc[i];
+    if (want_a) {
+        for (i = 0; i < nx * nx; ++i) A[i] = ax[i];
+    }
+    if (want_b) {
+        for (i = 0; i < nx * mixed3_NDOF; ++i) B[i] = bu[i];
+    }
     return mixed3_OK;
 }

@@ -9,7 +9,10 @@
  * mixed3_dynamics: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics: 110 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_inverse_dynamics_derivatives: 169 adds, 246 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_derivatives: 462 adds, 673 muls, 21 divs, 14 calls (sin/cos included in calls)
+ * mixed3_rk4_step: 3768 adds, 4772 muls, 85 divs, 56 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
 #ifndef GEN_RP_H_mixed3
@@ -64,6 +67,24 @@ int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF]);
 int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF], mixed3_real u[mixed3_NDOF]);
+/* du/dtheta and du/ddtheta of P_inverse_dynamics, by forward-mode differentiation of its
+ * recursion: O(n) per column, O(n^2) in all (du/dddtheta = I is P_mass_matrix). */
+int mixed3_inverse_dynamics_derivatives(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF],
+        mixed3_real du_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real du_ddtheta[mixed3_NDOF * mixed3_NDOF]);
+/* ddtheta = P_forward_dynamics and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1,
+ * by dFD/dx = -I^-1 dID/dx at ddtheta (Carpentier & Mansard, RSS 2018): an LDL^T of I and
+ * 3 NDOF right-hand sides, O(NDOF^3); the rest O(n^2). */
+int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF],
+        mixed3_real dfd_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_ddtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_du[mixed3_NDOF * mixed3_NDOF]);
+/* One classical RK4 step of length dt of x' = (dtheta, FD(theta, dtheta, u)), x = [theta;
+ * dtheta], u held, no stops; A = dx_next/dx (2 NDOF x 2 NDOF) and B = dx_next/du (2 NDOF x
+ * NDOF), the exact derivatives of the step, unless NULL.  On error x_next, A and B are
+ * untouched.  With A or B: four P_forward_dynamics_derivatives, O(NDOF^3). */
+int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF], const mixed3_real u[mixed3_NDOF],
+        mixed3_real dt, mixed3_real x_next[2 * mixed3_NDOF], mixed3_real A[4 * mixed3_NDOF * mixed3_NDOF],
+        mixed3_real B[2 * mixed3_NDOF * mixed3_NDOF]);
 
 #ifdef __cplusplus
 }

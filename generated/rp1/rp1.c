@@ -9,7 +9,10 @@
  * rp1_dynamics: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_inverse_dynamics_derivatives: 8 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
+ * rp1_forward_dynamics_derivatives: 37 adds, 80 muls, 8 divs, 6 calls (sin/cos included in calls)
+ * rp1_rk4_step: 500 adds, 712 muls, 33 divs, 24 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #include "rp1.h"
@@ -229,5 +232,263 @@ int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     if ((rp1_expbits(TA1_z) | rp1_expbits(SA1_x)) >> 63) return rp1_ERR_NONFINITE;
     u[0] = TA1_z;
     u[1] = SA1_x;
+    return rp1_OK;
+}
+
+/* d/dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp1_inverse_dynamics_derivatives_0(const rp1_real *v, rp1_real *res)
+{
+    const rp1_real s1 = v[0];
+    const rp1_real c1 = v[1];
+    const rp1_real gx = v[4];
+    const rp1_real gy = v[5];
+    const rp1_real B0_1 = v[6];
+    const rp1_real B3_1 = v[7];
+    const rp1_real x0 = v[9];
+    const rp1_real Dt0_aA1_y = c1*gx + gy*s1;
+    const rp1_real Dt0_SA1_x = B0_1*x0;
+    const rp1_real Dt0_TA1_z = B3_1*Dt0_aA1_y;
+    res[0] = Dt0_TA1_z;
+    res[2] = Dt0_SA1_x;
+}
+
+/* d/dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp1_inverse_dynamics_derivatives_1(const rp1_real *v, rp1_real *res)
+{
+    const rp1_real ddq1 = v[3];
+    const rp1_real B0_1 = v[6];
+    const rp1_real Dp_B7_1_l1 = v[8];
+    const rp1_real aAS1_y = v[10];
+    const rp1_real Dp_SA1_x_B3_1 = v[11];
+    const rp1_real Dt1_SA1_x = B0_1*Dp_SA1_x_B3_1;
+    const rp1_real Dt1_TA1_z = B0_1*aAS1_y + Dp_B7_1_l1*ddq1;
+    res[1] = Dt1_TA1_z;
+    res[3] = Dt1_SA1_x;
+}
+
+/* d/ddtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp1_inverse_dynamics_derivatives_2(const rp1_real *v, rp1_real *res)
+{
+    const rp1_real dl1 = v[2];
+    const rp1_real B3_1 = v[7];
+    const rp1_real Dv0_TA1_z = 2.0*B3_1*dl1;
+    res[4] = Dv0_TA1_z;
+}
+
+/* du/dtheta, du/ddtheta (row-major [i][j] = du_i/dx_j) by forward mode through the O(n)
+ * Gibbs-Appell recursion of P_inverse_dynamics, a function per direction; written only
+ * on success. */
+int rp1_inverse_dynamics_derivatives(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real ddtheta[rp1_NDOF],
+        rp1_real du_dtheta[rp1_NDOF * rp1_NDOF], rp1_real du_ddtheta[rp1_NDOF * rp1_NDOF])
+{
+    rp1_real v[12], res[8];
+    uint64_t bits = 0;
+    int i;
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(ddtheta[0]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0])) >> 63) return rp1_ERR_NONFINITE;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real ddq1 = ddtheta[0];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real B0_1 = L1*mu1;
+    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp1_real Dp_B7_1_l1 = B0_1*(-L1 + 2.0*l1);
+    const rp1_real x0 = -c1*gy + gx*s1;
+    const rp1_real x1 = 2.0*dq1;
+    const rp1_real aAS1_y = dl1*x1 + x0;
+    const rp1_real Dp_SA1_x_B3_1 = -(dq1*dq1);
+    const rp1_real x2 = B3_1*x1;
+    v[0] = s1;
+    v[1] = c1;
+    v[2] = dl1;
+    v[3] = ddq1;
+    v[4] = gx;
+    v[5] = gy;
+    v[6] = B0_1;
+    v[7] = B3_1;
+    v[8] = Dp_B7_1_l1;
+    v[9] = x0;
+    v[10] = aAS1_y;
+    v[11] = Dp_SA1_x_B3_1;
+    rp1_inverse_dynamics_derivatives_0(v, res);
+    rp1_inverse_dynamics_derivatives_1(v, res);
+    rp1_inverse_dynamics_derivatives_2(v, res);
+    res[5] = x2;
+    res[6] = -x2;
+    res[7] = 0.0;
+    for (i = 0; i < 8; ++i) bits |= rp1_expbits(res[i]);
+    if (bits >> 63) return rp1_ERR_NONFINITE;
+    for (i = 0; i < 4; ++i) du_dtheta[i] = res[0 + i];
+    for (i = 0; i < 4; ++i) du_ddtheta[i] = res[4 + i];
+    return rp1_OK;
+}
+
+/* L D L^T of the symmetric a (L overwrites its strict lower triangle, D goes to d): 0, or 1
+ * if a pivot is not clearly positive. */
+static int rp1_deriv_ldlt(rp1_real a[rp1_NDOF * rp1_NDOF], rp1_real d[rp1_NDOF])
+{
+    int i, j, k;
+    for (j = 0; j < rp1_NDOF; ++j) {
+        rp1_real dj = a[j * rp1_NDOF + j];
+        for (k = 0; k < j; ++k) dj -= a[j * rp1_NDOF + k] * a[j * rp1_NDOF + k] * d[k];
+        if (!(dj > 3.552713678800501e-15 * fabs(a[j * rp1_NDOF + j]))) return 1;
+        d[j] = dj;
+        for (i = j + 1; i < rp1_NDOF; ++i) {
+            rp1_real w = a[i * rp1_NDOF + j];
+            for (k = 0; k < j; ++k) w -= a[i * rp1_NDOF + k] * a[j * rp1_NDOF + k] * d[k];
+            a[i * rp1_NDOF + j] = w / dj;
+        }
+    }
+    return 0;
+}
+
+/* b <- s (L D L^T)^-1 b for the NDOF x NDOF row-major b, all columns at once. */
+static void rp1_deriv_solve(const rp1_real a[rp1_NDOF * rp1_NDOF], const rp1_real d[rp1_NDOF],
+        rp1_real b[rp1_NDOF * rp1_NDOF], const rp1_real s)
+{
+    int i, k, c;
+    for (i = 0; i < rp1_NDOF; ++i) {  /* L y = b */
+        for (k = 0; k < i; ++k) {
+            const rp1_real l = a[i * rp1_NDOF + k];
+            for (c = 0; c < rp1_NDOF; ++c) b[i * rp1_NDOF + c] -= l * b[k * rp1_NDOF + c];
+        }
+    }
+    for (i = 0; i < rp1_NDOF; ++i) {  /* D z = y, with the sign s */
+        const rp1_real r = s / d[i];
+        for (c = 0; c < rp1_NDOF; ++c) b[i * rp1_NDOF + c] *= r;
+    }
+    for (i = rp1_NDOF - 1; i >= 0; --i) {  /* L^T x = z */
+        for (k = i + 1; k < rp1_NDOF; ++k) {
+            const rp1_real l = a[k * rp1_NDOF + i];
+            for (c = 0; c < rp1_NDOF; ++c) b[i * rp1_NDOF + c] -= l * b[k * rp1_NDOF + c];
+        }
+    }
+}
+
+/* dFD/dx = -I^-1 dID/dx at ddtheta = FD(x), dFD/du = I^-1; outputs written only on success. */
+int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF],
+        rp1_real dfd_dtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_ddtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_du[rp1_NDOF * rp1_NDOF])
+{
+    rp1_real dd[rp1_NDOF], a[rp1_NDOF * rp1_NDOF], d[rp1_NDOF], jq[rp1_NDOF * rp1_NDOF], jv[rp1_NDOF * rp1_NDOF], minv[rp1_NDOF * rp1_NDOF];
+    uint64_t bits = 0;
+    int i, status = rp1_forward_dynamics(p, theta, dtheta, u, dd);
+    if (status) return status;
+    status = rp1_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);
+    if (status) return status;
+    rp1_mass_matrix(p, theta, a);
+    if (rp1_deriv_ldlt(a, d)) return rp1_ERR_NOT_SPD;
+    for (i = 0; i < rp1_NDOF * rp1_NDOF; ++i) minv[i] = i % (rp1_NDOF + 1) ? 0.0 : 1.0;
+    rp1_deriv_solve(a, d, jq, -1.0);
+    rp1_deriv_solve(a, d, jv, -1.0);
+    rp1_deriv_solve(a, d, minv, 1.0);
+    for (i = 0; i < rp1_NDOF * rp1_NDOF; ++i) bits |= rp1_expbits(jq[i]) | rp1_expbits(jv[i]) | rp1_expbits(minv[i]);
+    if (bits >> 63) return rp1_ERR_NONFINITE;
+    for (i = 0; i < rp1_NDOF; ++i) ddtheta[i] = dd[i];
+    for (i = 0; i < rp1_NDOF * rp1_NDOF; ++i) {
+        dfd_dtheta[i] = jq[i];
+        dfd_ddtheta[i] = jv[i];
+        dfd_du[i] = minv[i];
+    }
+    return rp1_OK;
+}
+
+/* One RK4 step and its Jacobians.  Stage s: x_s = x + c_s dt k_{s-1}, k_s = f(x_s); with
+ * P_s = dx_s/dx, dk_s/dx = [P_s below; F_theta P_s above + F_dtheta P_s below] (F the
+ * dFD of stage s), P_{s+1} = 1 + c_{s+1} dt dk_s/dx; likewise Q_s = dx_s/du with
+ * dk_s/du = [Q_s below; F_theta Q_s above + F_dtheta Q_s below + I^-1], Q_1 = 0.  Then
+ * x_next = x + dt/6 sum w_s k_s, A = 1 + dt/6 sum w_s dk_s/dx, B = dt/6 sum w_s dk_s/du. */
+int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_real u[rp1_NDOF],
+        const rp1_real dt, rp1_real x_next[2 * rp1_NDOF], rp1_real A[4 * rp1_NDOF * rp1_NDOF], rp1_real B[2 * rp1_NDOF * rp1_NDOF])
+{
+    const rp1_real c[4] = { 0.0, 0.5, 0.5, 1.0 };
+    const rp1_real w[4] = { 1.0, 2.0, 2.0, 1.0 };
+    rp1_real xs[2 * rp1_NDOF], k[2 * rp1_NDOF] = {0}, acc[2 * rp1_NDOF] = {0}, fq[rp1_NDOF * rp1_NDOF], fv[rp1_NDOF * rp1_NDOF], minv[rp1_NDOF * rp1_NDOF];
+    rp1_real px[4 * rp1_NDOF * rp1_NDOF], kx[2 * rp1_NDOF * rp1_NDOF], ax[4 * rp1_NDOF * rp1_NDOF] = {0};
+    rp1_real qu[2 * rp1_NDOF * rp1_NDOF] = {0}, ku[rp1_NDOF * rp1_NDOF], bu[2 * rp1_NDOF * rp1_NDOF] = {0};
+    uint64_t bits = rp1_expbits(dt);
+    const int want_a = A != 0, want_b = B != 0;
+    const int nx = 2 * rp1_NDOF;
+    const rp1_real sixth = dt / 6.0;
+    int s, i, j, m, status;
+    if (bits >> 63) return rp1_ERR_NONFINITE;  /* x and u: P_forward_dynamics checks */
+    for (i = 0; i < nx * nx; ++i) px[i] = i % (nx + 1) ? 0.0 : 1.0;
+    for (s = 0; s < 4; ++s) {
+        const rp1_real h = c[s] * dt, next = s < 3 ? c[s + 1] * dt : 0.0;
+        for (i = 0; i < nx; ++i) xs[i] = s ? x[i] + h * k[i] : x[i];
+        for (i = 0; i < rp1_NDOF; ++i) k[i] = xs[rp1_NDOF + i];
+        status = want_a || want_b
+            ? rp1_forward_dynamics_derivatives(p, xs, xs + rp1_NDOF, u, k + rp1_NDOF, fq, fv, minv)
+            : rp1_forward_dynamics(p, xs, xs + rp1_NDOF, u, k + rp1_NDOF);
+        if (status) return status;
+        for (i = 0; i < nx; ++i) acc[i] += w[s] * k[i];
+        if (want_a) {
+            for (i = 0; i < rp1_NDOF; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+                for (j = 0; j < nx; ++j) {
+                    rp1_real sum = 0.0;
+                    if (s == 0) {  /* P = 1 */
+                        sum = j < rp1_NDOF ? fq[i * rp1_NDOF + j] : fv[i * rp1_NDOF + j - rp1_NDOF];
+                    }
+                    for (m = 0; s && m < rp1_NDOF; ++m) {
+                        sum += fq[i * rp1_NDOF + m] * px[m * nx + j] + fv[i * rp1_NDOF + m] * px[(rp1_NDOF + m) * nx + j];
+                    }
+                    kx[i * nx + j] = sum;
+                }
+            }
+            for (i = 0; i < rp1_NDOF * nx; ++i) {
+                ax[i] += w[s] * px[rp1_NDOF * nx + i];     /* dk/dx above: P below */
+                ax[rp1_NDOF * nx + i] += w[s] * kx[i];
+                px[i] = (i % nx == i / nx ? 1.0 : 0.0) + next * px[rp1_NDOF * nx + i];
+                px[rp1_NDOF * nx + i] = (i % nx == rp1_NDOF + i / nx ? 1.0 : 0.0) + next * kx[i];
+            }
+        }
+        if (want_b) {
+            for (i = 0; i < rp1_NDOF; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+                for (j = 0; j < rp1_NDOF; ++j) {
+                    rp1_real sum = minv[i * rp1_NDOF + j];
+                    for (m = 0; s && m < rp1_NDOF; ++m) {  /* Q = 0 at the first stage */
+                        sum += fq[i * rp1_NDOF + m] * qu[m * rp1_NDOF + j] + fv[i * rp1_NDOF + m] * qu[(rp1_NDOF + m) * rp1_NDOF + j];
+                    }
+                    ku[i * rp1_NDOF + j] = sum;
+                }
+            }
+            for (i = 0; i < rp1_NDOF * rp1_NDOF; ++i) {
+                bu[i] += w[s] * qu[rp1_NDOF * rp1_NDOF + i];
+                bu[rp1_NDOF * rp1_NDOF + i] += w[s] * ku[i];
+                qu[i] = next * qu[rp1_NDOF * rp1_NDOF + i];
+                qu[rp1_NDOF * rp1_NDOF + i] = next * ku[i];
+            }
+        }
+    }
+    for (i = 0; i < nx; ++i) {
+        acc[i] = x[i] + sixth * acc[i];
+        bits |= rp1_expbits(acc[i]);
+    }
+    if (want_a) {
+        for (i = 0; i < nx * nx; ++i) {
+            ax[i] = (i % (nx + 1) ? 0.0 : 1.0) + sixth * ax[i];
+            bits |= rp1_expbits(ax[i]);
+        }
+    }
+    if (want_b) {
+        for (i = 0; i < nx * rp1_NDOF; ++i) {
+            bu[i] = sixth * bu[i];
+            bits |= rp1_expbits(bu[i]);
+        }
+    }
+    if (bits >> 63) return rp1_ERR_NONFINITE;
+    for (i = 0; i < nx; ++i) x_next[i] = acc[i];
+    if (want_a) {
+        for (i = 0; i < nx * nx; ++i) A[i] = ax[i];
+    }
+    if (want_b) {
+        for (i = 0; i < nx * rp1_NDOF; ++i) B[i] = bu[i];
+    }
     return rp1_OK;
 }

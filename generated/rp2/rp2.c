@@ -9,7 +9,10 @@
  * rp2_dynamics: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_inverse_dynamics_derivatives: 68 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
+ * rp2_forward_dynamics_derivatives: 286 adds, 440 muls, 20 divs, 14 calls (sin/cos included in calls)
+ * rp2_rk4_step: 3064 adds, 3840 muls, 81 divs, 56 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
 #include "rp2.h"
@@ -449,5 +452,476 @@ int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     u[1] = TA2_z;
     u[2] = SA1_x + phiA1_x;
     u[3] = SA2_x;
+    return rp2_OK;
+}
+
+/* d/dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_inverse_dynamics_derivatives_0(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real B0_1 = v[5];
+    const rp2_real B3_1 = v[6];
+    const rp2_real B0_2 = v[8];
+    const rp2_real B3_2 = v[9];
+    const rp2_real x0 = v[11];
+    const rp2_real x1 = v[12];
+    const rp2_real Dt0_aA2_x = c2*x1 + s2*x0;
+    const rp2_real Dt0_aA2_y = c2*x0 - s2*x1;
+    const rp2_real Dt0_SA1_x = B0_1*x1;
+    const rp2_real Dt0_TA1_z = B3_1*x0;
+    const rp2_real Dt0_SA2_x = B0_2*Dt0_aA2_x;
+    const rp2_real Dt0_SA2_y = B0_2*Dt0_aA2_y;
+    const rp2_real Dt0_TA2_z = B3_2*Dt0_aA2_y;
+    const rp2_real Dt0_phiA1_x = Dt0_SA2_x*c2 - Dt0_SA2_y*s2;
+    const rp2_real Dt0_phiA1_y = Dt0_SA2_x*s2 + Dt0_SA2_y*c2;
+    const rp2_real Dt0_chiA1_z = Dt0_TA1_z + Dt0_TA2_z + Dt0_phiA1_y*l1;
+    res[0] = Dt0_chiA1_z;
+    res[4] = Dt0_TA2_z;
+    res[8] = Dt0_SA1_x + Dt0_phiA1_x;
+    res[12] = Dt0_SA2_x;
+}
+
+/* d/dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_inverse_dynamics_derivatives_1(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real ddq1 = v[4];
+    const rp2_real B0_1 = v[5];
+    const rp2_real Dp_B7_1_l1 = v[7];
+    const rp2_real B0_2 = v[8];
+    const rp2_real B3_2 = v[9];
+    const rp2_real x2 = v[14];
+    const rp2_real x5 = v[17];
+    const rp2_real x15 = v[29];
+    const rp2_real Dt2_aA2_x = -c2*x2 + ddq1*s2;
+    const rp2_real Dt2_aA2_y = c2*ddq1 + s2*x2;
+    const rp2_real Dt2_SA1_x = -B0_1*x2;
+    const rp2_real Dt2_TA1_z = B0_1*x5 + Dp_B7_1_l1*ddq1;
+    const rp2_real Dt2_SA2_x = B0_2*Dt2_aA2_x;
+    const rp2_real Dt2_SA2_y = B0_2*Dt2_aA2_y;
+    const rp2_real Dt2_TA2_z = B3_2*Dt2_aA2_y;
+    const rp2_real Dt2_phiA1_x = Dt2_SA2_x*c2 - Dt2_SA2_y*s2;
+    const rp2_real Dt2_phiA1_y = Dt2_SA2_x*s2 + Dt2_SA2_y*c2;
+    const rp2_real Dt2_chiA1_z = Dt2_TA1_z + Dt2_TA2_z + Dt2_phiA1_y*l1 + x15;
+    res[2] = Dt2_chiA1_z;
+    res[6] = Dt2_TA2_z;
+    res[10] = Dt2_SA1_x + Dt2_phiA1_x;
+    res[14] = Dt2_SA2_x;
+}
+
+/* d/ddtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_inverse_dynamics_derivatives_2(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real dl1 = v[3];
+    const rp2_real B3_1 = v[6];
+    const rp2_real B0_2 = v[8];
+    const rp2_real B3_2 = v[9];
+    const rp2_real Dp_aAp2_x_dq1 = v[15];
+    const rp2_real x4 = v[16];
+    const rp2_real x9 = v[21];
+    const rp2_real x10 = v[22];
+    const rp2_real x13 = v[26];
+    const rp2_real Dv0_aA2_x = Dp_aAp2_x_dq1*c2 + s2*x4;
+    const rp2_real Dv0_aA2_y = -Dp_aAp2_x_dq1*s2 + 2.0*c2*dl1;
+    const rp2_real Dv0_TA1_z = B3_1*x4;
+    const rp2_real Dv0_aAS2_y = Dv0_aA2_y + x10;
+    const rp2_real Dv0_SA2_x = B0_2*Dv0_aA2_x - x13;
+    const rp2_real Dv0_SA2_y = B0_2*Dv0_aAS2_y;
+    const rp2_real Dv0_TA2_z = B3_2*Dv0_aAS2_y;
+    const rp2_real Dv0_phiA1_x = Dv0_SA2_x*c2 - Dv0_SA2_y*s2;
+    const rp2_real Dv0_phiA1_y = Dv0_SA2_x*s2 + Dv0_SA2_y*c2;
+    const rp2_real Dv0_chiA1_z = Dv0_TA1_z + Dv0_TA2_z + Dv0_phiA1_y*l1;
+    res[16] = Dv0_chiA1_z;
+    res[20] = Dv0_TA2_z;
+    res[24] = Dv0_phiA1_x - x9;
+    res[28] = Dv0_SA2_x;
+}
+
+/* d/ddtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_inverse_dynamics_derivatives_3(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real B0_2 = v[8];
+    const rp2_real B3_2 = v[9];
+    const rp2_real x8 = v[20];
+    const rp2_real x9 = v[21];
+    const rp2_real Dv2_aA2_x = s2*x8;
+    const rp2_real Dv2_aA2_y = c2*x8;
+    const rp2_real Dv2_SA2_x = B0_2*Dv2_aA2_x;
+    const rp2_real Dv2_SA2_y = B0_2*Dv2_aA2_y;
+    const rp2_real Dv2_TA2_z = B3_2*Dv2_aA2_y;
+    const rp2_real Dv2_phiA1_x = Dv2_SA2_x*c2 - Dv2_SA2_y*s2;
+    const rp2_real Dv2_phiA1_y = Dv2_SA2_x*s2 + Dv2_SA2_y*c2;
+    const rp2_real Dv2_chiA1_z = Dv2_TA2_z + Dv2_phiA1_y*l1 + x9;
+    res[18] = Dv2_chiA1_z;
+    res[22] = Dv2_TA2_z;
+    res[26] = Dv2_phiA1_x;
+    res[30] = Dv2_SA2_x;
+}
+
+/* d/dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_inverse_dynamics_derivatives_4(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real B0_2 = v[8];
+    const rp2_real B3_2 = v[9];
+    const rp2_real x6 = v[18];
+    const rp2_real x7 = v[19];
+    const rp2_real SA2_x = v[24];
+    const rp2_real SA2_y = v[28];
+    const rp2_real x15 = v[29];
+    const rp2_real Dt1_SA2_x = B0_2*x7;
+    const rp2_real Dt1_SA2_y = -B0_2*x6;
+    const rp2_real Dt1_TA2_z = -B3_2*x6;
+    const rp2_real Dt1_phiA1_x = Dt1_SA2_x*c2 - Dt1_SA2_y*s2 - x15;
+    const rp2_real Dt1_phiA1_y = Dt1_SA2_x*s2 + Dt1_SA2_y*c2 + SA2_x*c2 - SA2_y*s2;
+    const rp2_real Dt1_chiA1_z = Dt1_TA2_z + Dt1_phiA1_y*l1;
+    res[1] = Dt1_chiA1_z;
+    res[5] = Dt1_TA2_z;
+    res[9] = Dt1_phiA1_x;
+    res[13] = Dt1_SA2_x;
+}
+
+/* d/dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_inverse_dynamics_derivatives_5(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real B0_2 = v[8];
+    const rp2_real Dp_B7_2_l2 = v[10];
+    const rp2_real dw2_z = v[13];
+    const rp2_real x11 = v[23];
+    const rp2_real x14 = v[27];
+    const rp2_real Dt3_SA2_x = -B0_2*x11;
+    const rp2_real Dt3_SA2_y = B0_2*dw2_z;
+    const rp2_real Dt3_TA2_z = Dp_B7_2_l2*dw2_z + x14;
+    const rp2_real Dt3_phiA1_x = Dt3_SA2_x*c2 - Dt3_SA2_y*s2;
+    const rp2_real Dt3_phiA1_y = Dt3_SA2_x*s2 + Dt3_SA2_y*c2;
+    const rp2_real Dt3_chiA1_z = Dt3_TA2_z + Dt3_phiA1_y*l1;
+    res[3] = Dt3_chiA1_z;
+    res[7] = Dt3_TA2_z;
+    res[11] = Dt3_phiA1_x;
+    res[15] = Dt3_SA2_x;
+}
+
+/* d/ddtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_inverse_dynamics_derivatives_6(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real B0_2 = v[8];
+    const rp2_real B3_2 = v[9];
+    const rp2_real x10 = v[22];
+    const rp2_real x13 = v[26];
+    const rp2_real Dv1_SA2_y = B0_2*x10;
+    const rp2_real Dv1_TA2_z = B3_2*x10;
+    const rp2_real Dv1_phiA1_x = -Dv1_SA2_y*s2 - c2*x13;
+    const rp2_real Dv1_phiA1_y = Dv1_SA2_y*c2 - s2*x13;
+    const rp2_real Dv1_chiA1_z = Dv1_TA2_z + Dv1_phiA1_y*l1;
+    res[17] = Dv1_chiA1_z;
+    res[21] = Dv1_TA2_z;
+    res[25] = Dv1_phiA1_x;
+}
+
+/* d/ddtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_inverse_dynamics_derivatives_7(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real B0_2 = v[8];
+    const rp2_real x12 = v[25];
+    const rp2_real x13 = v[26];
+    const rp2_real Dv3_SA2_y = B0_2*x12;
+    const rp2_real Dv3_phiA1_x = -Dv3_SA2_y*s2;
+    const rp2_real Dv3_phiA1_y = Dv3_SA2_y*c2;
+    const rp2_real Dv3_chiA1_z = Dv3_phiA1_y*l1 + x13;
+    res[19] = Dv3_chiA1_z;
+    res[27] = Dv3_phiA1_x;
+}
+
+/* du/dtheta, du/ddtheta (row-major [i][j] = du_i/dx_j) by forward mode through the O(n)
+ * Gibbs-Appell recursion of P_inverse_dynamics, a function per direction; written only
+ * on success. */
+int rp2_inverse_dynamics_derivatives(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real ddtheta[rp2_NDOF],
+        rp2_real du_dtheta[rp2_NDOF * rp2_NDOF], rp2_real du_ddtheta[rp2_NDOF * rp2_NDOF])
+{
+    rp2_real v[30], res[32];
+    uint64_t bits = 0;
+    int i;
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(ddtheta[0]) | rp2_expbits(ddtheta[1]) | rp2_expbits(ddtheta[2]) | rp2_expbits(ddtheta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1])) >> 63) return rp2_ERR_NONFINITE;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real ddq1 = ddtheta[0];
+    const rp2_real ddq2 = ddtheta[1];
+    const rp2_real ddl1 = ddtheta[2];
+    const rp2_real ddl2 = ddtheta[3];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real B0_1 = L1*mu1;
+    const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp2_real Dp_B7_1_l1 = B0_1*(-L1 + 2.0*l1);
+    const rp2_real B0_2 = L2*mu2;
+    const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp2_real Dp_B7_2_l2 = B0_2*(-L2 + 2.0*l2);
+    const rp2_real x0 = c1*gx + gy*s1;
+    const rp2_real x1 = -c1*gy + gx*s1;
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real dw2_z = ddq1 + ddq2;
+    const rp2_real x2 = (dq1*dq1);
+    const rp2_real aAp2_x = ddl1 - l1*x2 - x0;
+    const rp2_real Dp_aAp2_x_dq1 = -2.0*dq1*l1;
+    const rp2_real x4 = 2.0*dl1;
+    const rp2_real x5 = dq1*x4 + x1;
+    const rp2_real aAp2_y = ddq1*l1 + x5;
+    const rp2_real x6 = aAp2_x*c2 + aAp2_y*s2;
+    const rp2_real x7 = -aAp2_x*s2 + aAp2_y*c2;
+    const rp2_real x8 = 2.0*dq1;
+    const rp2_real x9 = B3_1*x8;
+    const rp2_real aAS2_x = ddl2 + x6;
+    const rp2_real x10 = 2.0*dl2;
+    const rp2_real aAS2_y = w2_z*x10 + x7;
+    const rp2_real x11 = (w2_z*w2_z);
+    const rp2_real SA2_x = B0_2*aAS2_x - B3_2*x11;
+    const rp2_real x12 = 2.0*w2_z;
+    const rp2_real x13 = B3_2*x12;
+    const rp2_real x14 = B0_2*aAS2_y;
+    const rp2_real SA2_y = B3_2*dw2_z + x14;
+    const rp2_real x15 = SA2_x*s2 + SA2_y*c2;
+    v[0] = s2;
+    v[1] = c2;
+    v[2] = l1;
+    v[3] = dl1;
+    v[4] = ddq1;
+    v[5] = B0_1;
+    v[6] = B3_1;
+    v[7] = Dp_B7_1_l1;
+    v[8] = B0_2;
+    v[9] = B3_2;
+    v[10] = Dp_B7_2_l2;
+    v[11] = x0;
+    v[12] = x1;
+    v[13] = dw2_z;
+    v[14] = x2;
+    v[15] = Dp_aAp2_x_dq1;
+    v[16] = x4;
+    v[17] = x5;
+    v[18] = x6;
+    v[19] = x7;
+    v[20] = x8;
+    v[21] = x9;
+    v[22] = x10;
+    v[23] = x11;
+    v[24] = SA2_x;
+    v[25] = x12;
+    v[26] = x13;
+    v[27] = x14;
+    v[28] = SA2_y;
+    v[29] = x15;
+    rp2_inverse_dynamics_derivatives_0(v, res);
+    rp2_inverse_dynamics_derivatives_1(v, res);
+    rp2_inverse_dynamics_derivatives_2(v, res);
+    rp2_inverse_dynamics_derivatives_3(v, res);
+    rp2_inverse_dynamics_derivatives_4(v, res);
+    rp2_inverse_dynamics_derivatives_5(v, res);
+    rp2_inverse_dynamics_derivatives_6(v, res);
+    rp2_inverse_dynamics_derivatives_7(v, res);
+    res[23] = x13;
+    res[29] = -x13;
+    res[31] = 0.0;
+    for (i = 0; i < 32; ++i) bits |= rp2_expbits(res[i]);
+    if (bits >> 63) return rp2_ERR_NONFINITE;
+    for (i = 0; i < 16; ++i) du_dtheta[i] = res[0 + i];
+    for (i = 0; i < 16; ++i) du_ddtheta[i] = res[16 + i];
+    return rp2_OK;
+}
+
+/* L D L^T of the symmetric a (L overwrites its strict lower triangle, D goes to d): 0, or 1
+ * if a pivot is not clearly positive. */
+static int rp2_deriv_ldlt(rp2_real a[rp2_NDOF * rp2_NDOF], rp2_real d[rp2_NDOF])
+{
+    int i, j, k;
+    for (j = 0; j < rp2_NDOF; ++j) {
+        rp2_real dj = a[j * rp2_NDOF + j];
+        for (k = 0; k < j; ++k) dj -= a[j * rp2_NDOF + k] * a[j * rp2_NDOF + k] * d[k];
+        if (!(dj > 7.105427357601002e-15 * fabs(a[j * rp2_NDOF + j]))) return 1;
+        d[j] = dj;
+        for (i = j + 1; i < rp2_NDOF; ++i) {
+            rp2_real w = a[i * rp2_NDOF + j];
+            for (k = 0; k < j; ++k) w -= a[i * rp2_NDOF + k] * a[j * rp2_NDOF + k] * d[k];
+            a[i * rp2_NDOF + j] = w / dj;
+        }
+    }
+    return 0;
+}
+
+/* b <- s (L D L^T)^-1 b for the NDOF x NDOF row-major b, all columns at once. */
+static void rp2_deriv_solve(const rp2_real a[rp2_NDOF * rp2_NDOF], const rp2_real d[rp2_NDOF],
+        rp2_real b[rp2_NDOF * rp2_NDOF], const rp2_real s)
+{
+    int i, k, c;
+    for (i = 0; i < rp2_NDOF; ++i) {  /* L y = b */
+        for (k = 0; k < i; ++k) {
+            const rp2_real l = a[i * rp2_NDOF + k];
+            for (c = 0; c < rp2_NDOF; ++c) b[i * rp2_NDOF + c] -= l * b[k * rp2_NDOF + c];
+        }
+    }
+    for (i = 0; i < rp2_NDOF; ++i) {  /* D z = y, with the sign s */
+        const rp2_real r = s / d[i];
+        for (c = 0; c < rp2_NDOF; ++c) b[i * rp2_NDOF + c] *= r;
+    }
+    for (i = rp2_NDOF - 1; i >= 0; --i) {  /* L^T x = z */
+        for (k = i + 1; k < rp2_NDOF; ++k) {
+            const rp2_real l = a[k * rp2_NDOF + i];
+            for (c = 0; c < rp2_NDOF; ++c) b[i * rp2_NDOF + c] -= l * b[k * rp2_NDOF + c];
+        }
+    }
+}
+
+/* dFD/dx = -I^-1 dID/dx at ddtheta = FD(x), dFD/du = I^-1; outputs written only on success. */
+int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF],
+        rp2_real dfd_dtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_ddtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_du[rp2_NDOF * rp2_NDOF])
+{
+    rp2_real dd[rp2_NDOF], a[rp2_NDOF * rp2_NDOF], d[rp2_NDOF], jq[rp2_NDOF * rp2_NDOF], jv[rp2_NDOF * rp2_NDOF], minv[rp2_NDOF * rp2_NDOF];
+    uint64_t bits = 0;
+    int i, status = rp2_forward_dynamics(p, theta, dtheta, u, dd);
+    if (status) return status;
+    status = rp2_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);
+    if (status) return status;
+    rp2_mass_matrix(p, theta, a);
+    if (rp2_deriv_ldlt(a, d)) return rp2_ERR_NOT_SPD;
+    for (i = 0; i < rp2_NDOF * rp2_NDOF; ++i) minv[i] = i % (rp2_NDOF + 1) ? 0.0 : 1.0;
+    rp2_deriv_solve(a, d, jq, -1.0);
+    rp2_deriv_solve(a, d, jv, -1.0);
+    rp2_deriv_solve(a, d, minv, 1.0);
+    for (i = 0; i < rp2_NDOF * rp2_NDOF; ++i) bits |= rp2_expbits(jq[i]) | rp2_expbits(jv[i]) | rp2_expbits(minv[i]);
+    if (bits >> 63) return rp2_ERR_NONFINITE;
+    for (i = 0; i < rp2_NDOF; ++i) ddtheta[i] = dd[i];
+    for (i = 0; i < rp2_NDOF * rp2_NDOF; ++i) {
+        dfd_dtheta[i] = jq[i];
+        dfd_ddtheta[i] = jv[i];
+        dfd_du[i] = minv[i];
+    }
+    return rp2_OK;
+}
+
+/* One RK4 step and its Jacobians.  Stage s: x_s = x + c_s dt k_{s-1}, k_s = f(x_s); with
+ * P_s = dx_s/dx, dk_s/dx = [P_s below; F_theta P_s above + F_dtheta P_s below] (F the
+ * dFD of stage s), P_{s+1} = 1 + c_{s+1} dt dk_s/dx; likewise Q_s = dx_s/du with
+ * dk_s/du = [Q_s below; F_theta Q_s above + F_dtheta Q_s below + I^-1], Q_1 = 0.  Then
+ * x_next = x + dt/6 sum w_s k_s, A = 1 + dt/6 sum w_s dk_s/dx, B = dt/6 sum w_s dk_s/du. */
+int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_real u[rp2_NDOF],
+        const rp2_real dt, rp2_real x_next[2 * rp2_NDOF], rp2_real A[4 * rp2_NDOF * rp2_NDOF], rp2_real B[2 * rp2_NDOF * rp2_NDOF])
+{
+    const rp2_real c[4] = { 0.0, 0.5, 0.5, 1.0 };
+    const rp2_real w[4] = { 1.0, 2.0, 2.0, 1.0 };
+    rp2_real xs[2 * rp2_NDOF], k[2 * rp2_NDOF] = {0}, acc[2 * rp2_NDOF] = {0}, fq[rp2_NDOF * rp2_NDOF], fv[rp2_NDOF * rp2_NDOF], minv[rp2_NDOF * rp2_NDOF];
+    rp2_real px[4 * rp2_NDOF * rp2_NDOF], kx[2 * rp2_NDOF * rp2_NDOF], ax[4 * rp2_NDOF * rp2_NDOF] = {0};
+    rp2_real qu[2 * rp2_NDOF * rp2_NDOF] = {0}, ku[rp2_NDOF * rp2_NDOF], bu[2 * rp2_NDOF * rp2_NDOF] = {0};
+    uint64_t bits = rp2_expbits(dt);
+    const int want_a = A != 0, want_b = B != 0;
+    const int nx = 2 * rp2_NDOF;
+    const rp2_real sixth = dt / 6.0;
+    int s, i, j, m, status;
+    if (bits >> 63) return rp2_ERR_NONFINITE;  /* x and u: P_forward_dynamics checks */
+    for (i = 0; i < nx * nx; ++i) px[i] = i % (nx + 1) ? 0.0 : 1.0;
+    for (s = 0; s < 4; ++s) {
+        const rp2_real h = c[s] * dt, next = s < 3 ? c[s + 1] * dt : 0.0;
+        for (i = 0; i < nx; ++i) xs[i] = s ? x[i] + h * k[i] : x[i];
+        for (i = 0; i < rp2_NDOF; ++i) k[i] = xs[rp2_NDOF + i];
+        status = want_a || want_b
+            ? rp2_forward_dynamics_derivatives(p, xs, xs + rp2_NDOF, u, k + rp2_NDOF, fq, fv, minv)
+            : rp2_forward_dynamics(p, xs, xs + rp2_NDOF, u, k + rp2_NDOF);
+        if (status) return status;
+        for (i = 0; i < nx; ++i) acc[i] += w[s] * k[i];
+        if (want_a) {
+            for (i = 0; i < rp2_NDOF; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+                for (j = 0; j < nx; ++j) {
+                    rp2_real sum = 0.0;
+                    if (s == 0) {  /* P = 1 */
+                        sum = j < rp2_NDOF ? fq[i * rp2_NDOF + j] : fv[i * rp2_NDOF + j - rp2_NDOF];
+                    }
+                    for (m = 0; s && m < rp2_NDOF; ++m) {
+                        sum += fq[i * rp2_NDOF + m] * px[m * nx + j] + fv[i * rp2_NDOF + m] * px[(rp2_NDOF + m) * nx + j];
+                    }
+                    kx[i * nx + j] = sum;
+                }
+            }
+            for (i = 0; i < rp2_NDOF * nx; ++i) {
+                ax[i] += w[s] * px[rp2_NDOF * nx + i];     /* dk/dx above: P below */
+                ax[rp2_NDOF * nx + i] += w[s] * kx[i];
+                px[i] = (i % nx == i / nx ? 1.0 : 0.0) + next * px[rp2_NDOF * nx + i];
+                px[rp2_NDOF * nx + i] = (i % nx == rp2_NDOF + i / nx ? 1.0 : 0.0) + next * kx[i];
+            }
+        }
+        if (want_b) {
+            for (i = 0; i < rp2_NDOF; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+                for (j = 0; j < rp2_NDOF; ++j) {
+                    rp2_real sum = minv[i * rp2_NDOF + j];
+                    for (m = 0; s && m < rp2_NDOF; ++m) {  /* Q = 0 at the first stage */
+                        sum += fq[i * rp2_NDOF + m] * qu[m * rp2_NDOF + j] + fv[i * rp2_NDOF + m] * qu[(rp2_NDOF + m) * rp2_NDOF + j];
+                    }
+                    ku[i * rp2_NDOF + j] = sum;
+                }
+            }
+            for (i = 0; i < rp2_NDOF * rp2_NDOF; ++i) {
+                bu[i] += w[s] * qu[rp2_NDOF * rp2_NDOF + i];
+                bu[rp2_NDOF * rp2_NDOF + i] += w[s] * ku[i];
+                qu[i] = next * qu[rp2_NDOF * rp2_NDOF + i];
+                qu[rp2_NDOF * rp2_NDOF + i] = next * ku[i];
+            }
+        }
+    }
+    for (i = 0; i < nx; ++i) {
+        acc[i] = x[i] + sixth * acc[i];
+        bits |= rp2_expbits(acc[i]);
+    }
+    if (want_a) {
+        for (i = 0; i < nx * nx; ++i) {
+            ax[i] = (i % (nx + 1) ? 0.0 : 1.0) + sixth * ax[i];
+            bits |= rp2_expbits(ax[i]);
+        }
+    }
+    if (want_b) {
+        for (i = 0; i < nx * rp2_NDOF; ++i) {
+            bu[i] = sixth * bu[i];
+            bits |= rp2_expbits(bu[i]);
+        }
+    }
+    if (bits >> 63) return rp2_ERR_NONFINITE;
+    for (i = 0; i < nx; ++i) x_next[i] = acc[i];
+    if (want_a) {
+        for (i = 0; i < nx * nx; ++i) A[i] = ax[i];
+    }
+    if (want_b) {
+        for (i = 0; i < nx * rp2_NDOF; ++i) B[i] = bu[i];
+    }
     return rp2_OK;
 }

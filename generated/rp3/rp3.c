@@ -9,7 +9,10 @@
  * rp3_dynamics: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
  * rp3_inverse_dynamics: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_inverse_dynamics_derivatives: 204 adds, 322 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
+ * rp3_forward_dynamics_derivatives: 916 adds, 1248 muls, 36 divs, 22 calls (sin/cos included in calls)
+ * rp3_rk4_step: 9232 adds, 10920 muls, 145 divs, 88 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
 #include "rp3.h"
@@ -709,5 +712,779 @@ int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     u[3] = SA1_x + phiA1_x;
     u[4] = x9;
     u[5] = SA3_x;
+    return rp3_OK;
+}
+
+/* d/dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_0(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_1 = v[9];
+    const rp3_real B3_1 = v[10];
+    const rp3_real B0_2 = v[12];
+    const rp3_real B3_2 = v[13];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real x0 = v[18];
+    const rp3_real x1 = v[19];
+    const rp3_real Dt0_aA2_x = c2*x1 + s2*x0;
+    const rp3_real Dt0_aA2_y = c2*x0 - s2*x1;
+    const rp3_real Dt0_aA3_x = Dt0_aA2_x*c3 + Dt0_aA2_y*s3;
+    const rp3_real Dt0_aA3_y = -Dt0_aA2_x*s3 + Dt0_aA2_y*c3;
+    const rp3_real Dt0_SA1_x = B0_1*x1;
+    const rp3_real Dt0_TA1_z = B3_1*x0;
+    const rp3_real Dt0_SA2_x = B0_2*Dt0_aA2_x;
+    const rp3_real Dt0_SA2_y = B0_2*Dt0_aA2_y;
+    const rp3_real Dt0_TA2_z = B3_2*Dt0_aA2_y;
+    const rp3_real Dt0_SA3_x = B0_3*Dt0_aA3_x;
+    const rp3_real Dt0_SA3_y = B0_3*Dt0_aA3_y;
+    const rp3_real Dt0_TA3_z = B3_3*Dt0_aA3_y;
+    const rp3_real Dt0_phiA2_x = Dt0_SA3_x*c3 - Dt0_SA3_y*s3;
+    const rp3_real Dt0_phiA2_y = Dt0_SA3_x*s3 + Dt0_SA3_y*c3;
+    const rp3_real Dt0_chiA2_z = Dt0_TA2_z + Dt0_TA3_z + Dt0_phiA2_y*l2;
+    const rp3_real Dt0_phiA1_x = Dt0_SA2_x*c2 - Dt0_SA2_y*s2 + Dt0_phiA2_x*c2 - Dt0_phiA2_y*s2;
+    const rp3_real Dt0_phiA1_y = Dt0_SA2_x*s2 + Dt0_SA2_y*c2 + Dt0_phiA2_x*s2 + Dt0_phiA2_y*c2;
+    const rp3_real Dt0_chiA1_z = Dt0_TA1_z + Dt0_chiA2_z + Dt0_phiA1_y*l1;
+    res[0] = Dt0_chiA1_z;
+    res[6] = Dt0_chiA2_z;
+    res[12] = Dt0_TA3_z;
+    res[18] = Dt0_SA1_x + Dt0_phiA1_x;
+    res[24] = Dt0_SA2_x + Dt0_phiA2_x;
+    res[30] = Dt0_SA3_x;
+}
+
+/* d/dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_1(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real ddq1 = v[8];
+    const rp3_real B0_1 = v[9];
+    const rp3_real Dp_B7_1_l1 = v[11];
+    const rp3_real B0_2 = v[12];
+    const rp3_real B3_2 = v[13];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real x2 = v[21];
+    const rp3_real x5 = v[24];
+    const rp3_real phiA1_y = v[47];
+    const rp3_real Dt3_aA2_x = -c2*x2 + ddq1*s2;
+    const rp3_real Dt3_aA2_y = c2*ddq1 + s2*x2;
+    const rp3_real Dt3_aA3_x = Dt3_aA2_x*c3 + Dt3_aA2_y*s3;
+    const rp3_real Dt3_aA3_y = -Dt3_aA2_x*s3 + Dt3_aA2_y*c3;
+    const rp3_real Dt3_SA1_x = -B0_1*x2;
+    const rp3_real Dt3_TA1_z = B0_1*x5 + Dp_B7_1_l1*ddq1;
+    const rp3_real Dt3_SA2_x = B0_2*Dt3_aA2_x;
+    const rp3_real Dt3_SA2_y = B0_2*Dt3_aA2_y;
+    const rp3_real Dt3_TA2_z = B3_2*Dt3_aA2_y;
+    const rp3_real Dt3_SA3_x = B0_3*Dt3_aA3_x;
+    const rp3_real Dt3_SA3_y = B0_3*Dt3_aA3_y;
+    const rp3_real Dt3_TA3_z = B3_3*Dt3_aA3_y;
+    const rp3_real Dt3_phiA2_x = Dt3_SA3_x*c3 - Dt3_SA3_y*s3;
+    const rp3_real Dt3_phiA2_y = Dt3_SA3_x*s3 + Dt3_SA3_y*c3;
+    const rp3_real Dt3_chiA2_z = Dt3_TA2_z + Dt3_TA3_z + Dt3_phiA2_y*l2;
+    const rp3_real Dt3_phiA1_x = Dt3_SA2_x*c2 - Dt3_SA2_y*s2 + Dt3_phiA2_x*c2 - Dt3_phiA2_y*s2;
+    const rp3_real Dt3_phiA1_y = Dt3_SA2_x*s2 + Dt3_SA2_y*c2 + Dt3_phiA2_x*s2 + Dt3_phiA2_y*c2;
+    const rp3_real Dt3_chiA1_z = Dt3_TA1_z + Dt3_chiA2_z + Dt3_phiA1_y*l1 + phiA1_y;
+    res[3] = Dt3_chiA1_z;
+    res[9] = Dt3_chiA2_z;
+    res[15] = Dt3_TA3_z;
+    res[21] = Dt3_SA1_x + Dt3_phiA1_x;
+    res[27] = Dt3_SA2_x + Dt3_phiA2_x;
+    res[33] = Dt3_SA3_x;
+}
+
+/* d/ddtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_2(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real dl1 = v[6];
+    const rp3_real B3_1 = v[10];
+    const rp3_real B0_2 = v[12];
+    const rp3_real B3_2 = v[13];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real Dp_aAp2_x_dq1 = v[22];
+    const rp3_real x4 = v[23];
+    const rp3_real Dp_aAp3_x_w2_z = v[30];
+    const rp3_real x12 = v[31];
+    const rp3_real x18 = v[35];
+    const rp3_real x19 = v[36];
+    const rp3_real x21 = v[38];
+    const rp3_real x24 = v[41];
+    const rp3_real Dv0_aA2_x = Dp_aAp2_x_dq1*c2 + s2*x4;
+    const rp3_real Dv0_aA2_y = -Dp_aAp2_x_dq1*s2 + 2.0*c2*dl1;
+    const rp3_real Dv0_aAp3_x = Dp_aAp3_x_w2_z + Dv0_aA2_x;
+    const rp3_real x14 = Dv0_aA2_y + x12;
+    const rp3_real Dv0_aA3_x = Dv0_aAp3_x*c3 + s3*x14;
+    const rp3_real Dv0_aA3_y = -Dv0_aAp3_x*s3 + c3*x14;
+    const rp3_real Dv0_TA1_z = B3_1*x4;
+    const rp3_real Dv0_SA2_x = B0_2*Dv0_aA2_x - x19;
+    const rp3_real Dv0_SA2_y = B0_2*x14;
+    const rp3_real Dv0_TA2_z = B3_2*x14;
+    const rp3_real Dv0_aAS3_y = Dv0_aA3_y + x21;
+    const rp3_real Dv0_SA3_x = B0_3*Dv0_aA3_x - x24;
+    const rp3_real Dv0_SA3_y = B0_3*Dv0_aAS3_y;
+    const rp3_real Dv0_TA3_z = B3_3*Dv0_aAS3_y;
+    const rp3_real Dv0_phiA2_x = Dv0_SA3_x*c3 - Dv0_SA3_y*s3;
+    const rp3_real Dv0_phiA2_y = Dv0_SA3_x*s3 + Dv0_SA3_y*c3;
+    const rp3_real Dv0_chiA2_z = Dv0_TA2_z + Dv0_TA3_z + Dv0_phiA2_y*l2;
+    const rp3_real Dv0_phiA1_x = Dv0_SA2_x*c2 - Dv0_SA2_y*s2 + Dv0_phiA2_x*c2 - Dv0_phiA2_y*s2;
+    const rp3_real Dv0_phiA1_y = Dv0_SA2_x*s2 + Dv0_SA2_y*c2 + Dv0_phiA2_x*s2 + Dv0_phiA2_y*c2;
+    const rp3_real Dv0_chiA1_z = Dv0_TA1_z + Dv0_chiA2_z + Dv0_phiA1_y*l1;
+    res[36] = Dv0_chiA1_z;
+    res[42] = Dv0_chiA2_z;
+    res[48] = Dv0_TA3_z;
+    res[54] = Dv0_phiA1_x - x18;
+    res[60] = Dv0_SA2_x + Dv0_phiA2_x;
+    res[66] = Dv0_SA3_x;
+}
+
+/* d/ddtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_3(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_2 = v[12];
+    const rp3_real B3_2 = v[13];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real x8 = v[27];
+    const rp3_real x18 = v[35];
+    const rp3_real Dv3_aA2_x = s2*x8;
+    const rp3_real Dv3_aA2_y = c2*x8;
+    const rp3_real Dv3_aA3_x = Dv3_aA2_x*c3 + Dv3_aA2_y*s3;
+    const rp3_real Dv3_aA3_y = -Dv3_aA2_x*s3 + Dv3_aA2_y*c3;
+    const rp3_real Dv3_SA2_x = B0_2*Dv3_aA2_x;
+    const rp3_real Dv3_SA2_y = B0_2*Dv3_aA2_y;
+    const rp3_real Dv3_TA2_z = B3_2*Dv3_aA2_y;
+    const rp3_real Dv3_SA3_x = B0_3*Dv3_aA3_x;
+    const rp3_real Dv3_SA3_y = B0_3*Dv3_aA3_y;
+    const rp3_real Dv3_TA3_z = B3_3*Dv3_aA3_y;
+    const rp3_real Dv3_phiA2_x = Dv3_SA3_x*c3 - Dv3_SA3_y*s3;
+    const rp3_real Dv3_phiA2_y = Dv3_SA3_x*s3 + Dv3_SA3_y*c3;
+    const rp3_real Dv3_chiA2_z = Dv3_TA2_z + Dv3_TA3_z + Dv3_phiA2_y*l2;
+    const rp3_real Dv3_phiA1_x = Dv3_SA2_x*c2 - Dv3_SA2_y*s2 + Dv3_phiA2_x*c2 - Dv3_phiA2_y*s2;
+    const rp3_real Dv3_phiA1_y = Dv3_SA2_x*s2 + Dv3_SA2_y*c2 + Dv3_phiA2_x*s2 + Dv3_phiA2_y*c2;
+    const rp3_real Dv3_chiA1_z = Dv3_chiA2_z + Dv3_phiA1_y*l1 + x18;
+    res[39] = Dv3_chiA1_z;
+    res[45] = Dv3_chiA2_z;
+    res[51] = Dv3_TA3_z;
+    res[57] = Dv3_phiA1_x;
+    res[63] = Dv3_SA2_x + Dv3_phiA2_x;
+    res[69] = Dv3_SA3_x;
+}
+
+/* d/dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_4(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_2 = v[12];
+    const rp3_real B3_2 = v[13];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real x6 = v[25];
+    const rp3_real x7 = v[26];
+    const rp3_real x28 = v[45];
+    const rp3_real x29 = v[46];
+    const rp3_real Dt1_aA3_x = c3*x7 - s3*x6;
+    const rp3_real Dt1_aA3_y = -c3*x6 - s3*x7;
+    const rp3_real Dt1_SA2_x = B0_2*x7;
+    const rp3_real Dt1_SA2_y = -B0_2*x6;
+    const rp3_real Dt1_TA2_z = -B3_2*x6;
+    const rp3_real Dt1_SA3_x = B0_3*Dt1_aA3_x;
+    const rp3_real Dt1_SA3_y = B0_3*Dt1_aA3_y;
+    const rp3_real Dt1_TA3_z = B3_3*Dt1_aA3_y;
+    const rp3_real Dt1_phiA2_x = Dt1_SA3_x*c3 - Dt1_SA3_y*s3;
+    const rp3_real Dt1_phiA2_y = Dt1_SA3_x*s3 + Dt1_SA3_y*c3;
+    const rp3_real Dt1_chiA2_z = Dt1_TA2_z + Dt1_TA3_z + Dt1_phiA2_y*l2;
+    const rp3_real Dt1_phiA1_x = Dt1_SA2_x*c2 - Dt1_SA2_y*s2 + Dt1_phiA2_x*c2 - Dt1_phiA2_y*s2 - c2*x29 - s2*x28;
+    const rp3_real Dt1_phiA1_y = Dt1_SA2_x*s2 + Dt1_SA2_y*c2 + Dt1_phiA2_x*s2 + Dt1_phiA2_y*c2 + c2*x28 - s2*x29;
+    const rp3_real Dt1_chiA1_z = Dt1_chiA2_z + Dt1_phiA1_y*l1;
+    res[1] = Dt1_chiA1_z;
+    res[7] = Dt1_chiA2_z;
+    res[13] = Dt1_TA3_z;
+    res[19] = Dt1_phiA1_x;
+    res[25] = Dt1_SA2_x + Dt1_phiA2_x;
+    res[31] = Dt1_SA3_x;
+}
+
+/* d/dtheta[4]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_5(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_2 = v[12];
+    const rp3_real Dp_B7_2_l2 = v[14];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real dw2_z = v[20];
+    const rp3_real x9 = v[29];
+    const rp3_real x20 = v[37];
+    const rp3_real x27 = v[44];
+    const rp3_real Dt4_aA3_x = -c3*x9 + dw2_z*s3;
+    const rp3_real Dt4_aA3_y = c3*dw2_z + s3*x9;
+    const rp3_real Dt4_SA2_x = -B0_2*x9;
+    const rp3_real Dt4_SA2_y = B0_2*dw2_z;
+    const rp3_real Dt4_TA2_z = Dp_B7_2_l2*dw2_z + x20;
+    const rp3_real Dt4_SA3_x = B0_3*Dt4_aA3_x;
+    const rp3_real Dt4_SA3_y = B0_3*Dt4_aA3_y;
+    const rp3_real Dt4_TA3_z = B3_3*Dt4_aA3_y;
+    const rp3_real Dt4_phiA2_x = Dt4_SA3_x*c3 - Dt4_SA3_y*s3;
+    const rp3_real Dt4_phiA2_y = Dt4_SA3_x*s3 + Dt4_SA3_y*c3;
+    const rp3_real Dt4_chiA2_z = Dt4_TA2_z + Dt4_TA3_z + Dt4_phiA2_y*l2 + x27;
+    const rp3_real Dt4_phiA1_x = Dt4_SA2_x*c2 - Dt4_SA2_y*s2 + Dt4_phiA2_x*c2 - Dt4_phiA2_y*s2;
+    const rp3_real Dt4_phiA1_y = Dt4_SA2_x*s2 + Dt4_SA2_y*c2 + Dt4_phiA2_x*s2 + Dt4_phiA2_y*c2;
+    const rp3_real Dt4_chiA1_z = Dt4_chiA2_z + Dt4_phiA1_y*l1;
+    res[4] = Dt4_chiA1_z;
+    res[10] = Dt4_chiA2_z;
+    res[16] = Dt4_TA3_z;
+    res[22] = Dt4_phiA1_x;
+    res[28] = Dt4_SA2_x + Dt4_phiA2_x;
+    res[34] = Dt4_SA3_x;
+}
+
+/* d/ddtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_6(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real dl2 = v[7];
+    const rp3_real B0_2 = v[12];
+    const rp3_real B3_2 = v[13];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real Dp_aAp3_x_w2_z = v[30];
+    const rp3_real x12 = v[31];
+    const rp3_real x19 = v[36];
+    const rp3_real x21 = v[38];
+    const rp3_real x24 = v[41];
+    const rp3_real Dv1_aA3_x = Dp_aAp3_x_w2_z*c3 + s3*x12;
+    const rp3_real Dv1_aA3_y = -Dp_aAp3_x_w2_z*s3 + 2.0*c3*dl2;
+    const rp3_real Dv1_SA2_y = B0_2*x12;
+    const rp3_real Dv1_TA2_z = B3_2*x12;
+    const rp3_real Dv1_aAS3_y = Dv1_aA3_y + x21;
+    const rp3_real Dv1_SA3_x = B0_3*Dv1_aA3_x - x24;
+    const rp3_real Dv1_SA3_y = B0_3*Dv1_aAS3_y;
+    const rp3_real Dv1_TA3_z = B3_3*Dv1_aAS3_y;
+    const rp3_real Dv1_phiA2_x = Dv1_SA3_x*c3 - Dv1_SA3_y*s3;
+    const rp3_real Dv1_phiA2_y = Dv1_SA3_x*s3 + Dv1_SA3_y*c3;
+    const rp3_real Dv1_chiA2_z = Dv1_TA2_z + Dv1_TA3_z + Dv1_phiA2_y*l2;
+    const rp3_real Dv1_phiA1_x = -Dv1_SA2_y*s2 + Dv1_phiA2_x*c2 - Dv1_phiA2_y*s2 - c2*x19;
+    const rp3_real Dv1_phiA1_y = Dv1_SA2_y*c2 + Dv1_phiA2_x*s2 + Dv1_phiA2_y*c2 - s2*x19;
+    const rp3_real Dv1_chiA1_z = Dv1_chiA2_z + Dv1_phiA1_y*l1;
+    res[37] = Dv1_chiA1_z;
+    res[43] = Dv1_chiA2_z;
+    res[49] = Dv1_TA3_z;
+    res[55] = Dv1_phiA1_x;
+    res[61] = Dv1_phiA2_x - x19;
+    res[67] = Dv1_SA3_x;
+}
+
+/* d/ddtheta[4]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_7(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_2 = v[12];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real x17 = v[34];
+    const rp3_real x19 = v[36];
+    const rp3_real Dv4_aA3_x = s3*x17;
+    const rp3_real Dv4_aA3_y = c3*x17;
+    const rp3_real Dv4_SA2_y = B0_2*x17;
+    const rp3_real Dv4_SA3_x = B0_3*Dv4_aA3_x;
+    const rp3_real Dv4_SA3_y = B0_3*Dv4_aA3_y;
+    const rp3_real Dv4_TA3_z = B3_3*Dv4_aA3_y;
+    const rp3_real Dv4_phiA2_x = Dv4_SA3_x*c3 - Dv4_SA3_y*s3;
+    const rp3_real Dv4_phiA2_y = Dv4_SA3_x*s3 + Dv4_SA3_y*c3;
+    const rp3_real Dv4_chiA2_z = Dv4_TA3_z + Dv4_phiA2_y*l2 + x19;
+    const rp3_real Dv4_phiA1_x = -Dv4_SA2_y*s2 + Dv4_phiA2_x*c2 - Dv4_phiA2_y*s2;
+    const rp3_real Dv4_phiA1_y = Dv4_SA2_y*c2 + Dv4_phiA2_x*s2 + Dv4_phiA2_y*c2;
+    const rp3_real Dv4_chiA1_z = Dv4_chiA2_z + Dv4_phiA1_y*l1;
+    res[40] = Dv4_chiA1_z;
+    res[46] = Dv4_chiA2_z;
+    res[52] = Dv4_TA3_z;
+    res[58] = Dv4_phiA1_x;
+    res[64] = Dv4_phiA2_x;
+    res[70] = Dv4_SA3_x;
+}
+
+/* d/dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_8(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real x15 = v[32];
+    const rp3_real x16 = v[33];
+    const rp3_real x26 = v[43];
+    const rp3_real x27 = v[44];
+    const rp3_real Dt2_SA3_x = B0_3*x16;
+    const rp3_real Dt2_SA3_y = -B0_3*x15;
+    const rp3_real Dt2_TA3_z = -B3_3*x15;
+    const rp3_real Dt2_phiA2_x = Dt2_SA3_x*c3 - Dt2_SA3_y*s3 - x27;
+    const rp3_real Dt2_phiA2_y = Dt2_SA3_x*s3 + Dt2_SA3_y*c3 + x26;
+    const rp3_real Dt2_chiA2_z = Dt2_TA3_z + Dt2_phiA2_y*l2;
+    const rp3_real Dt2_phiA1_x = Dt2_phiA2_x*c2 - Dt2_phiA2_y*s2;
+    const rp3_real Dt2_phiA1_y = Dt2_phiA2_x*s2 + Dt2_phiA2_y*c2;
+    const rp3_real Dt2_chiA1_z = Dt2_chiA2_z + Dt2_phiA1_y*l1;
+    res[2] = Dt2_chiA1_z;
+    res[8] = Dt2_chiA2_z;
+    res[14] = Dt2_TA3_z;
+    res[20] = Dt2_phiA1_x;
+    res[26] = Dt2_phiA2_x;
+    res[32] = Dt2_SA3_x;
+}
+
+/* d/dtheta[5]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_9(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_3 = v[15];
+    const rp3_real Dp_B7_3_l3 = v[17];
+    const rp3_real dw3_z = v[28];
+    const rp3_real x22 = v[39];
+    const rp3_real x25 = v[42];
+    const rp3_real Dt5_SA3_x = -B0_3*x22;
+    const rp3_real Dt5_SA3_y = B0_3*dw3_z;
+    const rp3_real Dt5_TA3_z = Dp_B7_3_l3*dw3_z + x25;
+    const rp3_real Dt5_phiA2_x = Dt5_SA3_x*c3 - Dt5_SA3_y*s3;
+    const rp3_real Dt5_phiA2_y = Dt5_SA3_x*s3 + Dt5_SA3_y*c3;
+    const rp3_real Dt5_chiA2_z = Dt5_TA3_z + Dt5_phiA2_y*l2;
+    const rp3_real Dt5_phiA1_x = Dt5_phiA2_x*c2 - Dt5_phiA2_y*s2;
+    const rp3_real Dt5_phiA1_y = Dt5_phiA2_x*s2 + Dt5_phiA2_y*c2;
+    const rp3_real Dt5_chiA1_z = Dt5_chiA2_z + Dt5_phiA1_y*l1;
+    res[5] = Dt5_chiA1_z;
+    res[11] = Dt5_chiA2_z;
+    res[17] = Dt5_TA3_z;
+    res[23] = Dt5_phiA1_x;
+    res[29] = Dt5_phiA2_x;
+    res[35] = Dt5_SA3_x;
+}
+
+/* d/ddtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_10(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_3 = v[15];
+    const rp3_real B3_3 = v[16];
+    const rp3_real x21 = v[38];
+    const rp3_real x24 = v[41];
+    const rp3_real Dv2_SA3_y = B0_3*x21;
+    const rp3_real Dv2_TA3_z = B3_3*x21;
+    const rp3_real Dv2_phiA2_x = -Dv2_SA3_y*s3 - c3*x24;
+    const rp3_real Dv2_phiA2_y = Dv2_SA3_y*c3 - s3*x24;
+    const rp3_real Dv2_chiA2_z = Dv2_TA3_z + Dv2_phiA2_y*l2;
+    const rp3_real Dv2_phiA1_x = Dv2_phiA2_x*c2 - Dv2_phiA2_y*s2;
+    const rp3_real Dv2_phiA1_y = Dv2_phiA2_x*s2 + Dv2_phiA2_y*c2;
+    const rp3_real Dv2_chiA1_z = Dv2_chiA2_z + Dv2_phiA1_y*l1;
+    res[38] = Dv2_chiA1_z;
+    res[44] = Dv2_chiA2_z;
+    res[50] = Dv2_TA3_z;
+    res[56] = Dv2_phiA1_x;
+    res[62] = Dv2_phiA2_x;
+}
+
+/* d/ddtheta[5]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp3_inverse_dynamics_derivatives_11(const rp3_real *v, rp3_real *res)
+{
+    const rp3_real s2 = v[0];
+    const rp3_real c2 = v[1];
+    const rp3_real s3 = v[2];
+    const rp3_real c3 = v[3];
+    const rp3_real l1 = v[4];
+    const rp3_real l2 = v[5];
+    const rp3_real B0_3 = v[15];
+    const rp3_real x23 = v[40];
+    const rp3_real x24 = v[41];
+    const rp3_real Dv5_SA3_y = B0_3*x23;
+    const rp3_real Dv5_phiA2_x = -Dv5_SA3_y*s3;
+    const rp3_real Dv5_phiA2_y = Dv5_SA3_y*c3;
+    const rp3_real Dv5_chiA2_z = Dv5_phiA2_y*l2 + x24;
+    const rp3_real Dv5_phiA1_x = Dv5_phiA2_x*c2 - Dv5_phiA2_y*s2;
+    const rp3_real Dv5_phiA1_y = Dv5_phiA2_x*s2 + Dv5_phiA2_y*c2;
+    const rp3_real Dv5_chiA1_z = Dv5_chiA2_z + Dv5_phiA1_y*l1;
+    res[41] = Dv5_chiA1_z;
+    res[47] = Dv5_chiA2_z;
+    res[59] = Dv5_phiA1_x;
+    res[65] = Dv5_phiA2_x;
+}
+
+/* du/dtheta, du/ddtheta (row-major [i][j] = du_i/dx_j) by forward mode through the O(n)
+ * Gibbs-Appell recursion of P_inverse_dynamics, a function per direction; written only
+ * on success. */
+int rp3_inverse_dynamics_derivatives(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF],
+        rp3_real du_dtheta[rp3_NDOF * rp3_NDOF], rp3_real du_ddtheta[rp3_NDOF * rp3_NDOF])
+{
+    rp3_real v[48], res[72];
+    uint64_t bits = 0;
+    int i;
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(ddtheta[0]) | rp3_expbits(ddtheta[1]) | rp3_expbits(ddtheta[2]) | rp3_expbits(ddtheta[3]) | rp3_expbits(ddtheta[4]) | rp3_expbits(ddtheta[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2])) >> 63) return rp3_ERR_NONFINITE;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real dq1 = dtheta[0];
+    const rp3_real dq2 = dtheta[1];
+    const rp3_real dq3 = dtheta[2];
+    const rp3_real dl1 = dtheta[3];
+    const rp3_real dl2 = dtheta[4];
+    const rp3_real dl3 = dtheta[5];
+    const rp3_real ddq1 = ddtheta[0];
+    const rp3_real ddq2 = ddtheta[1];
+    const rp3_real ddq3 = ddtheta[2];
+    const rp3_real ddl1 = ddtheta[3];
+    const rp3_real ddl2 = ddtheta[4];
+    const rp3_real ddl3 = ddtheta[5];
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real L1 = p->L[0];
+    const rp3_real L2 = p->L[1];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real B0_1 = L1*mu1;
+    const rp3_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp3_real Dp_B7_1_l1 = B0_1*(-L1 + 2.0*l1);
+    const rp3_real B0_2 = L2*mu2;
+    const rp3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp3_real Dp_B7_2_l2 = B0_2*(-L2 + 2.0*l2);
+    const rp3_real B0_3 = L3*mu3;
+    const rp3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3);
+    const rp3_real Dp_B7_3_l3 = B0_3*(-L3 + 2.0*l3);
+    const rp3_real x0 = c1*gx + gy*s1;
+    const rp3_real x1 = -c1*gy + gx*s1;
+    const rp3_real w2_z = dq1 + dq2;
+    const rp3_real dw2_z = ddq1 + ddq2;
+    const rp3_real x2 = (dq1*dq1);
+    const rp3_real aAp2_x = ddl1 - l1*x2 - x0;
+    const rp3_real Dp_aAp2_x_dq1 = -2.0*dq1*l1;
+    const rp3_real x4 = 2.0*dl1;
+    const rp3_real x5 = dq1*x4 + x1;
+    const rp3_real aAp2_y = ddq1*l1 + x5;
+    const rp3_real x6 = aAp2_x*c2 + aAp2_y*s2;
+    const rp3_real x7 = -aAp2_x*s2 + aAp2_y*c2;
+    const rp3_real x8 = 2.0*dq1;
+    const rp3_real w3_z = dq3 + w2_z;
+    const rp3_real dw3_z = ddq3 + dw2_z;
+    const rp3_real x10 = ddl2 + x6;
+    const rp3_real x9 = (w2_z*w2_z);
+    const rp3_real aAp3_x = -l2*x9 + x10;
+    const rp3_real Dp_aAp3_x_w2_z = -2.0*l2*w2_z;
+    const rp3_real x12 = 2.0*dl2;
+    const rp3_real x13 = w2_z*x12 + x7;
+    const rp3_real aAp3_y = dw2_z*l2 + x13;
+    const rp3_real x15 = aAp3_x*c3 + aAp3_y*s3;
+    const rp3_real x16 = -aAp3_x*s3 + aAp3_y*c3;
+    const rp3_real x17 = 2.0*w2_z;
+    const rp3_real x18 = B3_1*x8;
+    const rp3_real SA2_x = B0_2*x10 - B3_2*x9;
+    const rp3_real x19 = B3_2*x17;
+    const rp3_real x20 = B0_2*x13;
+    const rp3_real SA2_y = B3_2*dw2_z + x20;
+    const rp3_real aAS3_x = ddl3 + x15;
+    const rp3_real x21 = 2.0*dl3;
+    const rp3_real aAS3_y = w3_z*x21 + x16;
+    const rp3_real x22 = (w3_z*w3_z);
+    const rp3_real SA3_x = B0_3*aAS3_x - B3_3*x22;
+    const rp3_real x23 = 2.0*w3_z;
+    const rp3_real x24 = B3_3*x23;
+    const rp3_real x25 = B0_3*aAS3_y;
+    const rp3_real SA3_y = B3_3*dw3_z + x25;
+    const rp3_real x26 = SA3_x*c3 - SA3_y*s3;
+    const rp3_real x27 = SA3_x*s3 + SA3_y*c3;
+    const rp3_real x28 = SA2_x + x26;
+    const rp3_real x29 = SA2_y + x27;
+    const rp3_real phiA1_y = c2*x29 + s2*x28;
+    v[0] = s2;
+    v[1] = c2;
+    v[2] = s3;
+    v[3] = c3;
+    v[4] = l1;
+    v[5] = l2;
+    v[6] = dl1;
+    v[7] = dl2;
+    v[8] = ddq1;
+    v[9] = B0_1;
+    v[10] = B3_1;
+    v[11] = Dp_B7_1_l1;
+    v[12] = B0_2;
+    v[13] = B3_2;
+    v[14] = Dp_B7_2_l2;
+    v[15] = B0_3;
+    v[16] = B3_3;
+    v[17] = Dp_B7_3_l3;
+    v[18] = x0;
+    v[19] = x1;
+    v[20] = dw2_z;
+    v[21] = x2;
+    v[22] = Dp_aAp2_x_dq1;
+    v[23] = x4;
+    v[24] = x5;
+    v[25] = x6;
+    v[26] = x7;
+    v[27] = x8;
+    v[28] = dw3_z;
+    v[29] = x9;
+    v[30] = Dp_aAp3_x_w2_z;
+    v[31] = x12;
+    v[32] = x15;
+    v[33] = x16;
+    v[34] = x17;
+    v[35] = x18;
+    v[36] = x19;
+    v[37] = x20;
+    v[38] = x21;
+    v[39] = x22;
+    v[40] = x23;
+    v[41] = x24;
+    v[42] = x25;
+    v[43] = x26;
+    v[44] = x27;
+    v[45] = x28;
+    v[46] = x29;
+    v[47] = phiA1_y;
+    rp3_inverse_dynamics_derivatives_0(v, res);
+    rp3_inverse_dynamics_derivatives_1(v, res);
+    rp3_inverse_dynamics_derivatives_2(v, res);
+    rp3_inverse_dynamics_derivatives_3(v, res);
+    rp3_inverse_dynamics_derivatives_4(v, res);
+    rp3_inverse_dynamics_derivatives_5(v, res);
+    rp3_inverse_dynamics_derivatives_6(v, res);
+    rp3_inverse_dynamics_derivatives_7(v, res);
+    rp3_inverse_dynamics_derivatives_8(v, res);
+    rp3_inverse_dynamics_derivatives_9(v, res);
+    rp3_inverse_dynamics_derivatives_10(v, res);
+    rp3_inverse_dynamics_derivatives_11(v, res);
+    res[53] = x24;
+    res[68] = -x24;
+    res[71] = 0.0;
+    for (i = 0; i < 72; ++i) bits |= rp3_expbits(res[i]);
+    if (bits >> 63) return rp3_ERR_NONFINITE;
+    for (i = 0; i < 36; ++i) du_dtheta[i] = res[0 + i];
+    for (i = 0; i < 36; ++i) du_ddtheta[i] = res[36 + i];
+    return rp3_OK;
+}
+
+/* L D L^T of the symmetric a (L overwrites its strict lower triangle, D goes to d): 0, or 1
+ * if a pivot is not clearly positive. */
+static int rp3_deriv_ldlt(rp3_real a[rp3_NDOF * rp3_NDOF], rp3_real d[rp3_NDOF])
+{
+    int i, j, k;
+    for (j = 0; j < rp3_NDOF; ++j) {
+        rp3_real dj = a[j * rp3_NDOF + j];
+        for (k = 0; k < j; ++k) dj -= a[j * rp3_NDOF + k] * a[j * rp3_NDOF + k] * d[k];
+        if (!(dj > 1.0658141036401503e-14 * fabs(a[j * rp3_NDOF + j]))) return 1;
+        d[j] = dj;
+        for (i = j + 1; i < rp3_NDOF; ++i) {
+            rp3_real w = a[i * rp3_NDOF + j];
+            for (k = 0; k < j; ++k) w -= a[i * rp3_NDOF + k] * a[j * rp3_NDOF + k] * d[k];
+            a[i * rp3_NDOF + j] = w / dj;
+        }
+    }
+    return 0;
+}
+
+/* b <- s (L D L^T)^-1 b for the NDOF x NDOF row-major b, all columns at once. */
+static void rp3_deriv_solve(const rp3_real a[rp3_NDOF * rp3_NDOF], const rp3_real d[rp3_NDOF],
+        rp3_real b[rp3_NDOF * rp3_NDOF], const rp3_real s)
+{
+    int i, k, c;
+    for (i = 0; i < rp3_NDOF; ++i) {  /* L y = b */
+        for (k = 0; k < i; ++k) {
+            const rp3_real l = a[i * rp3_NDOF + k];
+            for (c = 0; c < rp3_NDOF; ++c) b[i * rp3_NDOF + c] -= l * b[k * rp3_NDOF + c];
+        }
+    }
+    for (i = 0; i < rp3_NDOF; ++i) {  /* D z = y, with the sign s */
+        const rp3_real r = s / d[i];
+        for (c = 0; c < rp3_NDOF; ++c) b[i * rp3_NDOF + c] *= r;
+    }
+    for (i = rp3_NDOF - 1; i >= 0; --i) {  /* L^T x = z */
+        for (k = i + 1; k < rp3_NDOF; ++k) {
+            const rp3_real l = a[k * rp3_NDOF + i];
+            for (c = 0; c < rp3_NDOF; ++c) b[i * rp3_NDOF + c] -= l * b[k * rp3_NDOF + c];
+        }
+    }
+}
+
+/* dFD/dx = -I^-1 dID/dx at ddtheta = FD(x), dFD/du = I^-1; outputs written only on success. */
+int rp3_forward_dynamics_derivatives(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF],
+        rp3_real dfd_dtheta[rp3_NDOF * rp3_NDOF], rp3_real dfd_ddtheta[rp3_NDOF * rp3_NDOF], rp3_real dfd_du[rp3_NDOF * rp3_NDOF])
+{
+    rp3_real dd[rp3_NDOF], a[rp3_NDOF * rp3_NDOF], d[rp3_NDOF], jq[rp3_NDOF * rp3_NDOF], jv[rp3_NDOF * rp3_NDOF], minv[rp3_NDOF * rp3_NDOF];
+    uint64_t bits = 0;
+    int i, status = rp3_forward_dynamics(p, theta, dtheta, u, dd);
+    if (status) return status;
+    status = rp3_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);
+    if (status) return status;
+    rp3_mass_matrix(p, theta, a);
+    if (rp3_deriv_ldlt(a, d)) return rp3_ERR_NOT_SPD;
+    for (i = 0; i < rp3_NDOF * rp3_NDOF; ++i) minv[i] = i % (rp3_NDOF + 1) ? 0.0 : 1.0;
+    rp3_deriv_solve(a, d, jq, -1.0);
+    rp3_deriv_solve(a, d, jv, -1.0);
+    rp3_deriv_solve(a, d, minv, 1.0);
+    for (i = 0; i < rp3_NDOF * rp3_NDOF; ++i) bits |= rp3_expbits(jq[i]) | rp3_expbits(jv[i]) | rp3_expbits(minv[i]);
+    if (bits >> 63) return rp3_ERR_NONFINITE;
+    for (i = 0; i < rp3_NDOF; ++i) ddtheta[i] = dd[i];
+    for (i = 0; i < rp3_NDOF * rp3_NDOF; ++i) {
+        dfd_dtheta[i] = jq[i];
+        dfd_ddtheta[i] = jv[i];
+        dfd_du[i] = minv[i];
+    }
+    return rp3_OK;
+}
+
+/* One RK4 step and its Jacobians.  Stage s: x_s = x + c_s dt k_{s-1}, k_s = f(x_s); with
+ * P_s = dx_s/dx, dk_s/dx = [P_s below; F_theta P_s above + F_dtheta P_s below] (F the
+ * dFD of stage s), P_{s+1} = 1 + c_{s+1} dt dk_s/dx; likewise Q_s = dx_s/du with
+ * dk_s/du = [Q_s below; F_theta Q_s above + F_dtheta Q_s below + I^-1], Q_1 = 0.  Then
+ * x_next = x + dt/6 sum w_s k_s, A = 1 + dt/6 sum w_s dk_s/dx, B = dt/6 sum w_s dk_s/du. */
+int rp3_rk4_step(const rp3_params *p, const rp3_real x[2 * rp3_NDOF], const rp3_real u[rp3_NDOF],
+        const rp3_real dt, rp3_real x_next[2 * rp3_NDOF], rp3_real A[4 * rp3_NDOF * rp3_NDOF], rp3_real B[2 * rp3_NDOF * rp3_NDOF])
+{
+    const rp3_real c[4] = { 0.0, 0.5, 0.5, 1.0 };
+    const rp3_real w[4] = { 1.0, 2.0, 2.0, 1.0 };
+    rp3_real xs[2 * rp3_NDOF], k[2 * rp3_NDOF] = {0}, acc[2 * rp3_NDOF] = {0}, fq[rp3_NDOF * rp3_NDOF], fv[rp3_NDOF * rp3_NDOF], minv[rp3_NDOF * rp3_NDOF];
+    rp3_real px[4 * rp3_NDOF * rp3_NDOF], kx[2 * rp3_NDOF * rp3_NDOF], ax[4 * rp3_NDOF * rp3_NDOF] = {0};
+    rp3_real qu[2 * rp3_NDOF * rp3_NDOF] = {0}, ku[rp3_NDOF * rp3_NDOF], bu[2 * rp3_NDOF * rp3_NDOF] = {0};
+    uint64_t bits = rp3_expbits(dt);
+    const int want_a = A != 0, want_b = B != 0;
+    const int nx = 2 * rp3_NDOF;
+    const rp3_real sixth = dt / 6.0;
+    int s, i, j, m, status;
+    if (bits >> 63) return rp3_ERR_NONFINITE;  /* x and u: P_forward_dynamics checks */
+    for (i = 0; i < nx * nx; ++i) px[i] = i % (nx + 1) ? 0.0 : 1.0;
+    for (s = 0; s < 4; ++s) {
+        const rp3_real h = c[s] * dt, next = s < 3 ? c[s + 1] * dt : 0.0;
+        for (i = 0; i < nx; ++i) xs[i] = s ? x[i] + h * k[i] : x[i];
+        for (i = 0; i < rp3_NDOF; ++i) k[i] = xs[rp3_NDOF + i];
+        status = want_a || want_b
+            ? rp3_forward_dynamics_derivatives(p, xs, xs + rp3_NDOF, u, k + rp3_NDOF, fq, fv, minv)
+            : rp3_forward_dynamics(p, xs, xs + rp3_NDOF, u, k + rp3_NDOF);
+        if (status) return status;
+        for (i = 0; i < nx; ++i) acc[i] += w[s] * k[i];
+        if (want_a) {
+            for (i = 0; i < rp3_NDOF; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+                for (j = 0; j < nx; ++j) {
+                    rp3_real sum = 0.0;
+                    if (s == 0) {  /* P = 1 */
+                        sum = j < rp3_NDOF ? fq[i * rp3_NDOF + j] : fv[i * rp3_NDOF + j - rp3_NDOF];
+                    }
+                    for (m = 0; s && m < rp3_NDOF; ++m) {
+                        sum += fq[i * rp3_NDOF + m] * px[m * nx + j] + fv[i * rp3_NDOF + m] * px[(rp3_NDOF + m) * nx + j];
+                    }
+                    kx[i * nx + j] = sum;
+                }
+            }
+            for (i = 0; i < rp3_NDOF * nx; ++i) {
+                ax[i] += w[s] * px[rp3_NDOF * nx + i];     /* dk/dx above: P below */
+                ax[rp3_NDOF * nx + i] += w[s] * kx[i];
+                px[i] = (i % nx == i / nx ? 1.0 : 0.0) + next * px[rp3_NDOF * nx + i];
+                px[rp3_NDOF * nx + i] = (i % nx == rp3_NDOF + i / nx ? 1.0 : 0.0) + next * kx[i];
+            }
+        }
+        if (want_b) {
+            for (i = 0; i < rp3_NDOF; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+                for (j = 0; j < rp3_NDOF; ++j) {
+                    rp3_real sum = minv[i * rp3_NDOF + j];
+                    for (m = 0; s && m < rp3_NDOF; ++m) {  /* Q = 0 at the first stage */
+                        sum += fq[i * rp3_NDOF + m] * qu[m * rp3_NDOF + j] + fv[i * rp3_NDOF + m] * qu[(rp3_NDOF + m) * rp3_NDOF + j];
+                    }
+                    ku[i * rp3_NDOF + j] = sum;
+                }
+            }
+            for (i = 0; i < rp3_NDOF * rp3_NDOF; ++i) {
+                bu[i] += w[s] * qu[rp3_NDOF * rp3_NDOF + i];
+                bu[rp3_NDOF * rp3_NDOF + i] += w[s] * ku[i];
+                qu[i] = next * qu[rp3_NDOF * rp3_NDOF + i];
+                qu[rp3_NDOF * rp3_NDOF + i] = next * ku[i];
+            }
+        }
+    }
+    for (i = 0; i < nx; ++i) {
+        acc[i] = x[i] + sixth * acc[i];
+        bits |= rp3_expbits(acc[i]);
+    }
+    if (want_a) {
+        for (i = 0; i < nx * nx; ++i) {
+            ax[i] = (i % (nx + 1) ? 0.0 : 1.0) + sixth * ax[i];
+            bits |= rp3_expbits(ax[i]);
+        }
+    }
+    if (want_b) {
+        for (i = 0; i < nx * rp3_NDOF; ++i) {
+            bu[i] = sixth * bu[i];
+            bits |= rp3_expbits(bu[i]);
+        }
+    }
+    if (bits >> 63) return rp3_ERR_NONFINITE;
+    for (i = 0; i < nx; ++i) x_next[i] = acc[i];
+    if (want_a) {
+        for (i = 0; i < nx * nx; ++i) A[i] = ax[i];
+    }
+    if (want_b) {
+        for (i = 0; i < nx * rp3_NDOF; ++i) B[i] = bu[i];
+    }
     return rp3_OK;
 }

@@ -9,7 +9,10 @@
  * rp3_dynamics: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
  * rp3_inverse_dynamics: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_inverse_dynamics_derivatives: 204 adds, 322 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
+ * rp3_forward_dynamics_derivatives: 916 adds, 1248 muls, 36 divs, 22 calls (sin/cos included in calls)
+ * rp3_rk4_step: 9232 adds, 10920 muls, 145 divs, 88 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
 #ifndef GEN_RP_H_rp3
@@ -65,6 +68,24 @@ int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF]);
 int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF], rp3_real u[rp3_NDOF]);
+/* du/dtheta and du/ddtheta of P_inverse_dynamics, by forward-mode differentiation of its
+ * recursion: O(n) per column, O(n^2) in all (du/dddtheta = I is P_mass_matrix). */
+int rp3_inverse_dynamics_derivatives(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF],
+        rp3_real du_dtheta[rp3_NDOF * rp3_NDOF], rp3_real du_ddtheta[rp3_NDOF * rp3_NDOF]);
+/* ddtheta = P_forward_dynamics and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1,
+ * by dFD/dx = -I^-1 dID/dx at ddtheta (Carpentier & Mansard, RSS 2018): an LDL^T of I and
+ * 3 NDOF right-hand sides, O(NDOF^3); the rest O(n^2). */
+int rp3_forward_dynamics_derivatives(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF],
+        rp3_real dfd_dtheta[rp3_NDOF * rp3_NDOF], rp3_real dfd_ddtheta[rp3_NDOF * rp3_NDOF], rp3_real dfd_du[rp3_NDOF * rp3_NDOF]);
+/* One classical RK4 step of length dt of x' = (dtheta, FD(theta, dtheta, u)), x = [theta;
+ * dtheta], u held, no stops; A = dx_next/dx (2 NDOF x 2 NDOF) and B = dx_next/du (2 NDOF x
+ * NDOF), the exact derivatives of the step, unless NULL.  On error x_next, A and B are
+ * untouched.  With A or B: four P_forward_dynamics_derivatives, O(NDOF^3). */
+int rp3_rk4_step(const rp3_params *p, const rp3_real x[2 * rp3_NDOF], const rp3_real u[rp3_NDOF],
+        rp3_real dt, rp3_real x_next[2 * rp3_NDOF], rp3_real A[4 * rp3_NDOF * rp3_NDOF],
+        rp3_real B[2 * rp3_NDOF * rp3_NDOF]);
 
 #ifdef __cplusplus
 }

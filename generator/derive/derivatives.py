@@ -17,7 +17,7 @@ D s_i = c_i, D c_i = -s_i in the direction of q_i.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Optional
 
 import sympy as sp
@@ -34,18 +34,20 @@ class Jacobians:
     matrices: name -> sympy Matrix (rows: the recursion's outputs, Theta order; columns:
     the inputs of that name, Theta order), row-major [i][j] = d out_i / d in_j.
     definitions: (symbol, expression) pairs in dependency order (the recursion's own and
-    the derivatives'); inputs: the symbols they may read."""
+    the derivatives'); inputs: the symbols they may read; directions: derivative symbol ->
+    its direction, ("theta", k) or ("dtheta", k) (the partials, shared, have none)."""
 
     robot: Robot
     definitions: list
     matrices: dict
     inputs: list
     method: str
+    directions: dict = field(default_factory=dict)
 
     def substitute(self, values: dict) -> "Jacobians":
         defs = [(s, e.xreplace(values)) for s, e in self.definitions]
         return Jacobians(self.robot, defs, {k: m.xreplace(values) for k, m in self.matrices.items()},
-                         self.inputs, self.method)
+                         self.inputs, self.method, self.directions)
 
 
 def coordinate_seeds(robot: Robot) -> dict:
@@ -74,14 +76,15 @@ def forward_mode(definitions, exprs, seeds: dict, directions):
     """Forward-mode derivatives of exprs through definitions.
 
     seeds: input symbol -> {direction: d symbol / d direction} (absent: 0).
-    Returns (definitions, rows): the definitions with the partials and the direction
-    derivatives after each one (dependency order kept), and rows[i][j] = d exprs[i] /
-    d directions[j] as expressions in those symbols (0 where it does not depend)."""
+    Returns (definitions, rows, keys): the definitions with the partials and the direction
+    derivatives after each one (dependency order kept), rows[i][j] = d exprs[i] /
+    d directions[j] as expressions in those symbols (0 where it does not depend), and
+    keys: each named derivative symbol -> its direction."""
     taken = {s.name for s, _ in definitions} | {s.name for s in seeds if isinstance(s, sp.Symbol)}
     deriv = {s: dict(d) for s, d in seeds.items()}
-    out = []
+    out, keys = [], {}
 
-    def name(expr, label):
+    def name(expr, label, direction=None):
         """expr as a new symbol in `out` (numbers, symbols and -symbol stay as they are)."""
         if _trivial(expr):
             return expr
@@ -90,6 +93,8 @@ def forward_mode(definitions, exprs, seeds: dict, directions):
         taken.add(label)
         sym = sp.Symbol(label, real=True)
         out.append((sym, expr))
+        if direction is not None:
+            keys[sym] = direction
         return sym
 
     def differentiate(f, label, named=True):
@@ -107,7 +112,7 @@ def forward_mode(definitions, exprs, seeds: dict, directions):
             value = sp.Add(*terms)
             if value == 0:
                 continue
-            result[d] = name(value, f"{_direction_name(d)}_{label}") if named else value
+            result[d] = name(value, f"{_direction_name(d)}_{label}", d) if named else value
         return result
 
     for s, f in definitions:
@@ -119,7 +124,7 @@ def forward_mode(definitions, exprs, seeds: dict, directions):
     for i, e in enumerate(exprs):
         d = differentiate(sp.sympify(e), f"out{i}", named=False)
         rows.append([d.get(j, sp.S.Zero) for j in directions])
-    return out, rows
+    return out, rows, keys
 
 
 def inverse_dynamics_derivatives(robot: Robot, rec: Optional[Recursion] = None,
@@ -131,8 +136,8 @@ def inverse_dynamics_derivatives(robot: Robot, rec: Optional[Recursion] = None,
     N = robot.ndof
     directions = [("theta", k) for k in range(N)] + [("dtheta", k) for k in range(N)]
     say("forward-mode derivatives of inverse dynamics")
-    defs, rows = forward_mode(rec.definitions, list(rec.outputs), coordinate_seeds(robot), directions)
+    defs, rows, keys = forward_mode(rec.definitions, list(rec.outputs), coordinate_seeds(robot), directions)
     du_dtheta = sp.Matrix(N, N, lambda i, j: rows[i][j])
     du_ddtheta = sp.Matrix(N, N, lambda i, j: rows[i][N + j])
     return Jacobians(robot, defs, {"du_dtheta": du_dtheta, "du_ddtheta": du_ddtheta}, rec.inputs,
-                     "forward-mode derivatives of the gibbs-appell inverse dynamics")
+                     "forward-mode derivatives of the gibbs-appell inverse dynamics", keys)

@@ -8,6 +8,8 @@
  * their exact sizes so that ASan sees one element too far. Checked here, beyond what the
  * sanitizers see: the status codes are known ones, a failed P_forward_dynamics leaves
  * ddtheta untouched, and on ordinary inputs everything is finite and I is symmetric.
+ * The derivatives (P_inverse_dynamics_derivatives, P_forward_dynamics_derivatives,
+ * P_rk4_step with and without A, B) run on a quarter of the states, with the same checks.
  */
 #include <float.h>
 #include <math.h>
@@ -124,6 +126,58 @@ static int known_sim(int status)
         || status == san_SIM_ERR_BLOWUP;
 }
 
+static void fill(real *v, int count)
+{
+    int k;
+    for (k = 0; k < count; ++k) v[k] = (real)(k + 7);
+}
+
+static int untouched(const real *v, int count)
+{
+    int k;
+    for (k = 0; k < count; ++k) {
+        if (memcmp(&v[k], &(real){(real)(k + 7)}, sizeof(real)) != 0) return 0;
+    }
+    return 1;
+}
+
+/* The derivatives: known codes, every output untouched on error, finite on ordinary input. */
+static void check_derivatives(const san_params *p, const real *theta, const real *dtheta, const real *u,
+        const real *dd, const unsigned odds, const long t)
+{
+    real *jq = exact_alloc(N * N), *jv = exact_alloc(N * N), *fu = exact_alloc(N * N), *f0 = exact_alloc(N);
+    real *x = exact_alloc(2 * N), *xn = exact_alloc(2 * N), *A = exact_alloc(4 * N * N), *B = exact_alloc(2 * N * N);
+    int s[4], k;
+    fill(jq, N * N); fill(jv, N * N);
+    s[0] = san_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);
+    if (s[0] != san_OK && !(untouched(jq, N * N) && untouched(jv, N * N))) fail("ID derivatives touched on error", t);
+    if (s[0] == san_OK && odds == 0 && !(all_finite(jq, N * N) && all_finite(jv, N * N))) fail("ID derivatives not finite", t);
+    fill(jq, N * N); fill(jv, N * N); fill(fu, N * N); fill(f0, N);
+    s[1] = san_forward_dynamics_derivatives(p, theta, dtheta, u, f0, jq, jv, fu);
+    if (s[1] != san_OK && !(untouched(jq, N * N) && untouched(jv, N * N) && untouched(fu, N * N) && untouched(f0, N)))
+        fail("FD derivatives touched on error", t);
+    if (s[1] == san_OK && odds == 0 && !(all_finite(jq, N * N) && all_finite(jv, N * N) && all_finite(fu, N * N)))
+        fail("FD derivatives not finite", t);
+    for (k = 0; k < N; ++k) {
+        x[k] = theta[k];
+        x[N + k] = dtheta[k];
+    }
+    fill(xn, 2 * N); fill(A, 4 * N * N); fill(B, 2 * N * N);
+    s[2] = san_rk4_step(p, x, u, (real)1e-3, xn, A, B);
+    if (s[2] != san_OK && !(untouched(xn, 2 * N) && untouched(A, 4 * N * N) && untouched(B, 2 * N * N)))
+        fail("rk4 step touched on error", t);
+    if (s[2] == san_OK && !(all_finite(xn, 2 * N) && all_finite(A, 4 * N * N) && all_finite(B, 2 * N * N)))
+        fail("rk4 step OK but not finite", t);
+    fill(xn, 2 * N);
+    s[3] = san_rk4_step(p, x, u, (real)1e-3, xn, NULL, NULL);
+    if (s[3] != san_OK && !untouched(xn, 2 * N)) fail("rk4 step touched on error", t);
+    for (k = 0; k < 4; ++k) {
+        if (!known(s[k])) fail("unknown status (derivatives)", t);
+        if (odds == 0 && s[k] != san_OK) fail("derivatives failed on ordinary input", t);
+    }
+    free(jq); free(jv); free(fu); free(f0); free(x); free(xn); free(A); free(B);
+}
+
 int main(int argc, char **argv)
 {
     const long trials = argc > 1 ? atol(argv[1]) : 100000;
@@ -167,6 +221,7 @@ int main(int argc, char **argv)
             }
             if (odds == 0 && (s2 != san_OK || s3 != san_OK)) fail("ldlt or inverse failed on ordinary input", t);
         }
+        if (t % 8 < 2) check_derivatives(&p, theta, dtheta, u, dd, odds, t);
         if (odds == 0) {  /* ordinary robot and state: finite, symmetric, solvable */
             if (!all_finite(inertia, N * N) || !all_finite(Re, N) || !all_finite(inertia2, N * N)
                 || !all_finite(Re2, N)) fail("non-finite output on ordinary input", t);

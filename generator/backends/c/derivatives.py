@@ -1,0 +1,95 @@
+"""The C of the derivatives (templates/c/derivatives.c.jinja): a Function with independent
+blocks (ir.Blocks, one per forward-mode direction) printed as a driver and one small
+static function per block, and the operation counts of the template's loops.
+
+Why blocks: straight-line code of all 2N directions in one function makes gcc's register
+allocation superlinear (rp20: about 170 s at -O2 for P_inverse_dynamics_derivatives
+alone); apart, each direction is a small function (rp20: about 12 s)."""
+from __future__ import annotations
+
+import sympy as sp
+
+from ...cse import OpCount
+from ...ir import Function
+
+
+def blocked(c, fn: Function) -> dict:
+    """Template values of a guarded function with blocks: the driver computes the inputs
+    and the shared part, passes what the blocks read in an array, and each block writes
+    its outputs into res[]; then the finiteness test and the stores (loops over res)."""
+    pr, t, P = c.printer, c.ctype, c.P
+    blocks = fn.blocks
+    if fn.checks:
+        raise ValueError(f"{fn.name}: a function with pivot checks is not split into blocks")
+    reads = [s for s, _ in fn.reads]
+    shared = reads + [s for s, _ in blocks.shared]
+    needed = set()
+    for _, temps, outs in blocks.blocks:
+        for e in [e for _, e in temps] + [e for _, e in outs]:
+            needed |= sp.sympify(e).free_symbols
+    passed = [s for s in shared if s in needed]
+    slot = {s: k for k, s in enumerate(passed)}
+    helpers, calls = [], []
+    for b, (keys, temps, outs) in enumerate(blocks.blocks):
+        uses = set()
+        for e in [e for _, e in temps] + [e for _, e in outs]:
+            uses |= sp.sympify(e).free_symbols
+        lines = [f"const {t} {s.name} = v[{slot[s]}];" for s in passed if s in uses]
+        lines += [f"const {t} {s.name} = {pr.doprint(e)};" for s, e in temps]
+        lines += [f"res[{k}] = {pr.doprint(sp.sympify(e))};" for k, e in outs]
+        name = f"{P}_{fn.name}_{b}"
+        about = ", ".join(f"d/d{kind}[{k}]" for kind, k in keys)
+        helpers.append(dict(name=name, about=about, lines=lines))
+        calls.append(f"{name}(v, res);")
+    body = [f"(void){a};" for a in fn.unused_args] + c.input_lines(fn)
+    body += [f"const {t} {s.name} = {pr.doprint(e)};" for s, e in blocks.shared]
+    body += [f"v[{slot[s]}] = {s.name};" for s in passed]
+    body += calls + [f"res[{k}] = {pr.doprint(sp.sympify(e))};" for k, e in blocks.rest]
+    stores, start = [], 0
+    for arg in dict.fromkeys(s.arg for s, _ in fn.outputs):
+        slots = [s for s in [s for s, _ in fn.outputs] if s.arg == arg]
+        if [s.index for s in slots] != [(k,) for k in range(len(slots))] or \
+                [s for s, _ in fn.outputs[start:start + len(slots)]] != slots:
+            raise ValueError(f"{fn.name}: the outputs of {arg} are not one row-major run")
+        stores.append((arg, start, len(slots)))
+        start += len(slots)
+    return dict(helpers=helpers, check_inputs=c.nonfinite(c.checked_inputs(fn)), body=body,
+                shared=max(len(passed), 1), count=len(fn.outputs), stores=stores)
+
+
+def solve_ops(N: int) -> OpCount:
+    """The LDL^T of I (pivot checks with fabs as a call) and three N x N solves."""
+    c = OpCount()
+    for j in range(N):
+        c += OpCount(adds=j, muls=2 * j + 1, calls=1)                   # d_j and its check
+        c += OpCount(adds=j * (N - 1 - j), muls=2 * j * (N - 1 - j), divs=N - 1 - j)
+    per_solve = OpCount(adds=N * N * (N - 1), muls=N * N * (N - 1) + N * N, divs=N)
+    return c + per_solve + per_solve + per_solve
+
+
+def rk4_loop_ops(N: int) -> OpCount:
+    """P_rk4_step with A and B, besides its four P_forward_dynamics_derivatives (the first
+    stage, where dx_s/dx = 1 and dx_s/du = 0, skips the products)."""
+    X = 2 * N
+    total = OpCount(adds=3 * X, muls=3 * X, divs=1)                          # x_s, stages 2-4; dt/6
+    for s in range(4):
+        total += OpCount(adds=X, muls=X)                                     # acc += w k
+        if s:
+            total += OpCount(adds=2 * N * X * N, muls=2 * N * X * N)         # kx
+            total += OpCount(adds=2 * N * N * N, muls=2 * N * N * N)         # ku
+        total += OpCount(adds=4 * N * X, muls=4 * N * X)                     # ax, px
+        total += OpCount(adds=2 * N * N, muls=4 * N * N)                     # bu, qu
+    return total + OpCount(adds=X + X * X, muls=X + X * X + X * N)           # x_next, A, B
+
+
+def composed_ops(P: str, N: int, ops: dict, want) -> dict:
+    """Counts of P_forward_dynamics_derivatives and P_rk4_step (with A and B) from those
+    of the functions they call (ops: "<P>_<name>" -> OpCount)."""
+    out = {}
+    if "forward_dynamics_derivatives" in want:
+        fdd = (ops[f"{P}_forward_dynamics"] + ops[f"{P}_inverse_dynamics_derivatives"]
+               + ops[f"{P}_mass_matrix"] + solve_ops(N))
+        out[f"{P}_forward_dynamics_derivatives"] = fdd
+        if "rk4_step" in want:
+            out[f"{P}_rk4_step"] = fdd + fdd + fdd + fdd + rk4_loop_ops(N)
+    return out
