@@ -135,9 +135,12 @@ def independent_blocks(fn: Function, keys: dict) -> Optional[Blocks]:
         t = {root(keys[own])} if own in keys else set()
         for a in sp.sympify(expr).free_symbols:
             t |= {root(k) for k in tags.get(a, ())}
-        for k in list(t)[1:]:  # met together: one block
-            parent[root(k)] = root(next(iter(t)))
-        return {root(k) for k in t}
+        if len(t) > 1:  # met together: one block, named by its first key (sets have no order)
+            first = min(t, key=repr)
+            for k in t:
+                parent[k] = first
+            t = {first}
+        return t
 
     for sym, expr in fn.temporaries:
         tags[sym] = tag(expr, sym)
@@ -158,5 +161,5 @@ def independent_blocks(fn: Function, keys: dict) -> Optional[Blocks]:
     members = {}
     for k in parent:
         members.setdefault(root(k), []).append(k)
-    blocks = [(tuple(members.get(r, [r])), temps, outs) for r, (temps, outs) in groups.items()]
+    blocks = [(tuple(sorted(members.get(r, [r]), key=repr)), temps, outs) for r, (temps, outs) in groups.items()]
     return Blocks(shared, blocks, rest)

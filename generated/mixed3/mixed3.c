@@ -675,7 +675,7 @@ int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     return mixed3_OK;
 }
 
-/* d/dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[1]: one direction of forward mode (v: what it reads of the shared part). */
 static void mixed3_inverse_dynamics_derivatives_0(const mixed3_real *v, mixed3_real *res)
 {
     const mixed3_real s3 = v[0];
@@ -728,7 +728,7 @@ static void mixed3_inverse_dynamics_derivatives_0(const mixed3_real *v, mixed3_r
     res[13] = Dt1_SA3_x;
 }
 
-/* d/ddtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void mixed3_inverse_dynamics_derivatives_1(const mixed3_real *v, mixed3_real *res)
 {
     const mixed3_real s3 = v[0];
@@ -779,7 +779,7 @@ static void mixed3_inverse_dynamics_derivatives_1(const mixed3_real *v, mixed3_r
     res[28] = Dv0_SA3_x;
 }
 
-/* d/dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void mixed3_inverse_dynamics_derivatives_2(const mixed3_real *v, mixed3_real *res)
 {
     const mixed3_real s3 = v[0];
@@ -812,7 +812,7 @@ static void mixed3_inverse_dynamics_derivatives_2(const mixed3_real *v, mixed3_r
     res[12] = Dt0_SA3_x;
 }
 
-/* d/dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[2]: one direction of forward mode (v: what it reads of the shared part). */
 static void mixed3_inverse_dynamics_derivatives_3(const mixed3_real *v, mixed3_real *res)
 {
     const mixed3_real s3 = v[0];
@@ -845,7 +845,7 @@ static void mixed3_inverse_dynamics_derivatives_3(const mixed3_real *v, mixed3_r
     res[14] = Dt2_SA3_x;
 }
 
-/* d/dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[3]: one direction of forward mode (v: what it reads of the shared part). */
 static void mixed3_inverse_dynamics_derivatives_4(const mixed3_real *v, mixed3_real *res)
 {
     const mixed3_real s3 = v[0];
@@ -872,7 +872,7 @@ static void mixed3_inverse_dynamics_derivatives_4(const mixed3_real *v, mixed3_r
     res[15] = Dt3_SA3_x;
 }
 
-/* d/ddtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
 static void mixed3_inverse_dynamics_derivatives_5(const mixed3_real *v, mixed3_real *res)
 {
     const mixed3_real s3 = v[0];
@@ -903,7 +903,7 @@ static void mixed3_inverse_dynamics_derivatives_5(const mixed3_real *v, mixed3_r
     res[25] = Dv1_phiA2_x;
 }
 
-/* d/ddtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
 static void mixed3_inverse_dynamics_derivatives_6(const mixed3_real *v, mixed3_real *res)
 {
     const mixed3_real s3 = v[0];
@@ -922,7 +922,7 @@ static void mixed3_inverse_dynamics_derivatives_6(const mixed3_real *v, mixed3_r
     res[27] = Dv3_phiA2_x;
 }
 
-/* d/ddtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
 static void mixed3_inverse_dynamics_derivatives_7(const mixed3_real *v, mixed3_real *res)
 {
     const mixed3_real c3 = v[1];

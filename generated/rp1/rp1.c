@@ -235,7 +235,7 @@ int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     return rp1_OK;
 }
 
-/* d/dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp1_inverse_dynamics_derivatives_0(const rp1_real *v, rp1_real *res)
 {
     const rp1_real s1 = v[0];
@@ -252,7 +252,7 @@ static void rp1_inverse_dynamics_derivatives_0(const rp1_real *v, rp1_real *res)
     res[2] = Dt0_SA1_x;
 }
 
-/* d/dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[1]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp1_inverse_dynamics_derivatives_1(const rp1_real *v, rp1_real *res)
 {
     const rp1_real ddq1 = v[3];
@@ -266,7 +266,7 @@ static void rp1_inverse_dynamics_derivatives_1(const rp1_real *v, rp1_real *res)
     res[3] = Dt1_SA1_x;
 }
 
-/* d/ddtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp1_inverse_dynamics_derivatives_2(const rp1_real *v, rp1_real *res)
 {
     const rp1_real dl1 = v[2];

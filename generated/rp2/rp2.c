@@ -455,7 +455,7 @@ int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     return rp2_OK;
 }
 
-/* d/dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_0(const rp2_real *v, rp2_real *res)
 {
     const rp2_real s2 = v[0];
@@ -483,7 +483,7 @@ static void rp2_inverse_dynamics_derivatives_0(const rp2_real *v, rp2_real *res)
     res[12] = Dt0_SA2_x;
 }
 
-/* d/dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[2]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_1(const rp2_real *v, rp2_real *res)
 {
     const rp2_real s2 = v[0];
@@ -513,7 +513,7 @@ static void rp2_inverse_dynamics_derivatives_1(const rp2_real *v, rp2_real *res)
     res[14] = Dt2_SA2_x;
 }
 
-/* d/ddtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_2(const rp2_real *v, rp2_real *res)
 {
     const rp2_real s2 = v[0];
@@ -544,7 +544,7 @@ static void rp2_inverse_dynamics_derivatives_2(const rp2_real *v, rp2_real *res)
     res[28] = Dv0_SA2_x;
 }
 
-/* d/ddtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_3(const rp2_real *v, rp2_real *res)
 {
     const rp2_real s2 = v[0];
@@ -568,7 +568,7 @@ static void rp2_inverse_dynamics_derivatives_3(const rp2_real *v, rp2_real *res)
     res[30] = Dv2_SA2_x;
 }
 
-/* d/dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[1]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_4(const rp2_real *v, rp2_real *res)
 {
     const rp2_real s2 = v[0];
@@ -593,7 +593,7 @@ static void rp2_inverse_dynamics_derivatives_4(const rp2_real *v, rp2_real *res)
     res[13] = Dt1_SA2_x;
 }
 
-/* d/dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[3]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_5(const rp2_real *v, rp2_real *res)
 {
     const rp2_real s2 = v[0];
@@ -616,7 +616,7 @@ static void rp2_inverse_dynamics_derivatives_5(const rp2_real *v, rp2_real *res)
     res[15] = Dt3_SA2_x;
 }
 
-/* d/ddtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_6(const rp2_real *v, rp2_real *res)
 {
     const rp2_real s2 = v[0];
@@ -636,7 +636,7 @@ static void rp2_inverse_dynamics_derivatives_6(const rp2_real *v, rp2_real *res)
     res[25] = Dv1_phiA1_x;
 }
 
-/* d/ddtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_7(const rp2_real *v, rp2_real *res)
 {
     const rp2_real s2 = v[0];

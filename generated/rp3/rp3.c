@@ -715,7 +715,7 @@ int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     return rp3_OK;
 }
 
-/* d/dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_0(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -758,7 +758,7 @@ static void rp3_inverse_dynamics_derivatives_0(const rp3_real *v, rp3_real *res)
     res[30] = Dt0_SA3_x;
 }
 
-/* d/dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[3]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_1(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -803,7 +803,7 @@ static void rp3_inverse_dynamics_derivatives_1(const rp3_real *v, rp3_real *res)
     res[33] = Dt3_SA3_x;
 }
 
-/* d/ddtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_2(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -854,7 +854,7 @@ static void rp3_inverse_dynamics_derivatives_2(const rp3_real *v, rp3_real *res)
     res[66] = Dv0_SA3_x;
 }
 
-/* d/ddtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_3(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -893,7 +893,7 @@ static void rp3_inverse_dynamics_derivatives_3(const rp3_real *v, rp3_real *res)
     res[69] = Dv3_SA3_x;
 }
 
-/* d/dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[1]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_4(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -932,7 +932,7 @@ static void rp3_inverse_dynamics_derivatives_4(const rp3_real *v, rp3_real *res)
     res[31] = Dt1_SA3_x;
 }
 
-/* d/dtheta[4]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[4]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_5(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -971,7 +971,7 @@ static void rp3_inverse_dynamics_derivatives_5(const rp3_real *v, rp3_real *res)
     res[34] = Dt4_SA3_x;
 }
 
-/* d/ddtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_6(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -1012,7 +1012,7 @@ static void rp3_inverse_dynamics_derivatives_6(const rp3_real *v, rp3_real *res)
     res[67] = Dv1_SA3_x;
 }
 
-/* d/ddtheta[4]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[4]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_7(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -1046,7 +1046,7 @@ static void rp3_inverse_dynamics_derivatives_7(const rp3_real *v, rp3_real *res)
     res[70] = Dv4_SA3_x;
 }
 
-/* d/dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[2]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_8(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -1078,7 +1078,7 @@ static void rp3_inverse_dynamics_derivatives_8(const rp3_real *v, rp3_real *res)
     res[32] = Dt2_SA3_x;
 }
 
-/* d/dtheta[5]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d theta[5]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_9(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -1109,7 +1109,7 @@ static void rp3_inverse_dynamics_derivatives_9(const rp3_real *v, rp3_real *res)
     res[35] = Dt5_SA3_x;
 }
 
-/* d/ddtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_10(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];
@@ -1137,7 +1137,7 @@ static void rp3_inverse_dynamics_derivatives_10(const rp3_real *v, rp3_real *res
     res[62] = Dv2_phiA2_x;
 }
 
-/* d/ddtheta[5]: one direction of forward mode (v: what it reads of the shared part). */
+/* d/d dtheta[5]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp3_inverse_dynamics_derivatives_11(const rp3_real *v, rp3_real *res)
 {
     const rp3_real s2 = v[0];

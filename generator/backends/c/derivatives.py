@@ -38,7 +38,7 @@ def blocked(c, fn: Function) -> dict:
         lines += [f"const {t} {s.name} = {pr.doprint(e)};" for s, e in temps]
         lines += [f"res[{k}] = {pr.doprint(sp.sympify(e))};" for k, e in outs]
         name = f"{P}_{fn.name}_{b}"
-        about = ", ".join(f"d/d{kind}[{k}]" for kind, k in keys)
+        about = ", ".join(f"d/d {kind}[{k}]" for kind, k in keys)
         helpers.append(dict(name=name, about=about, lines=lines))
         calls.append(f"{name}(v, res);")
     body = [f"(void){a};" for a in fn.unused_args] + c.input_lines(fn)
