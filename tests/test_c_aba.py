@@ -148,7 +148,7 @@ def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
     import subprocess
 
     from gen_rp.description import Robot
-    from gen_rp.backends.c.printer import LDLT_UNROLL_MAX
+    from gen_rp.backends.c.ldlt import LDLT_UNROLL_MAX
     from gen_rp.pipeline import generate
     from gen_rp.files import write_files
 
