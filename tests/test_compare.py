@@ -1,5 +1,6 @@
 """gen-rp compare: the figures of its table against the files it wrote and the C it compiled."""
 import csv
+import datetime
 import math
 import re
 import struct
@@ -9,6 +10,7 @@ import sys
 import pytest
 
 from gen_rp.cli import main
+from gen_rp.compare.report import BEGIN, END, cpu_model
 
 # the CSV's contract
 COLUMNS = ["n", "method", "status", "derive_s", "to_inputs_s", "cse_s", "compile_s",
@@ -16,6 +18,7 @@ COLUMNS = ["n", "method", "status", "derive_s", "to_inputs_s", "cse_s", "compile
            "ops", "seed_ops", "ops_per_seed", "ns_per_eval", "max_rel_diff", "exact"]
 METHODS = ["gibbs-appell", "lagrange", "kane"]
 TWIST = "pi/2"  # a spatial chain whose exact twist keeps the symbolic check exact
+PAGE = "# Compare\n\nText before, kept.\n\n{block}\n\nText after, kept.\n"
 
 
 def gen_rp(*args, cwd=None):
@@ -25,8 +28,10 @@ def gen_rp(*args, cwd=None):
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
+    page = out.parent / f"{out.name}-page.md"
+    page.write_text(PAGE.format(block=f"{BEGIN}\nold table\n{END}"))
     res = gen_rp("compare", "--links", "1..2", "--twist", TWIST, "--budget", "300", "--states", "40", "--repeat", "1",
-                 "--out", str(out))
+                 "--out", str(out), "--markdown", str(page))
     assert res.returncode == 0, res.stderr
     with open(out / "compare.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -133,3 +138,54 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args, word)
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and word in lines[0], lines
     assert not out.exists()
+
+
+def test_markdown_block_is_rewritten_by_the_run(run):
+    """--markdown FILE: the block between the markers is this run's table, with the command,
+    date and CPU; the rest of FILE is kept byte for byte."""
+    res, out, rows = run
+    page = out.parent / f"{out.name}-page.md"
+    text = page.read_text()
+    head, rest = text.split(BEGIN)
+    block, tail = rest.split(END)
+    assert PAGE.format(block="@").split("@") == [head, tail]
+    assert "old table" not in block
+    assert f"--twist {TWIST} --budget 300 --states 40 --repeat 1" in block and "`gen-rp compare --links 1..2" in block
+    assert datetime.date.today().isoformat() in block and cpu_model() in block
+    assert "covers n = 1..2" in block and "gen-rp compare --links 1..8" in block
+    assert (out / "compare.md").read_text() in block  # the same table and notes as compare.md
+    assert block.count("\n| ") == 1 + len(rows)  # the head, then one line per row
+    assert f"wrote {page}" in res.stdout
+
+
+@pytest.mark.parametrize("page,word", [
+    (None, "does not exist"),
+    ("no markers here\n", BEGIN),
+    (f"{END}\nx\n{BEGIN}\n", BEGIN),
+    (f"{BEGIN}\n{END}\n{BEGIN}\n{END}\n", BEGIN),
+    (f"{BEGIN}\nno end\n", END),
+])
+def test_markdown_without_one_block_exit_2_nothing_written(tmp_path, capsys, page, word):
+    md, out = tmp_path / "page.md", tmp_path / "out"
+    if page is not None:
+        md.write_text(page)
+    with pytest.raises(SystemExit) as exc:
+        main(["compare", "--links", "1", "--out", str(out), "--markdown", str(md)])
+    assert exc.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "--markdown" in lines[0] and word in lines[0], lines
+    assert not out.exists() and (page is None or md.read_text() == page)
+
+
+def test_out_naming_a_file_exit_2_like_gen_rp(tmp_path, capsys):
+    """Issue 18 item 7: the same mistake as `gen-rp --out FILE`, the same status, one line."""
+    target = tmp_path / "a-file"
+    target.write_text("kept\n")
+    codes = []
+    for args in (["compare", "--links", "1"], ["--links", "1"]):
+        with pytest.raises(SystemExit) as exc:
+            main([*args, "--out", str(target)])
+        codes.append(exc.value.code)
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and "--out" in lines[0] and "not a folder" in lines[0], lines
+    assert codes == [2, 2] and target.read_text() == "kept\n"
