@@ -17,6 +17,11 @@ def _module_name(path: Path) -> str:
     return ".".join(["gen_rp"] + parts)
 
 
+def _is_module(dotted: str) -> bool:
+    rel = Path(*dotted.split(".")[1:])
+    return (PKG / rel).with_suffix(".py").is_file() or (PKG / rel / "__init__.py").is_file()
+
+
 def _imports(path: Path) -> set:
     """Every gen_rp module `path` imports, at any depth of the file (lazy imports count)."""
     name = _module_name(path)
@@ -34,9 +39,9 @@ def _imports(path: Path) -> set:
                 mod = node.module or ""
             if not mod.startswith("gen_rp"):
                 continue
-            out.add(mod)
-            for a in node.names:  # `from . import x` may name a module
-                out.add(f"{mod}.{a.name}")
+            for a in node.names:  # `from . import x` names the module x, not the package
+                sub = f"{mod}.{a.name}"
+                out.add(sub if _is_module(sub) else mod)
     return out
 
 
