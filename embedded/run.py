@@ -375,6 +375,7 @@ def robot_of(args):
 
 def run_all(out, robots=tuple(ROBOTS), log=print):
     from gen_rp.ffi import load
+    from gen_rp.options import Options
 
     check_tools()
     out = Path(out)
@@ -383,7 +384,7 @@ def run_all(out, robots=tuple(ROBOTS), log=print):
     for robot in robots:
         desc, prefix = robot_of(ROBOTS[robot])
         src = {t.real: generate(out, robot, t.real) for t in TARGETS}
-        host = load(desc, "double", directory=src["double"], prefix=prefix, sim=True)
+        host = load(desc, Options(prefix=prefix, sim=True), out_dir=src["double"])
         hosts[robot] = (host, src, prefix, desc)
         cases = fixed_cases(desc)
         ref = host_reference(host, cases)
@@ -412,7 +413,7 @@ def run_all(out, robots=tuple(ROBOTS), log=print):
                 instr_per_tick=per_tick, errors=compare(got, ref), tol=target.tol)
             log(f"  ran {name}")
     host, src, prefix, desc = hosts["rp3"]
-    results["float cost"] = float_cost(host, load(desc, "float", directory=src["float"], prefix=prefix))
+    results["float cost"] = float_cost(host, load(desc, Options(prefix=prefix, real="float"), out_dir=src["float"]))
     return results
 
 

@@ -28,6 +28,12 @@ class OpCount:
         return OpCount(self.adds + other.adds, self.muls + other.muls,
                        self.divs + other.divs, self.calls + other.calls)
 
+    def __mul__(self, times: int) -> "OpCount":
+        """The operations of a statement run `times` times (a loop body)."""
+        return OpCount(self.adds * times, self.muls * times, self.divs * times, self.calls * times)
+
+    __rmul__ = __mul__
+
     def __str__(self) -> str:
         return f"{self.adds} adds, {self.muls} muls, {self.divs} divs, {self.calls} calls"
 
@@ -53,6 +59,10 @@ def count_ops(expr, in_add: bool = False) -> OpCount:
         return total
     if expr.is_Mul:
         coeff, factors = expr.as_coeff_mul()
+        if coeff == -1 and any(f.is_Number for f in factors):
+            # an unevaluated Mul(-1, 0.4, x) prints as -0.4*x: the sign is the literal's
+            k = next(k for k, f in enumerate(factors) if f.is_Number)
+            coeff, factors = sp.S.One, factors[:k] + (-factors[k],) + factors[k + 1:]
         num = [f for f in factors if not (f.is_Pow and f.exp.is_negative)]
         den = [1 / f for f in factors if f.is_Pow and f.exp.is_negative]
         total = OpCount()

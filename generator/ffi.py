@@ -1,8 +1,12 @@
 """Compile generated C with cffi and call it with numpy arrays (tests, benches, simulate).
 
     model = load(3)                      # generates rp3 into a cache, builds, loads
+    model = load(Robot(3, alpha), Options(real="float", sim=True))
     model.params = Params.seed(3)
     I = model.mass_matrix(theta)         # (N, N), or (B, N, N) for theta of shape (B, N)
+
+Every entry takes (robot, options): load(robot, options, out_dir=), build(c_dir, robot,
+options), Model(module, robot, options, header).
 """
 from __future__ import annotations
 
@@ -20,7 +24,8 @@ import numpy as np
 
 from .description import Robot
 from .params import Params
-from .options import FUNCTIONS, Options
+from . import status
+from .options import Options
 from .backends.c.cdef import cdef
 from .pipeline import generate
 from .files import write_files
@@ -42,22 +47,28 @@ def _one_line(text) -> str:
 
 
 def status_codes(header: str, prefix: str):
-    """The return codes `#define P_OK 0`, `#define P_ERR_... k`, `#define P_SIM_ERR_... k` of
-    generated headers (P.h, and P_sim.h after it), as an IntEnum."""
-    codes = re.findall(rf"^#define[ \t]+{re.escape(prefix)}_(OK|(?:SIM_)?ERR_\w+)[ \t]+(\d+)\b",
-                       header, re.M)
-    if not any(name == "OK" for name, _ in codes):
-        raise ValueError(f"{prefix}.h defines no {prefix}_OK: not a gen-rp header")
-    return enum.IntEnum(f"{prefix}_status", [(name, int(v)) for name, v in codes])
+    """The return codes a header's text defines (P.h, and P_sim.h after it), as an IntEnum:
+    what the header says, to compare with the table (status.codes)."""
+    return enum.IntEnum(f"{prefix}_status", list(status.from_header(header, prefix).items()))
 
 
-def build(c_dir: Path, robot: Robot, prefix: str, real: str, sim: bool = False,
-          functions: tuple = FUNCTIONS):
-    """Build the module for P.c (and P_sim.c) in c_dir, once per content, and import it.
+def _options(options) -> Options:
+    if options is None:
+        return Options()
+    if not isinstance(options, Options):
+        raise TypeError(f"options must be an options.Options, got {type(options).__name__}")
+    return options
+
+
+def build(c_dir: Path, robot: Robot, options: Options):
+    """Build the module for P.c (and P_sim.c with options.sim) in c_dir, once per
+    content, and import it.
 
     Raises BuildError (one line) if the cache cannot be written or the C not compiled."""
     import cffi
 
+    options = _options(options)
+    prefix, real, sim = options.prefix_for(robot), options.real, options.sim
     c_dir = Path(c_dir)
     stems = [prefix] + ([f"{prefix}_sim"] if sim else [])
     source = "".join((c_dir / f"{s}.{e}").read_text() for s in stems for e in ("c", "h"))
@@ -69,7 +80,7 @@ def build(c_dir: Path, robot: Robot, prefix: str, real: str, sim: bool = False,
     lib_files = list(out.glob(f"{name}*.so")) if out.is_dir() else []
     if not lib_files:
         ffi = cffi.FFI()
-        ffi.cdef(cdef(robot, prefix, real, sim, functions))
+        ffi.cdef(cdef(robot, options))
         ffi.set_source(name, "".join(f'#include "{s}.h"\n' for s in stems),
                        sources=[str((c_dir / f"{s}.c").resolve()) for s in stems],
                        include_dirs=[str(c_dir.resolve())], extra_compile_args=CFLAGS)
@@ -103,14 +114,23 @@ class Model:
     Every array is checked against the model before C sees it: theta, dtheta, u are (N,)
     or (B, N) and share one shape; real numbers only (bool, complex, object refused);
     any strides. A wrong one raises ValueError naming the argument, its shape and the
-    expected one. Status: the return codes of P.h as an IntEnum (Status.OK, ...)."""
+    expected one. Status: the return codes of P.h (and P_sim.h) as an IntEnum (Status.OK,
+    ...), from the table in status.py; a header given must define the same codes."""
 
-    def __init__(self, module, robot: Robot, prefix: str, real: str, header: Optional[str] = None):
+    def __init__(self, module, robot: Robot, options: Optional[Options] = None,
+                 header: Optional[str] = None):
+        options = _options(options)
+        prefix, real = options.prefix_for(robot), options.real
         self.ffi, self.lib = module.ffi, module.lib
-        self.robot = robot
+        self.robot, self.options = robot, options
         self.n, self.N, self.prefix, self.real = robot.n, robot.ndof, prefix, real
         self.dtype = np.dtype(np.float64 if real == "double" else np.float32)
-        self.Status = status_codes(header, prefix) if header is not None else None
+        self.Status = status.enum_for(prefix, options.sim)
+        if header is not None:
+            have = status.from_header(header, prefix)
+            if have != {s.name: int(s) for s in self.Status}:
+                raise ValueError(f"the headers of {prefix} define the return codes {have}, not "
+                                 "those of this gen-rp (status.py): regenerate them")
         self._p = self.ffi.new(f"{prefix}_params *")
         getattr(self.lib, f"{prefix}_default_params")(self._p)
         # None for a function that Options.functions left out
@@ -198,7 +218,7 @@ class Model:
             raise ValueError(f"{self.prefix}_{name} was not generated (see --functions)")
 
     def _status(self, code):
-        """The code as a member of Status where the header names it, else the plain int."""
+        """The code as a member of Status where the table names it, else the plain int."""
         try:
             return self.Status(code)
         except (TypeError, ValueError):
@@ -330,31 +350,33 @@ class Model:
         return self._checked("forward_dynamics_ldlt", dict(theta=theta, dtheta=dtheta, u=u), out)
 
 
-def load(robot, real: str = "double", alpha=None, directory: Optional[Path] = None,
-         prefix: Optional[str] = None, sim: bool = False, options: Optional[Options] = None) -> Model:
-    """Generate (unless `directory` holds P.h and P.c already), build and load.
+def load(robot, options: Optional[Options] = None, *, out_dir: Optional[Path] = None) -> Model:
+    """Generate (unless `out_dir` holds P.h and P.c already), build and load.
 
-    robot: a description.Robot, or n for the seed's chain (with `alpha`, its twists).
-    sim=True adds P_sim.c, the RK4 loop with joint stops (Model.simulate).
-    A directory must hold P.h of the robot's size and real type `real`, else ValueError;
-    BuildError if the cache cannot be written or the C not compiled."""
+    robot: a description.Robot, or n for the seed's chain Robot(n) (twists: pass a Robot).
+    options: an options.Options (default Options()); sim=True adds P_sim.c, the RK4 loop
+    with joint stops (Model.simulate).  out_dir: a folder gen-rp wrote (P.h, P.c and with
+    sim P_sim.h, P_sim.c), whose P.h must be of the robot's size and options.real, else
+    ValueError.  BuildError if the cache cannot be written or the C not compiled."""
     if not isinstance(robot, Robot):
-        robot = Robot(robot, alpha)
-    options = options or Options(prefix=prefix, real=real, sim=sim)
+        if isinstance(robot, bool) or not isinstance(robot, (int, np.integer)):
+            raise TypeError(f"robot must be a description.Robot or a number of links, got {robot!r}")
+        robot = Robot(int(robot))
+    options = _options(options)
     prefix, real, sim = options.prefix_for(robot), options.real, options.sim
-    if directory is None:
+    if out_dir is None:
         files = generate(robot, options).files
         key = hashlib.sha256("".join(files.values()).encode()).hexdigest()[:16]
-        directory = cache_dir() / "src" / f"{prefix}_{key}"
-        if not (directory / f"{prefix}.c").exists():
+        out_dir = cache_dir() / "src" / f"{prefix}_{key}"
+        if not (out_dir / f"{prefix}.c").exists():
             try:
-                write_files(files, directory)
+                write_files(files, out_dir)
             except OSError as exc:
-                raise BuildError(f"cannot write the build cache {directory} ({exc.strerror}); "
+                raise BuildError(f"cannot write the build cache {out_dir} ({exc.strerror}); "
                                  "set GEN_RP_CACHE to a writable folder") from None
-    directory = Path(directory)
-    header = _header_of(directory, robot, prefix, real, sim)
-    return Model(build(directory, robot, prefix, real, sim, options.functions), robot, prefix, real, header)
+    out_dir = Path(out_dir)
+    header = _header_of(out_dir, robot, prefix, real, sim)
+    return Model(build(out_dir, robot, options), robot, options, header)
 
 
 def _header_of(directory: Path, robot: Robot, prefix: str, real: str, sim: bool) -> str:

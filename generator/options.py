@@ -6,7 +6,7 @@ import re
 from dataclasses import dataclass
 from typing import Optional
 
-from .backends.c.printer import RpPrinter
+from .backends.c.printer import REALS
 from .description import Robot
 
 C_KEYWORDS = set("""auto break case char const continue default do double else enum extern
@@ -34,6 +34,9 @@ termio values xlocale""".split())
 FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt",
              "inverse_dynamics")
 METHODS = ("gibbs-appell",)
+# What P_sim.c calls (templates/c/sim.c.jinja): P_forward_dynamics while nothing is held,
+# P_dynamics for the held set, P_mass_matrix for the impulse at a contact.
+SIM_NEEDS = ("mass_matrix", "dynamics", "forward_dynamics")
 
 
 def check_prefix(prefix: str) -> str:
@@ -55,8 +58,8 @@ class Options:
 
     prefix:    C prefix of every public name (default: the robot's name, rp<n> for --links)
     real:      "double" or "float": the C type of every number
-    functions: which public functions to emit (forward_dynamics_ldlt brings dynamics along,
-               sim brings forward_dynamics and dynamics)
+    functions: which public functions to emit, a non-empty tuple of FUNCTIONS names
+               (forward_dynamics_ldlt brings dynamics along, sim brings SIM_NEEDS)
     bake:      fold the description's numbers into the code; P_params is then not read
     sim:       also emit P_sim.h/.c, the RK4 loop with joint stops
     command:   the command line recorded in the files' preamble
@@ -71,19 +74,36 @@ class Options:
 
     def __post_init__(self):
         if self.prefix is not None:
+            if not isinstance(self.prefix, str):
+                raise ValueError(f"prefix must be a string, got {self.prefix!r}")
             check_prefix(self.prefix)
-        RpPrinter(self.real)  # validates the real type
-        unknown = set(self.functions) - set(FUNCTIONS)
+        if self.real not in REALS:
+            raise ValueError(f"real type must be one of {', '.join(REALS)}, got {self.real!r}")
+        if isinstance(self.functions, str) or not isinstance(self.functions, (tuple, list)):
+            raise ValueError(f"functions must be a tuple of names from {', '.join(FUNCTIONS)}, "
+                             f"got {self.functions!r}")
+        unknown = [f for f in self.functions if f not in FUNCTIONS]
         if unknown:
-            raise ValueError(f"unknown function(s): {', '.join(sorted(unknown))}")
+            raise ValueError(f"unknown function(s): {', '.join(map(str, unknown))}; "
+                             f"choose from {', '.join(FUNCTIONS)}")
+        if not self.functions:
+            raise ValueError(f"functions is empty; choose from {', '.join(FUNCTIONS)}")
+        object.__setattr__(self, "functions", tuple(self.functions))
+        for name in ("bake", "sim"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if self.command is not None and not isinstance(self.command, str):
+            raise ValueError(f"command must be a string, got {self.command!r}")
 
     def prefix_for(self, robot: Robot) -> str:
         return check_prefix(self.prefix or robot.name)
 
     def wanted(self) -> tuple:
+        """The functions emitted, in FUNCTIONS order: those asked for, what the LDL^T route
+        calls (P_dynamics), and with sim what P_sim.c calls (SIM_NEEDS)."""
         want = set(self.functions)
-        if self.sim:  # the RK4 loop calls both
-            want |= {"forward_dynamics", "dynamics"}
+        if self.sim:
+            want |= set(SIM_NEEDS)
         if "forward_dynamics_ldlt" in want:
             want.add("dynamics")
         return tuple(f for f in FUNCTIONS if f in want)

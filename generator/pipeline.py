@@ -1,34 +1,46 @@
 """The pipeline: robot + options -> derivations -> CSE and IR (ir.py) -> the C backend
-(backends/c/) -> the text of P.h, P.c (and P_sim.h, P_sim.c)."""
+(backends/c/) -> the text of P.h, P.c (and P_sim.h, P_sim.c).  Orchestration only: the
+derivations live in derive/, every C spelling in backends/c/."""
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
-import sympy as sp
-
-from . import __version__
-from .backends.c.backend import CBackend, _coordinate_lines, _describe, _environment, _exponent_bits, _struct_fields
-from .backends.c.ldlt import LDLT_UNROLL_MAX, ldlt_lines, ldlt_loop_lines
-from .backends.c.printer import RpPrinter
+from .backends.c.backend import CBackend
+from .backends.c.printer import spd_tolerance
 from .backends.c.sim import generate_sim
-from .cse import OpCount
 from .derive.aba import derive_forward
 from .derive.gibbs_appell import Derivation, derive, derive_inverse
 from .description import Robot
 from .ir import inertia_slots, lower, vector_slots
 from .options import Options
 
+METHOD_TEXT = {"gibbs-appell": "the recursive Gibbs-Appell formulation (Korayem & Shafei)",
+               "lagrange": "a Lagrange derivation (the O(n) recursions by Gibbs-Appell)",
+               "kane": "Kane's method, sympy.physics.mechanics (the O(n) recursions by Gibbs-Appell)"}
+
 
 @dataclass
 class Generated:
     files: dict          # file name -> text
-    ops: dict            # function name -> OpCount (sin/cos counted as calls)
+    ops: dict            # "<prefix>_<function>" -> OpCount of one call (sin/cos counted as calls)
     functions: dict = field(default_factory=dict)  # name -> ir.Function
+
+
+def _check(robot, options) -> Options:
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a description.Robot, got {type(robot).__name__}")
+    if options is None:
+        return Options()
+    if not isinstance(options, Options):
+        raise TypeError(f"options must be an options.Options, got {type(options).__name__}")
+    return options
 
 
 def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None) -> dict:
     """The language-neutral functions of the options, from one derivation."""
+    options = _check(robot, options)
     want = options.wanted()
     bake = options.bake
     if bake:
@@ -48,11 +60,6 @@ def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None
     return fns
 
 
-def pivot_tolerance(real: str) -> sp.Float:
-    """det D_i > tol D_qq D_ll: a 2x2 whose columns are parallel to rounding is singular."""
-    return sp.Float(16 * (2.0**-52 if real == "double" else 2.0**-23), 3)
-
-
 def _lower_recursions(robot: Robot, options: Options, say) -> dict:
     """The O(n) functions: forward dynamics by the articulated-body recursion, whose
     pivots become checks (pivot - tol * scale > 0), and inverse dynamics."""
@@ -62,7 +69,8 @@ def _lower_recursions(robot: Robot, options: Options, say) -> dict:
         say("articulated-body recursion")
         rec = derive_forward(robot, progress=say)
         rec = rec.substitute(values) if values else rec
-        tol = pivot_tolerance(options.real)
+        # a nonzero scale belongs to det D of a 2x2 joint block: the tolerance of N = 2
+        tol = spd_tolerance(options.real, 2)
         checks = [p - tol * s for p, s in zip(rec.pivots, rec.pivot_scales)]
         fns["forward_dynamics"] = lower(robot, "forward_dynamics", ("p", "theta", "dtheta", "u", "ddtheta"),
                                         rec.definitions, vector_slots("ddtheta", list(rec.outputs)),
@@ -76,66 +84,43 @@ def _lower_recursions(robot: Robot, options: Options, say) -> dict:
     return fns
 
 
-def ldlt_ops(N: int) -> OpCount:
-    """Operations of printer.ldlt_lines(N), its pivot checks included (fabs as a call)."""
-    c = OpCount()
-    for j in range(N):
-        c += OpCount(adds=j, muls=j + 1, divs=1, calls=1)  # d_j, tol*fabs(a_jj), 1/d_j
-        c += OpCount(adds=j * (N - 1 - j), muls=(j + 1) * (N - 1 - j))  # W_ij, L_ij
-    for i in range(N):
-        c += OpCount(adds=N - 1, muls=N)  # L y = b; D L^T x = y
-    return c
-
-
 def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Optional[Derivation] = None,
-             progress: Optional[Callable[[str], None]] = None, **legacy) -> Generated:
-    """P.h and P.c for `robot`.  Keyword shortcuts prefix=, real=, command= fill Options."""
+             progress: Optional[Callable[[str], None]] = None) -> Generated:
+    """P.h and P.c (and P_sim.h, P_sim.c with options.sim) for `robot`.
+
+    options: an options.Options (default Options()); derivation: I and Re derived already
+    (derive/methods.py), else by Gibbs-Appell; progress: called with the name of each stage.
+    Deterministic: the same robot and options give byte-identical files."""
+    options = _check(robot, options)
     say = progress or (lambda _m: None)
-    if legacy:
-        options = replace(options or Options(), **legacy)
-    options = options or Options()
-    P = options.prefix_for(robot)
-    printer = RpPrinter(options.real)
     d = derivation or derive(robot, progress=say)
     fns = lower_all(robot, d, options, say)
-    c = CBackend(robot, P, printer)
+    c = CBackend(robot, options)
+    P = c.P
     ops = {f"{P}_{name}": fn.ops for name, fn in fns.items()}
+    solver = None
     if "forward_dynamics_ldlt" in options.wanted():
-        ops[f"{P}_forward_dynamics_ldlt"] = fns["dynamics"].ops + ldlt_ops(robot.ndof)
+        solver = c.solver()  # P_dynamics, then the LDL^T lines
+        ops[f"{P}_forward_dynamics_ldlt"] = fns["dynamics"].ops + solver.ops
     op_lines = [f"{name}: {count} (sin/cos included in calls)" for name, count in ops.items()]
     if "mass_matrix" in fns and "rhs" in fns:
         total = fns["mass_matrix"].ops + fns["rhs"].ops
         op_lines.append(f"Arithmetic of {P}_mass_matrix + {P}_rhs: {total.arithmetic}; "
                         f"the seed's algorithm: {seed_ops(robot.n)}")
-    plain = ("mass_matrix", "rhs", "dynamics")
-    bodies = {name: c.body(fn) for name, fn in fns.items() if name in plain}
-    guarded = {name: c.guarded(fn, f"return {P}_ERR_NOT_SPD;") for name, fn in fns.items() if name not in plain}
-    fd = None
-    if "forward_dynamics_ldlt" in options.wanted():
-        dyn = fns["dynamics"]
-        solver = ldlt_lines if robot.ndof <= LDLT_UNROLL_MAX else ldlt_loop_lines
-        solve, solution = solver(robot.ndof, printer, c.ctype, fail=f"return {P}_ERR_NOT_SPD;")
-        fd = dict(check_inputs=c.nonfinite(c.checked_inputs(dyn)), solve=solve,
-                  check_result=c.nonfinite(solution),
-                  store=[f"ddtheta[{k}] = {v};" for k, v in enumerate(solution)])
     command = options.command or f"gen-rp --links {robot.n} --prefix {P} --real {options.real}"
-    how = {"gibbs-appell": "the recursive Gibbs-Appell formulation (Korayem & Shafei)",
-           "lagrange": "a Lagrange derivation (the O(n) recursions by Gibbs-Appell)",
-           "kane": "Kane's method, sympy.physics.mechanics (the O(n) recursions by Gibbs-Appell)"}
-    g = dict(n=robot.n, N=robot.ndof, real=options.real, version=__version__, describe=_describe(robot),
-             method=how.get(d.method, d.method),
-             command=command, op_lines=op_lines, default_lines=c.defaults(), bodies=bodies,
-             want=options.wanted(), fd=fd, guarded=guarded, bake=options.bake, fn=printer.fn,
-             coords=_coordinate_lines(robot), fields=_struct_fields(robot, f"{P}_NLINKS"),
-             **_exponent_bits(options.real))
-    env = _environment(printer)
-    dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NN=f"{P}_NDOF * {P}_NDOF")
-    files = {}
-    for name, template in ((f"{P}.h", "header.h.jinja"), (f"{P}.c", "source.c.jinja")):
-        files[name] = env.get_template(template).render(g=dict(g, file_name=name), P=P, dim=dim)
+    files = c.render(fns, solver, method=METHOD_TEXT.get(d.method, d.method), command=command,
+                     op_lines=op_lines)
     if options.sim:
-        files.update(generate_sim(robot, P, options.real, command=command))
+        files.update(_sim_files(robot, replace(options, command=command)))
     return Generated(files, ops, fns)
+
+
+def _sim_files(robot: Robot, options: Options) -> dict:
+    """P_sim.h and P_sim.c.  A shim while backends/c/sim.py still takes (robot, prefix, real,
+    command=): remove the second branch once it takes (robot, options, lower=None, upper=None)."""
+    if "options" in inspect.signature(generate_sim).parameters:
+        return generate_sim(robot, options)
+    return generate_sim(robot, options.prefix_for(robot), options.real, command=options.command)
 
 
 def seed_ops(n: int) -> int:

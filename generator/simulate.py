@@ -215,8 +215,9 @@ def failure(code: int, t: float, dt: float) -> str:
 
 def _model(robot, p: Params, real: str, sim: bool):
     from .ffi import load
+    from .options import Options
 
-    model = load(robot if robot is not None else Robot(p.n, tuple(p.alpha)), real=real, sim=sim)
+    model = load(robot if robot is not None else Robot(p.n, tuple(p.alpha)), Options(real=real, sim=sim))
     model.params = p
     return model
 

@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 from gen_rp import cli
-from gen_rp.description import DescriptionError
+from gen_rp.description import DescriptionError, Robot
 from gen_rp.ffi import load
+from gen_rp.options import Options
 from gen_rp.params import Params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -196,7 +197,7 @@ def test_environment_failures_one_line_exit_1(place, env, word):
 
 @pytest.fixture(scope="module")
 def model():
-    return load(3, sim=True)
+    return load(3, Options(sim=True))
 
 
 THETA = np.array([0.1, 0.2, 0.3, 0.4, 0.25, 0.25])
@@ -279,12 +280,17 @@ def test_api_out_untouched_when_refused(model):
 
 LOADS = [
     (lambda d: load(0), DescriptionError, "1..40"),
-    (lambda d: load(3, prefix="math"), ValueError, "<math.h>"),
-    (lambda d: load(3, alpha=("1e400", 0, 0)), DescriptionError, "range of a double"),
-    (lambda d: load(3, real="half"), ValueError, "half"),
-    (lambda d: load(2, directory=ROOT / "generated" / "rp3", prefix="rp3"), ValueError, "3 links"),
-    (lambda d: load(3, real="float", directory=ROOT / "generated" / "rp3"), ValueError, "double"),
-    (lambda d: load(3, directory=d), ValueError, "holds no rp3.h"),
+    (lambda d: load(3, Options(prefix="math")), ValueError, "<math.h>"),
+    (lambda d: load(Robot(3, ("1e400", 0, 0))), DescriptionError, "range of a double"),
+    (lambda d: load(3, Options(real="half")), ValueError, "half"),
+    (lambda d: load(2, Options(prefix="rp3"), out_dir=ROOT / "generated" / "rp3"), ValueError, "3 links"),
+    (lambda d: load(3, Options(real="float"), out_dir=ROOT / "generated" / "rp3"), ValueError, "double"),
+    (lambda d: load(3, out_dir=d), ValueError, "holds no rp3.h"),
+    # one way in: (robot, options); a loose keyword is refused, never ignored (issue 18 item 7)
+    (lambda d: load(3, alpha=(0.3, 0.0, 0.0)), TypeError, "alpha"),
+    (lambda d: load(3, real="float"), TypeError, "real"),
+    (lambda d: load(3, "float"), TypeError, "options must be an options.Options"),
+    (lambda d: load("3"), TypeError, "number of links"),
 ]
 
 

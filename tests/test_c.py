@@ -13,8 +13,8 @@ from gen_rp.checks.evaluate import evaluator
 from gen_rp.ffi import load
 from gen_rp.derive.lagrange import derive_lagrange
 from gen_rp.params import Params
+from gen_rp.options import Options
 from gen_rp.pipeline import generate
-from gen_rp.backends.c.sim import generate_sim
 from gen_rp.files import write_files
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,8 +24,7 @@ STRICT = ["-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
 
 def _write(tmp_path, n, real, alpha=None):
     d = tmp_path / f"rp{n}_{real}"
-    files = generate(Robot(n, alpha), real=real).files
-    files.update(generate_sim(Robot(n, alpha), real=real))
+    files = generate(Robot(n, alpha), Options(real=real, sim=True)).files
     write_files(files, d)
     return d
 
@@ -76,19 +75,19 @@ def test_c_double_matches_reference_and_lagrange(rng, n):
 
 def test_c_twisted_robot(rng):
     robot, p = random_case(rng, 3, twist=True)
-    _check_against_references(load(3, alpha=robot.alpha, prefix="rp3t"), robot, p, 200, rng, 1e-12)
+    _check_against_references(load(robot, Options(prefix="rp3t")), robot, p, 200, rng, 1e-12)
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
 def test_c_float_matches_reference(rng, n):
     robot, p = random_case(rng, n, twist=False)
-    model = load(n, real="float")
+    model = load(n, Options(real="float"))
     assert model.mass_matrix(np.zeros(2 * n)).dtype == np.float32
     _check_against_references(model, robot, p, 200, rng, 1e-4)
 
 
 def test_checked_in_c_gives_seed_values():
-    model = load(3, directory=ROOT / "generated" / "rp3")
+    model = load(3, out_dir=ROOT / "generated" / "rp3")
     I = model.mass_matrix(SEED_THETA)
     np.testing.assert_allclose(I, SEED_I, atol=1e-9, rtol=0)
     np.testing.assert_allclose(model.rhs(SEED_THETA, SEED_DTHETA, np.ones(6)), SEED_RE_MOVING,
@@ -136,7 +135,7 @@ def test_c_matches_pinocchio(rng, n, twist):
     from gen_rp.checks.pinocchio import dynamics
 
     robot, p = random_case(rng, n, twist=twist)
-    model = load(n, alpha=robot.alpha, prefix=f"rp{n}pin")
+    model = load(robot, Options(prefix=f"rp{n}pin"))
     model.params = p
     theta, dtheta, u = random_states(rng, p, 50)
     for k in range(len(theta)):

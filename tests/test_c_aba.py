@@ -34,7 +34,7 @@ def _check(model, p, states, tol):
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 6])
 def test_c_double_seed_chains(rng, n):
     robot, p = random_case(rng, n, twist=n % 2 == 0)
-    model = load(n, alpha=robot.alpha, prefix=f"rp{n}f")
+    model = load(robot, Options(prefix=f"rp{n}f"))
     model.params = p
     states = random_states(rng, p, 100)
     ddtheta, tau = _check(model, p, states, 1e-12)
@@ -54,7 +54,7 @@ def test_c_double_mixed_joints_and_tip_masses(n, seed):
 @pytest.mark.parametrize("n", [1, 3, 5])
 def test_c_float(rng, n):
     robot, p = random_case(rng, n, twist=n != 3)
-    model = load(n, real="float", alpha=robot.alpha, prefix=f"rp{n}f")
+    model = load(robot, Options(real="float", prefix=f"rp{n}f"))
     model.params = p
     assert model.inverse_dynamics(np.zeros(2 * n), np.zeros(2 * n), np.zeros(2 * n))[1].dtype == np.float32
     _check(model, p, random_states(rng, p, 100), 1e-4)
@@ -148,7 +148,7 @@ def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
     import subprocess
 
     from gen_rp.description import Robot
-    from gen_rp.backends.c.printer import LDLT_UNROLL_MAX
+    from gen_rp.backends.c.ldlt import LDLT_UNROLL_MAX
     from gen_rp.pipeline import generate
     from gen_rp.files import write_files
 
@@ -162,7 +162,7 @@ def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
                               "-Wdouble-promotion", "-Wfloat-equal", "-Werror", "-c", str(tmp_path / f"rp{n}.c"),
                               "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
         assert res.returncode == 0, res.stderr
-    model = load(robot, real=real)
+    model = load(robot, Options(real=real))
     p = robot.params()
     theta, dtheta, u = random_states(rng, p, 50)
     s1, a = model.forward_dynamics_ldlt(theta, dtheta, u)

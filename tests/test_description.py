@@ -74,7 +74,7 @@ def test_baked_code_needs_no_params_and_is_smaller():
 
 
 def test_model_params_are_the_description_numbers():
-    model = load(3, alpha=(0.3, 0.2, 0.1))
+    model = load(Robot(3, (0.3, 0.2, 0.1)))
     np.testing.assert_allclose(model.params.alpha, [0.3, 0.2, 0.1])
     robot = load_robot(ROOT / "examples" / "spatial.toml")
     p = load(robot).params
@@ -90,7 +90,7 @@ def test_examples_generate_and_match_the_reference(path, tmp_path):
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     robot = load_robot(path)
-    model = load(robot, directory=tmp_path)
+    model = load(robot, out_dir=tmp_path)
     rng = np.random.default_rng(3)
     theta, dtheta, u = robot_states(rng, robot, 50)
     p = robot.params()

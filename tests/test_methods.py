@@ -76,7 +76,7 @@ def test_unknown_method():
 def _model(tmp_path, robot, method):
     d = tmp_path / method
     write_files(generate(robot, Options(prefix="arm"), derivation=derive_with(robot, method)).files, d)
-    return Model(build(d, robot, "arm", "double"), robot, "arm", "double")
+    return Model(build(d, robot, Options(prefix="arm")), robot, Options(prefix="arm"))
 
 
 @pytest.mark.parametrize("case", ["planar3", "mixed2"])

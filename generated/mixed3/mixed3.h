@@ -7,7 +7,7 @@
  * mixed3_mass_matrix: 29 adds, 49 muls, 0 divs, 2 calls (sin/cos included in calls)
  * mixed3_rhs: 55 adds, 89 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_dynamics: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
- * mixed3_forward_dynamics: 110 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics: 109 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088

@@ -1,5 +1,5 @@
-"""The C backend: every C spelling of an ir.Function (reads, lvalues, checks, defaults),
-the Jinja environment of templates/c/, and the description's lines in the preamble."""
+"""The C backend: every C spelling of an ir.Function (reads, lvalues, checks, defaults,
+the LDL^T solver), the Jinja environment of templates/c/, and the rendering of P.h, P.c."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -9,9 +9,15 @@ from typing import Optional
 import jinja2
 import sympy as sp
 
+from ... import __version__
 from ...description import Robot
 from ...ir import Function, Slot, Source
+from ...options import Options
+from ...status import STATUS
+from .ldlt import Solver, ldlt
 from .printer import RpPrinter
+
+PLAIN = ("mass_matrix", "rhs", "dynamics")  # void functions; the others return a status
 
 
 def _environment(printer: Optional[RpPrinter] = None) -> jinja2.Environment:
@@ -26,10 +32,40 @@ def _environment(printer: Optional[RpPrinter] = None) -> jinja2.Environment:
 class CBackend:
     """Every C spelling of a Function: input reads, output lvalues, checks, the solver."""
 
-    def __init__(self, robot: Robot, P: str, printer: RpPrinter):
-        self.robot, self.P, self.printer = robot, P, printer
+    def __init__(self, robot: Robot, options: Options):
+        self.robot, self.options = robot, options
+        self.P = P = options.prefix_for(robot)
+        self.printer = RpPrinter(options.real)
         self.ctype = f"{P}_real"
         self.N = robot.ndof
+        self.fail = f"return {P}_ERR_NOT_SPD;"
+
+    def solver(self) -> Solver:
+        """The LDL^T of P_forward_dynamics_ldlt, with the operations it prints."""
+        return ldlt(self.N, self.printer, self.ctype, fail=self.fail)
+
+    def render(self, fns: dict, solver: Optional[Solver], *, method: str, command: str,
+               op_lines: list) -> dict:
+        """P.h and P.c (name -> text) of the lowered functions `fns` (name -> Function);
+        solver: the LDL^T of P_forward_dynamics_ldlt, or None if it is not wanted."""
+        P, printer, robot = self.P, self.printer, self.robot
+        bodies = {name: self.body(fn) for name, fn in fns.items() if name in PLAIN}
+        guarded = {name: self.guarded(fn, self.fail) for name, fn in fns.items() if name not in PLAIN}
+        fd = None
+        if solver is not None:
+            fd = dict(check_inputs=self.nonfinite(self.checked_inputs(fns["dynamics"])),
+                      solve=solver.lines, check_result=self.nonfinite(solver.solution),
+                      store=[f"ddtheta[{k}] = {v};" for k, v in enumerate(solver.solution)])
+        g = dict(n=robot.n, N=robot.ndof, real=self.options.real, version=__version__,
+                 describe=_describe(robot), method=method, command=command, op_lines=op_lines,
+                 default_lines=self.defaults(), bodies=bodies, want=self.options.wanted(), fd=fd,
+                 guarded=guarded, bake=self.options.bake, fn=printer.fn,
+                 status_lines=[c.define(P) for c in STATUS], coords=_coordinate_lines(robot),
+                 fields=_struct_fields(robot, f"{P}_NLINKS"), **_exponent_bits(self.options.real))
+        env = _environment(printer)
+        dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NN=f"{P}_NDOF * {P}_NDOF")
+        return {name: env.get_template(template).render(g=dict(g, file_name=name), P=P, dim=dim)
+                for name, template in ((f"{P}.h", "header.h.jinja"), (f"{P}.c", "source.c.jinja"))}
 
     def read(self, src) -> str:
         if src.arg == "p":

@@ -2,19 +2,21 @@
 from __future__ import annotations
 
 from ...description import Robot
-from ...options import FUNCTIONS, Options, check_prefix
+from ...options import Options
 from .backend import _environment, _struct_fields
 
 
-def cdef(robot: Robot, prefix: str, real: str, sim: bool = False,
-         functions: tuple = FUNCTIONS) -> str:
-    """The declarations for cffi: same templates, array sizes as numbers."""
-    P = check_prefix(prefix)
+def cdef(robot: Robot, options: Options) -> str:
+    """The declarations of P.h (and P_sim.h with options.sim) for cffi: the same
+    templates, array sizes as numbers, only the functions options.wanted() emits."""
+    if not isinstance(options, Options):
+        raise TypeError(f"options must be an options.Options, got {type(options).__name__}")
+    P = options.prefix_for(robot)
     n, N = robot.n, robot.ndof
     dim = dict(n=n, N=N, NN=N * N, NX=2 * N)
     env = _environment()
-    g = dict(real=real, fields=_struct_fields(robot, n), want=Options(functions=functions).wanted())
+    g = dict(real=options.real, fields=_struct_fields(robot, n), want=options.wanted())
     text = env.get_template("declarations.h.jinja").render(g=g, P=P, dim=dim)
-    if sim:
+    if options.sim:
         text += env.get_template("sim_declarations.h.jinja").render(P=P, dim=dim)
     return text + f"#define {P}_NDOF {N}\n"

@@ -1,17 +1,43 @@
-"""C printing: how expressions, literals and the unrolled solver look in the output.
+"""C printing: how expressions and literals look in the output, and the one
+positive-definiteness tolerance of the generated checks.
 
 Templates only place the lines made here; no SymPy reaches them.
 """
 from __future__ import annotations
 
+import math
+import struct
+
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 REALS = ("double", "float")
+EPS = {"double": 2.0**-52, "float": 2.0**-23}  # unit roundoff times 2: DBL_EPSILON, FLT_EPSILON
+_EXACT_INT = {"double": 2**53, "float": 2**24}  # integers up to this are exact in the type
+
+
+def spd_tolerance(real: str, N: int) -> sp.Float:
+    """The positive-definiteness tolerance of an N x N symmetric matrix in `real`: 8 N eps.
+
+    A pivot d of a factorisation of A (the LDL^T's d_j, the articulated-body recursion's
+    det D of a 2x2 joint block, the simulator's Cholesky) is taken as positive only if
+    d > tol * scale, scale the size of the terms d is made of (|a_jj|, D_qq D_ll).  The
+    rounding error of d is of order N eps * scale (a sum of at most N products each no
+    larger than scale); 8 is the margin, so that a matrix singular to rounding is refused
+    and not solved into numbers of size 1/eps.  Three significant digits: the literal in
+    the C (N = 2: 3.55e-15 for double, 1.91e-06 for float)."""
+    if real not in EPS:
+        raise ValueError(f"real type must be one of {', '.join(REALS)}, got {real!r}")
+    if not (isinstance(N, int) and N >= 1):
+        raise ValueError(f"spd_tolerance: N must be a whole number >= 1, got {N!r}")
+    return sp.Float(8 * N * EPS[real], 3)
 
 
 class RpPrinter(C99CodePrinter):
-    """C99 with powers as products, exact rational literals and float-safe suffixes."""
+    """C99 with powers as products, exact rational literals and float-safe suffixes.
+
+    Refuses (ValueError) what has no faithful C spelling in the real type: non-finite
+    numbers, numbers that overflow or flush to zero in it, unknown functions and powers."""
 
     def __init__(self, real: str = "double"):
         if real not in REALS:
@@ -21,14 +47,38 @@ class RpPrinter(C99CodePrinter):
         self.lit = "F" if real == "float" else ""
         self.fn = "f" if real == "float" else ""
 
+    def _fits(self, v) -> float:
+        """float(v), after checking that it is a finite real that survives as the real type."""
+        shown = str(sp.Float(v, 6)) if v.is_Float else str(v)
+        try:
+            x = float(v)
+        except OverflowError:
+            x = math.inf
+        except (TypeError, ValueError):
+            raise ValueError(f"refusing to print {shown}: not a real number") from None
+        if not math.isfinite(x):
+            raise ValueError(f"refusing to print the number {shown}: not finite as a {self.real}")
+        y = struct.unpack("f", struct.pack("f", x))[0] if self.real == "float" else x
+        if not math.isfinite(y):
+            raise ValueError(f"refusing to print the number {shown}: beyond the range of a {self.real}")
+        if y == 0 and not v.is_zero:
+            raise ValueError(f"refusing to print the number {shown}: it is 0 as a {self.real}")
+        return x
+
     def literal(self, value) -> str:
-        """A real literal of the right type: 2 -> 2.0 (or 2.0F)."""
+        """A real literal of the right type: 2 -> 2.0 (or 2.0F), 1/3 -> (1.0/3.0).
+        ValueError (naming the value) for one not finite, or not representable in the type."""
         v = sp.sympify(value)
+        if not v.is_number:
+            raise ValueError(f"refusing to print {value!r} as a real literal: not a number")
+        x = self._fits(v)
+        exact = _EXACT_INT[self.real]
         if v.is_Integer:
             return f"{int(v)}.0{self.lit}"
-        if v.is_Rational:
+        if v.is_Rational and abs(v.p) <= exact and v.q <= exact:
+            # both exact in the type: the compiler's one division rounds p/q correctly
             return f"({v.p}.0{self.lit}/{v.q}.0{self.lit})"
-        text = repr(float(v))
+        text = repr(x)  # the nearest double, shortest form
         if "e" not in text and "." not in text:
             text += ".0"
         return text + self.lit
@@ -41,6 +91,11 @@ class RpPrinter(C99CodePrinter):
 
     def _print_Float(self, expr):
         return self.literal(expr)
+
+    def _print_not_finite(self, expr):
+        raise ValueError(f"refusing to print the number {expr}: not finite")
+
+    _print_Infinity = _print_NegativeInfinity = _print_NaN = _print_ComplexInfinity = _print_not_finite
 
     def _print_Pow(self, expr):
         base, e = expr.args
