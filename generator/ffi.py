@@ -52,14 +52,6 @@ def status_codes(header: str, prefix: str):
     return enum.IntEnum(f"{prefix}_status", list(status.from_header(header, prefix).items()))
 
 
-def _options(options) -> Options:
-    if options is None:
-        return Options()
-    if not isinstance(options, Options):
-        raise TypeError(f"options must be an options.Options, got {type(options).__name__}")
-    return options
-
-
 def build(c_dir: Path, robot: Robot, options: Options):
     """Build the module for P.c (and P_sim.c with options.sim) in c_dir, once per
     content, and import it.
@@ -67,7 +59,7 @@ def build(c_dir: Path, robot: Robot, options: Options):
     Raises BuildError (one line) if the cache cannot be written or the C not compiled."""
     import cffi
 
-    options = _options(options)
+    options = Options.given(options)
     prefix, real, sim = options.prefix_for(robot), options.real, options.sim
     c_dir = Path(c_dir)
     stems = [prefix] + ([f"{prefix}_sim"] if sim else [])
@@ -119,7 +111,7 @@ class Model:
 
     def __init__(self, module, robot: Robot, options: Optional[Options] = None,
                  header: Optional[str] = None):
-        options = _options(options)
+        options = Options.given(options)
         prefix, real = options.prefix_for(robot), options.real
         self.ffi, self.lib = module.ffi, module.lib
         self.robot, self.options = robot, options
@@ -362,7 +354,7 @@ def load(robot, options: Optional[Options] = None, *, out_dir: Optional[Path] = 
         if isinstance(robot, bool) or not isinstance(robot, (int, np.integer)):
             raise TypeError(f"robot must be a description.Robot or a number of links, got {robot!r}")
         robot = Robot(int(robot))
-    options = _options(options)
+    options = Options.given(options)
     prefix, real, sim = options.prefix_for(robot), options.real, options.sim
     if out_dir is None:
         files = generate(robot, options).files

@@ -95,6 +95,16 @@ class Options:
         if self.command is not None and not isinstance(self.command, str):
             raise ValueError(f"command must be a string, got {self.command!r}")
 
+    @staticmethod
+    def given(options) -> "Options":
+        """options as passed to an entry point: None means Options(); anything else but an
+        Options is a TypeError (no loose keyword beside it)."""
+        if options is None:
+            return Options()
+        if not isinstance(options, Options):
+            raise TypeError(f"options must be an options.Options, got {type(options).__name__}")
+        return options
+
     def prefix_for(self, robot: Robot) -> str:
         return check_prefix(self.prefix or robot.name)
 

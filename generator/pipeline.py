@@ -31,11 +31,7 @@ class Generated:
 def _check(robot, options) -> Options:
     if not isinstance(robot, Robot):
         raise TypeError(f"robot must be a description.Robot, got {type(robot).__name__}")
-    if options is None:
-        return Options()
-    if not isinstance(options, Options):
-        raise TypeError(f"options must be an options.Options, got {type(options).__name__}")
-    return options
+    return Options.given(options)
 
 
 def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None) -> dict:

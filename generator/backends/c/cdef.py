@@ -9,8 +9,7 @@ from .backend import _environment, _struct_fields
 def cdef(robot: Robot, options: Options) -> str:
     """The declarations of P.h (and P_sim.h with options.sim) for cffi: the same
     templates, array sizes as numbers, only the functions options.wanted() emits."""
-    if not isinstance(options, Options):
-        raise TypeError(f"options must be an options.Options, got {type(options).__name__}")
+    options = Options.given(options)
     P = options.prefix_for(robot)
     n, N = robot.n, robot.ndof
     dim = dict(n=n, N=N, NN=N * N, NX=2 * N)

@@ -9,9 +9,11 @@ import math
 import struct
 
 import sympy as sp
+from sympy.core.function import Application
 from sympy.printing.c import C99CodePrinter
 
 REALS = ("double", "float")
+FUNCTIONS = ("sin", "cos", "sqrt")  # the only calls the generated C makes (with f for float)
 EPS = {"double": 2.0**-52, "float": 2.0**-23}  # unit roundoff times 2: DBL_EPSILON, FLT_EPSILON
 _EXACT_INT = {"double": 2**53, "float": 2**24}  # integers up to this are exact in the type
 
@@ -24,8 +26,8 @@ def spd_tolerance(real: str, N: int) -> sp.Float:
     d > tol * scale, scale the size of the terms d is made of (|a_jj|, D_qq D_ll).  The
     rounding error of d is of order N eps * scale (a sum of at most N products each no
     larger than scale); 8 is the margin, so that a matrix singular to rounding is refused
-    and not solved into numbers of size 1/eps.  Three significant digits: the literal in
-    the C (N = 2: 3.55e-15 for double, 1.91e-06 for float)."""
+    and not solved into numbers of size 1/eps.  8 N eps is exact in binary, and so is its
+    literal in the C (N = 2: 3.552713678800501e-15 in double, 1.9073486328125e-06F in float)."""
     if real not in EPS:
         raise ValueError(f"real type must be one of {', '.join(REALS)}, got {real!r}")
     if not (isinstance(N, int) and N >= 1):
@@ -108,9 +110,16 @@ class RpPrinter(C99CodePrinter):
             return f"sqrt{self.fn}({self._print(base)})"
         raise ValueError(f"refusing to print the power {expr}")
 
+    def _print(self, expr, **kwargs):
+        """Every function but sin, cos and sqrt is refused, whatever C99 could spell."""
+        if isinstance(expr, (Application, sp.Piecewise, sp.Max, sp.Min)) \
+                and type(expr).__name__ not in FUNCTIONS:
+            raise ValueError(f"refusing to print the function {type(expr).__name__}")
+        return super()._print(expr, **kwargs)
+
     def _print_Function(self, expr):
         name = type(expr).__name__
-        if name in ("sin", "cos", "sqrt"):
+        if name in FUNCTIONS:
             return f"{name}{self.fn}({', '.join(self._print(a) for a in expr.args)})"
         raise ValueError(f"refusing to print the function {name}")
 
