@@ -17,6 +17,7 @@ from pathlib import Path
 
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
+from .backends.c.printer import NumberError
 from .ffi import BuildError
 from .derive.methods import METHODS, derive_with
 from .console import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, os_error,
@@ -154,7 +155,11 @@ def _generate(argv) -> int:
     options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, command=command,
                       **({"functions": args.functions} if args.functions else {}))
     derivation = None if args.method == "gibbs-appell" else derive_with(robot, args.method, progress)
-    gen = generate(robot, options, derivation=derivation, progress=progress)
+    try:
+        gen = generate(robot, options, derivation=derivation, progress=progress)
+    except NumberError as exc:  # e.g. 1e300 with --real float, or overflowing with --bake
+        parser.error(f"{exc}: the description's numbers do not fit --real {args.real}"
+                     + (" once folded by --bake" if args.bake else ""))
     files = dict(gen.files)
     progress("writing files")
     try:

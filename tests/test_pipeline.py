@@ -206,3 +206,15 @@ def test_pipeline_is_orchestration_only():
     for rel in ("pipeline.py", "options.py", "status.py", "ffi.py", "cli.py", "ir.py", "cse.py",
                 "backends/c/backend.py", "backends/c/printer.py", "backends/c/ldlt.py", "backends/c/cdef.py"):
         assert len((PACKAGE / rel).read_text().splitlines()) <= 400, rel
+
+
+@pytest.mark.parametrize("args,word", [(["--bake"], "not finite as a double"),
+                                       (["--real", "float"], "float")])
+def test_numbers_the_real_type_cannot_hold_are_bad_input(tmp_path, args, word):
+    """issue 18 item 3, last line of defence: never `inf.0` or `1e+300F` in the C."""
+    robot = tmp_path / "big.toml"
+    robot.write_text('name = "big"\n[[link]]\njoint = "RP"\nL = 1e300\nmu = 1e300\nJ = 1e300\n')
+    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--robot", str(robot), *args, "--out",
+                          str(tmp_path / "out")], capture_output=True, text=True)
+    assert res.returncode == 2 and word in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "internal error" not in res.stderr and not (tmp_path / "out").exists()

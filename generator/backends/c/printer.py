@@ -18,6 +18,15 @@ EPS = {"double": 2.0**-52, "float": 2.0**-23}  # unit roundoff times 2: DBL_EPSI
 _EXACT_INT = {"double": 2**53, "float": 2**24}  # integers up to this are exact in the type
 
 
+class PrintError(ValueError):
+    """An expression with no faithful C spelling (a power or function C is not given)."""
+
+
+class NumberError(PrintError):
+    """A number with no faithful C spelling in the real type: not finite, beyond its
+    range, or zero in it though not zero (bad input: the description's numbers)."""
+
+
 def spd_tolerance(real: str, N: int) -> sp.Float:
     """The positive-definiteness tolerance of an N x N symmetric matrix in `real`: 8 N eps.
 
@@ -38,8 +47,9 @@ def spd_tolerance(real: str, N: int) -> sp.Float:
 class RpPrinter(C99CodePrinter):
     """C99 with powers as products, exact rational literals and float-safe suffixes.
 
-    Refuses (ValueError) what has no faithful C spelling in the real type: non-finite
-    numbers, numbers that overflow or flush to zero in it, unknown functions and powers."""
+    Refuses what has no faithful C spelling in the real type: non-finite numbers, numbers
+    that overflow or flush to zero in it (NumberError), unknown functions and powers
+    (PrintError); both are ValueErrors naming what was refused."""
 
     def __init__(self, real: str = "double"):
         if real not in REALS:
@@ -57,14 +67,14 @@ class RpPrinter(C99CodePrinter):
         except OverflowError:
             x = math.inf
         except (TypeError, ValueError):
-            raise ValueError(f"refusing to print {shown}: not a real number") from None
+            raise NumberError(f"refusing to print {shown}: not a real number") from None
         if not math.isfinite(x):
-            raise ValueError(f"refusing to print the number {shown}: not finite as a {self.real}")
+            raise NumberError(f"refusing to print the number {shown}: not finite as a {self.real}")
         y = struct.unpack("f", struct.pack("f", x))[0] if self.real == "float" else x
         if not math.isfinite(y):
-            raise ValueError(f"refusing to print the number {shown}: beyond the range of a {self.real}")
+            raise NumberError(f"refusing to print the number {shown}: beyond the range of a {self.real}")
         if y == 0 and not v.is_zero:
-            raise ValueError(f"refusing to print the number {shown}: it is 0 as a {self.real}")
+            raise NumberError(f"refusing to print the number {shown}: it is 0 as a {self.real}")
         return x
 
     def literal(self, value) -> str:
@@ -72,7 +82,7 @@ class RpPrinter(C99CodePrinter):
         ValueError (naming the value) for one not finite, or not representable in the type."""
         v = sp.sympify(value)
         if not v.is_number:
-            raise ValueError(f"refusing to print {value!r} as a real literal: not a number")
+            raise NumberError(f"refusing to print {value!r} as a real literal: not a number")
         x = self._fits(v)
         exact = _EXACT_INT[self.real]
         if v.is_Integer:
@@ -95,7 +105,7 @@ class RpPrinter(C99CodePrinter):
         return self.literal(expr)
 
     def _print_not_finite(self, expr):
-        raise ValueError(f"refusing to print the number {expr}: not finite")
+        raise NumberError(f"refusing to print the number {expr}: not finite")
 
     _print_Infinity = _print_NegativeInfinity = _print_NaN = _print_ComplexInfinity = _print_not_finite
 
@@ -108,19 +118,19 @@ class RpPrinter(C99CodePrinter):
             return prod if e > 0 else f"({self.literal(1)}/{prod})"
         if e == sp.S.Half:
             return f"sqrt{self.fn}({self._print(base)})"
-        raise ValueError(f"refusing to print the power {expr}")
+        raise PrintError(f"refusing to print the power {expr}")
 
     def _print(self, expr, **kwargs):
         """Every function but sin, cos and sqrt is refused, whatever C99 could spell."""
         if isinstance(expr, (Application, sp.Piecewise, sp.Max, sp.Min)) \
                 and type(expr).__name__ not in FUNCTIONS:
-            raise ValueError(f"refusing to print the function {type(expr).__name__}")
+            raise PrintError(f"refusing to print the function {type(expr).__name__}")
         return super()._print(expr, **kwargs)
 
     def _print_Function(self, expr):
         name = type(expr).__name__
         if name in FUNCTIONS:
             return f"{name}{self.fn}({', '.join(self._print(a) for a in expr.args)})"
-        raise ValueError(f"refusing to print the function {name}")
+        raise PrintError(f"refusing to print the function {name}")
 
     _print_sin = _print_cos = _print_Function
