@@ -88,3 +88,22 @@ def recursion_evaluator(rec):
         return out[:, :N], out[:, N:]
 
     return run
+
+
+def outputs_evaluator(rec):
+    """f(params, theta, dtheta=None) -> outputs (B, K) of any recursion that reads no u
+    or ddtheta (the kinematic ones: derive/kinematics.py)."""
+    robot = rec.robot
+    zero = np.zeros(robot.ndof)
+    symbols = list(_inputs(robot, robot.params(), zero, zero, zero, zero))
+    fn = compile_numpy(rec.definitions, list(rec.outputs), symbols)
+
+    def run(p: Params, theta, dtheta=None):
+        theta = np.atleast_2d(np.asarray(theta, float))
+        dtheta = np.zeros_like(theta) if dtheta is None else dtheta
+        vals = _inputs(robot, p, theta, dtheta, np.zeros_like(theta), np.zeros_like(theta))
+        B = theta.shape[0]
+        return np.stack([np.broadcast_to(np.asarray(o, float), (B,)) for o in fn(*[vals[s] for s in symbols])],
+                        axis=1)
+
+    return run

@@ -4,6 +4,8 @@ Each revolute-prismatic joint i is a revolute joint about z (placed with the twi
 Rx(alpha_i)) followed by a prismatic joint along x that carries rod i: the rod spans
 [-L_i, 0] behind the prismatic frame, which sits at O_{i+1}.  Pinocchio orders its
 coordinates q_1, l_1, q_2, l_2, ...; `order` maps them to Theta = [q..., l...].
+Frames "O2" .. "O{n+1}" (and "tip", at O_{n+1}) mark the end of each link, oriented as
+frame i: they carry no mass and change no dynamics.
 """
 from __future__ import annotations
 
@@ -39,6 +41,9 @@ def build_model(p: Params):
         rod = pin.Inertia(m, np.array([-L / 2, 0, 0]), Ic)
         tip = pin.Inertia(p.tip_mass[i], np.zeros(3), np.zeros((3, 3)))
         model.appendBodyToJoint(parent, rod + tip, body)
+        end = pin.SE3(np.eye(3), offset)  # O_{i+1} in the last joint's frame of link i
+        model.addFrame(pin.Frame(f"O{i + 2}", parent, end, pin.FrameType.OP_FRAME))
+    model.addFrame(pin.Frame("tip", parent, pin.SE3(np.eye(3), offset), pin.FrameType.OP_FRAME))
     model.gravity.linear = np.asarray(p.gravity, float)
     return model
 
@@ -67,3 +72,31 @@ def dynamics(p: Params, theta, dtheta, u):
     M = np.triu(M) + np.triu(M, 1).T
     nle = pin.nonLinearEffects(model, data, q, v)
     return M[np.ix_(k, k)], np.asarray(u) - nle[k]
+
+
+def kinematics(p: Params, theta, dtheta) -> dict:
+    """One state (theta, dtheta of shape (N,)) in Pinocchio, in gen-rp's ordering:
+    position (3), rotation (3, 3) of the tip frame; origins (n + 1, 3): O_1 .. O_{n+1};
+    jacobian (6, N) LOCAL_WORLD_ALIGNED (linear, angular); bias (6): the tip's classical
+    acceleration at ddq = 0 (gravity never enters forwardKinematics); kinetic, potential;
+    gravity (N): computeGeneralizedGravity."""
+    import pinocchio as pin
+
+    model = build_model(p)
+    data = model.createData()
+    k = order(p)
+    q, v = np.zeros(len(k)), np.zeros(len(k))
+    q[k], v[k] = theta, dtheta
+    pin.forwardKinematics(model, data, q, v, np.zeros(len(k)))
+    pin.updateFramePlacements(model, data)
+    tip = model.getFrameId("tip")
+    world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    out = dict(position=data.oMf[tip].translation.copy(), rotation=data.oMf[tip].rotation.copy())
+    out["origins"] = np.array([np.zeros(3)] + [data.oMf[model.getFrameId(f"O{i + 2}")].translation.copy()
+                                               for i in range(p.n)])
+    out["bias"] = pin.getFrameClassicalAcceleration(model, data, tip, world).vector.copy()
+    out["jacobian"] = pin.computeFrameJacobian(model, data, q, tip, world)[:, k]
+    out["kinetic"] = pin.computeKineticEnergy(model, data, q, v)
+    out["potential"] = pin.computePotentialEnergy(model, data, q)
+    out["gravity"] = pin.computeGeneralizedGravity(model, data, q)[k]
+    return out
