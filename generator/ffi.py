@@ -24,6 +24,7 @@ from .options import FUNCTIONS, Options
 from .backends.c.cdef import cdef
 from .pipeline import generate
 from .files import write_files
+from .ffi_kinematics import KinematicsMethods
 
 CFLAGS = ["-std=c99", "-O2"]
 
@@ -97,8 +98,9 @@ def _shape(shape) -> str:
     return "(" + ", ".join(map(str, shape)) + ("," if len(shape) == 1 else "") + ")"
 
 
-class Model:
-    """The generated functions of one robot, over numpy arrays.
+class Model(KinematicsMethods):
+    """The generated functions of one robot, over numpy arrays (the kinematic ones in
+    ffi_kinematics.py).
 
     Every array is checked against the model before C sees it: theta, dtheta, u are (N,)
     or (B, N) and share one shape; real numbers only (bool, complex, object refused);

@@ -14,6 +14,7 @@ from .backends.c.printer import RpPrinter
 from .backends.c.sim import generate_sim
 from .cse import OpCount
 from .derive.aba import derive_forward
+from .derive import kinematics
 from .derive.gibbs_appell import Derivation, derive, derive_inverse
 from .description import Robot
 from .ir import inertia_slots, lower, vector_slots
@@ -45,6 +46,7 @@ def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None
             say(f"common subexpressions: {name}")
             fns[name] = lower(robot, name, args, d.definitions, outputs, bake)
     fns.update(_lower_recursions(robot, options, say))
+    fns.update(_lower_kinematics(robot, options, say))
     return fns
 
 
@@ -73,6 +75,27 @@ def _lower_recursions(robot: Robot, options: Options, say) -> dict:
         rec = rec.substitute(values) if values else rec
         fns["inverse_dynamics"] = lower(robot, "inverse_dynamics", ("p", "theta", "dtheta", "ddtheta", "u"),
                                         rec.definitions, vector_slots("u", list(rec.outputs)), options.bake)
+    return fns
+
+
+# The kinematic functions (issue 16): their inputs; the outputs are the parts of the
+# derive/kinematics.py result, in order (position, rotation; kinetic, potential; ...).
+KINEMATIC_INPUTS = dict(tip_pose=("p", "theta"), frame_origins=("p", "theta"), tip_jacobian=("p", "theta"),
+                        tip_bias=("p", "theta", "dtheta"), energy=("p", "theta", "dtheta"),
+                        gravity=("p", "theta"))
+
+
+def _lower_kinematics(robot: Robot, options: Options, say) -> dict:
+    want, fns = options.wanted(), {}
+    for name in kinematics.FUNCTIONS:
+        if name in want:
+            say(f"kinematics: {name}")
+            rec = kinematics.DERIVE[name](robot)
+            rec = rec.substitute(robot.parameter_values()) if options.bake else rec
+            parts = rec.split()
+            outputs = [slot for arg, values in parts.items() for slot in vector_slots(arg, values)]
+            fns[name] = lower(robot, name, KINEMATIC_INPUTS[name] + tuple(parts), rec.definitions, outputs,
+                              options.bake)
     return fns
 
 

@@ -9,6 +9,12 @@
  * mixed3_dynamics: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics: 110 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_tip_pose: 6 adds, 11 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_frame_origins: 5 adds, 9 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_tip_jacobian: 11 adds, 13 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_tip_bias: 20 adds, 39 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
@@ -669,5 +675,301 @@ int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     u[1] = TA3_z;
     u[2] = x11;
     u[3] = SA3_x;
+    return mixed3_OK;
+}
+
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int mixed3_tip_pose(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF], mixed3_real position[3],
+        mixed3_real rotation[9])
+{
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3])) >> 63) return mixed3_ERR_NONFINITE;
+    (void)p;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real O3_x = 0.4*c1 - l2*s1;
+    const mixed3_real O3_y = c1*l2 + 0.4*s1;
+    const mixed3_real R3_00 = -c3*s1;
+    const mixed3_real R3_01 = s1*s3;
+    const mixed3_real R3_10 = c1*c3;
+    const mixed3_real R3_11 = -c1*s3;
+    const mixed3_real O4_x = O3_x + R3_00*l3;
+    const mixed3_real O4_y = O3_y + R3_10*l3;
+    const mixed3_real O4_z = l3*s3;
+    if ((mixed3_expbits(O4_x) | mixed3_expbits(O4_y) | mixed3_expbits(O4_z) | mixed3_expbits(R3_00) | mixed3_expbits(R3_01) | mixed3_expbits(c1) | mixed3_expbits(R3_10) | mixed3_expbits(R3_11) | mixed3_expbits(s1) | mixed3_expbits(s3) | mixed3_expbits(c3)) >> 63) return mixed3_ERR_NONFINITE;
+    position[0] = O4_x;
+    position[1] = O4_y;
+    position[2] = O4_z;
+    rotation[0] = R3_00;
+    rotation[1] = R3_01;
+    rotation[2] = c1;
+    rotation[3] = R3_10;
+    rotation[4] = R3_11;
+    rotation[5] = s1;
+    rotation[6] = s3;
+    rotation[7] = c3;
+    rotation[8] = 0.0;
+    return mixed3_OK;
+}
+
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int mixed3_frame_origins(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        mixed3_real origins[3 * (mixed3_NLINKS + 1)])
+{
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3])) >> 63) return mixed3_ERR_NONFINITE;
+    (void)p;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real x0 = 0.4*c1;
+    const mixed3_real O3_x = -l2*s1 + x0;
+    const mixed3_real x1 = 0.4*s1;
+    const mixed3_real O3_y = c1*l2 + x1;
+    const mixed3_real R3_00 = -c3*s1;
+    const mixed3_real R3_10 = c1*c3;
+    const mixed3_real O4_x = O3_x + R3_00*l3;
+    const mixed3_real O4_y = O3_y + R3_10*l3;
+    const mixed3_real O4_z = l3*s3;
+    if ((mixed3_expbits(x0) | mixed3_expbits(x1) | mixed3_expbits(O3_x) | mixed3_expbits(O3_y) | mixed3_expbits(O4_x) | mixed3_expbits(O4_y) | mixed3_expbits(O4_z)) >> 63) return mixed3_ERR_NONFINITE;
+    origins[0] = 0.0;
+    origins[1] = 0.0;
+    origins[2] = 0.0;
+    origins[3] = x0;
+    origins[4] = x1;
+    origins[5] = 0.0;
+    origins[6] = O3_x;
+    origins[7] = O3_y;
+    origins[8] = 0.0;
+    origins[9] = O4_x;
+    origins[10] = O4_y;
+    origins[11] = O4_z;
+    return mixed3_OK;
+}
+
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int mixed3_tip_jacobian(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        mixed3_real jacobian[6 * mixed3_NDOF])
+{
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3])) >> 63) return mixed3_ERR_NONFINITE;
+    (void)p;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real O3_x = 0.4*c1 - l2*s1;
+    const mixed3_real O3_y = c1*l2 + 0.4*s1;
+    const mixed3_real R3_00 = -c3*s1;
+    const mixed3_real R3_10 = c1*c3;
+    const mixed3_real O4_x = O3_x + R3_00*l3;
+    const mixed3_real O4_y = O3_y + R3_10*l3;
+    const mixed3_real O4_z = l3*s3;
+    const mixed3_real d3_x = -O3_x + O4_x;
+    const mixed3_real d3_y = -O3_y + O4_y;
+    if ((mixed3_expbits(-O4_y) | mixed3_expbits(O4_z*s1) | mixed3_expbits(-s1) | mixed3_expbits(R3_00) | mixed3_expbits(O4_x) | mixed3_expbits(-O4_z*c1) | mixed3_expbits(c1) | mixed3_expbits(R3_10) | mixed3_expbits(c1*d3_y - d3_x*s1) | mixed3_expbits(s3) | mixed3_expbits(c1) | mixed3_expbits(s1)) >> 63) return mixed3_ERR_NONFINITE;
+    jacobian[0] = -O4_y;
+    jacobian[1] = O4_z*s1;
+    jacobian[2] = -s1;
+    jacobian[3] = R3_00;
+    jacobian[4] = O4_x;
+    jacobian[5] = -O4_z*c1;
+    jacobian[6] = c1;
+    jacobian[7] = R3_10;
+    jacobian[8] = 0.0;
+    jacobian[9] = c1*d3_y - d3_x*s1;
+    jacobian[10] = 0.0;
+    jacobian[11] = s3;
+    jacobian[12] = 0.0;
+    jacobian[13] = c1;
+    jacobian[14] = 0.0;
+    jacobian[15] = 0.0;
+    jacobian[16] = 0.0;
+    jacobian[17] = s1;
+    jacobian[18] = 0.0;
+    jacobian[19] = 0.0;
+    jacobian[20] = 1.0;
+    jacobian[21] = 0.0;
+    jacobian[22] = 0.0;
+    jacobian[23] = 0.0;
+    return mixed3_OK;
+}
+
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int mixed3_tip_bias(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], mixed3_real bias[6])
+{
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3])) >> 63) return mixed3_ERR_NONFINITE;
+    (void)p;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real dq1 = dtheta[0];
+    const mixed3_real dq3 = dtheta[1];
+    const mixed3_real dl2 = dtheta[2];
+    const mixed3_real dl3 = dtheta[3];
+    const mixed3_real wp3_x = dq1*s3;
+    const mixed3_real wp3_y = c3*dq1;
+    const mixed3_real x0 = (dq1*dq1);
+    const mixed3_real at1_x = -0.4*x0;
+    const mixed3_real at2_x = -l2*x0;
+    const mixed3_real at2_y = -at1_x + 2.0*dl2*dq1;
+    const mixed3_real dw3_x = dq3*wp3_y;
+    const mixed3_real x1 = dq3*wp3_x;
+    const mixed3_real aO3_x = at2_x*c3;
+    const mixed3_real aO3_y = -at2_x*s3;
+    const mixed3_real at3_x = aO3_x + l3*(-(dq3*dq3) - (wp3_y*wp3_y));
+    const mixed3_real x2 = 2.0*dl3;
+    const mixed3_real at3_y = aO3_y + dq3*x2 + l3*wp3_x*wp3_y;
+    const mixed3_real at3_z = -at2_y + 2.0*l3*x1 - wp3_y*x2;
+    const mixed3_real R3_00 = -c3*s1;
+    const mixed3_real R3_01 = s1*s3;
+    const mixed3_real R3_10 = c1*c3;
+    const mixed3_real R3_11 = -c1*s3;
+    if ((mixed3_expbits(R3_00*at3_x + R3_01*at3_y + at3_z*c1) | mixed3_expbits(R3_10*at3_x + R3_11*at3_y + at3_z*s1) | mixed3_expbits(at3_x*s3 + at3_y*c3) | mixed3_expbits(R3_00*dw3_x - R3_01*x1) | mixed3_expbits(R3_10*dw3_x - R3_11*x1) | mixed3_expbits(-c3*x1 + dw3_x*s3)) >> 63) return mixed3_ERR_NONFINITE;
+    bias[0] = R3_00*at3_x + R3_01*at3_y + at3_z*c1;
+    bias[1] = R3_10*at3_x + R3_11*at3_y + at3_z*s1;
+    bias[2] = at3_x*s3 + at3_y*c3;
+    bias[3] = R3_00*dw3_x - R3_01*x1;
+    bias[4] = R3_10*dw3_x - R3_11*x1;
+    bias[5] = -c3*x1 + dw3_x*s3;
+    return mixed3_OK;
+}
+
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int mixed3_energy(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], mixed3_real *kinetic, mixed3_real *potential)
+{
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real dq1 = dtheta[0];
+    const mixed3_real dq3 = dtheta[1];
+    const mixed3_real dl2 = dtheta[2];
+    const mixed3_real dl3 = dtheta[3];
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real J1zz = p->J[0][2][2];
+    const mixed3_real J2zz = p->J[1][2][2];
+    const mixed3_real J3xx = p->J[2][0][0];
+    const mixed3_real J3xy = p->J[2][0][1];
+    const mixed3_real J3xz = p->J[2][0][2];
+    const mixed3_real J3yy = p->J[2][1][1];
+    const mixed3_real J3yz = p->J[2][1][2];
+    const mixed3_real J3zz = p->J[2][2][2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    const mixed3_real B0_1 = L1*mu1;
+    const mixed3_real B3_1 = B0_1*(0.4 - (1.0/2.0)*L1) + 0.4*mt1;
+    const mixed3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) - 0.4*L1 + 0.16000000000000003) + 0.16000000000000003*mt1;
+    const mixed3_real B8_1_zz = J1zz*L1;
+    const mixed3_real B0_2 = L2*mu2;
+    const mixed3_real B0t_2 = B0_2 + mt2;
+    const mixed3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2) + l2*mt2;
+    const mixed3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2)) + (l2*l2)*mt2;
+    const mixed3_real B8_2_zz = J2zz*L2;
+    const mixed3_real B0_3 = L3*mu3;
+    const mixed3_real B0t_3 = B0_3 + mt3;
+    const mixed3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3) + l3*mt3;
+    const mixed3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3)) + (l3*l3)*mt3;
+    const mixed3_real B8_3_xx = J3xx*L3;
+    const mixed3_real B8_3_xy = J3xy*L3;
+    const mixed3_real B8_3_xz = J3xz*L3;
+    const mixed3_real B8_3_yy = J3yy*L3;
+    const mixed3_real B8_3_yz = J3yz*L3;
+    const mixed3_real B8_3_zz = J3zz*L3;
+    const mixed3_real wp3_x = dq1*s3;
+    const mixed3_real wp3_y = c3*dq1;
+    const mixed3_real x2 = dl2 + 0.4*dq1;
+    const mixed3_real vt2_y = dq1*l2;
+    const mixed3_real vO3_x = c3*x2;
+    const mixed3_real vO3_y = -s3*x2;
+    const mixed3_real x3 = ((1.0/2.0))*(dq1*dq1);
+    const mixed3_real Tk1 = B7_1*x3 + B8_1_zz*x3;
+    const mixed3_real Tk2 = ((1.0/2.0))*B0t_2*(x2*x2) + B7_2*x3 + B8_2_zz*x3;
+    const mixed3_real u3_x = dl3 + vO3_x;
+    const mixed3_real Tk3 = ((1.0/2.0))*B0t_3*((u3_x*u3_x) + (vO3_y*vO3_y) + (vt2_y*vt2_y)) + B3_3*(dq3*vO3_y + vt2_y*wp3_y) + ((1.0/2.0))*B7_3*((dq3*dq3) + (wp3_y*wp3_y)) + ((1.0/2.0))*dq3*(B8_3_xz*wp3_x + B8_3_yz*wp3_y + B8_3_zz*dq3) + ((1.0/2.0))*wp3_x*(B8_3_xx*wp3_x + B8_3_xy*wp3_y + B8_3_xz*dq3) + ((1.0/2.0))*wp3_y*(B8_3_xy*wp3_x + B8_3_yy*wp3_y + B8_3_yz*dq3);
+    const mixed3_real g1_x = c1*gx + gy*s1;
+    const mixed3_real g1_y = c1*gy - gx*s1;
+    const mixed3_real g3_x = c3*g1_y + gz*s3;
+    const mixed3_real Vg1 = B3_1*g1_x;
+    const mixed3_real x4 = 0.4*g1_x;
+    const mixed3_real Vg2 = B0t_2*x4 + B3_2*g1_y;
+    const mixed3_real h3 = g1_y*l2 + x4;
+    const mixed3_real Vg3 = B0t_3*h3 + B3_3*g3_x;
+    if ((mixed3_expbits(Tk1 + Tk2 + Tk3) | mixed3_expbits(-Vg1 - Vg2 - Vg3)) >> 63) return mixed3_ERR_NONFINITE;
+    kinetic[0] = Tk1 + Tk2 + Tk3;
+    potential[0] = -Vg1 - Vg2 - Vg3;
+    return mixed3_OK;
+}
+
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int mixed3_gravity(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        mixed3_real u[mixed3_NDOF])
+{
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    const mixed3_real B0_1 = L1*mu1;
+    const mixed3_real B3_1 = B0_1*(0.4 - (1.0/2.0)*L1) + 0.4*mt1;
+    const mixed3_real B0_2 = L2*mu2;
+    const mixed3_real B0t_2 = B0_2 + mt2;
+    const mixed3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2) + l2*mt2;
+    const mixed3_real B0_3 = L3*mu3;
+    const mixed3_real B0t_3 = B0_3 + mt3;
+    const mixed3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3) + l3*mt3;
+    const mixed3_real g1_x = c1*gx + gy*s1;
+    const mixed3_real g1_y = c1*gy - gx*s1;
+    const mixed3_real g3_x = c3*g1_y + gz*s3;
+    const mixed3_real g3_y = c3*gz - g1_y*s3;
+    const mixed3_real mb2 = B0t_2 + B0t_3;
+    const mixed3_real hpt3_x = B3_3*c3;
+    const mixed3_real hb2_x = B0t_3*l2 + B3_2 + hpt3_x;
+    const mixed3_real hb1_x = B3_1 + 0.4*mb2;
+    if ((mixed3_expbits(g1_x*hb2_x - g1_y*hb1_x) | mixed3_expbits(-B3_3*g3_y) | mixed3_expbits(-g1_y*mb2) | mixed3_expbits(-B0t_3*g3_x)) >> 63) return mixed3_ERR_NONFINITE;
+    u[0] = g1_x*hb2_x - g1_y*hb1_x;
+    u[1] = -B3_3*g3_y;
+    u[2] = -g1_y*mb2;
+    u[3] = -B0t_3*g3_x;
     return mixed3_OK;
 }

@@ -9,6 +9,12 @@
  * mixed3_dynamics: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics: 110 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_tip_pose: 6 adds, 11 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_frame_origins: 5 adds, 9 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_tip_jacobian: 11 adds, 13 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_tip_bias: 20 adds, 39 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
@@ -64,6 +70,28 @@ int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF]);
 int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF], mixed3_real u[mixed3_NDOF]);
+/* Where the arm is (docs/model.md): P_OK, or P_ERR_NONFINITE with the outputs untouched. */
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int mixed3_tip_pose(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF], mixed3_real position[3],
+        mixed3_real rotation[9]);
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int mixed3_frame_origins(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        mixed3_real origins[3 * (mixed3_NLINKS + 1)]);
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int mixed3_tip_jacobian(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        mixed3_real jacobian[6 * mixed3_NDOF]);
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int mixed3_tip_bias(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], mixed3_real bias[6]);
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int mixed3_energy(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        const mixed3_real dtheta[mixed3_NDOF], mixed3_real *kinetic, mixed3_real *potential);
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int mixed3_gravity(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
+        mixed3_real u[mixed3_NDOF]);
 
 #ifdef __cplusplus
 }

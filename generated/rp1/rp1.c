@@ -9,6 +9,12 @@
  * rp1_dynamics: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_pose: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_frame_origins: 0 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_jacobian: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_bias: 3 adds, 8 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
@@ -229,5 +235,157 @@ int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     if ((rp1_expbits(TA1_z) | rp1_expbits(SA1_x)) >> 63) return rp1_ERR_NONFINITE;
     u[0] = TA1_z;
     u[1] = SA1_x;
+    return rp1_OK;
+}
+
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int rp1_tip_pose(const rp1_params *p, const rp1_real theta[rp1_NDOF], rp1_real position[3],
+        rp1_real rotation[9])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real O2_x = c1*l1;
+    const rp1_real O2_y = l1*s1;
+    if ((rp1_expbits(O2_x) | rp1_expbits(O2_y) | rp1_expbits(c1) | rp1_expbits(-s1) | rp1_expbits(s1) | rp1_expbits(c1)) >> 63) return rp1_ERR_NONFINITE;
+    position[0] = O2_x;
+    position[1] = O2_y;
+    position[2] = 0.0;
+    rotation[0] = c1;
+    rotation[1] = -s1;
+    rotation[2] = 0.0;
+    rotation[3] = s1;
+    rotation[4] = c1;
+    rotation[5] = 0.0;
+    rotation[6] = 0.0;
+    rotation[7] = 0.0;
+    rotation[8] = 1.0;
+    return rp1_OK;
+}
+
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int rp1_frame_origins(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real origins[3 * (rp1_NLINKS + 1)])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real O2_x = c1*l1;
+    const rp1_real O2_y = l1*s1;
+    if ((rp1_expbits(O2_x) | rp1_expbits(O2_y)) >> 63) return rp1_ERR_NONFINITE;
+    origins[0] = 0.0;
+    origins[1] = 0.0;
+    origins[2] = 0.0;
+    origins[3] = O2_x;
+    origins[4] = O2_y;
+    origins[5] = 0.0;
+    return rp1_OK;
+}
+
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int rp1_tip_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real jacobian[6 * rp1_NDOF])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real O2_x = c1*l1;
+    const rp1_real O2_y = l1*s1;
+    if ((rp1_expbits(-O2_y) | rp1_expbits(c1) | rp1_expbits(O2_x) | rp1_expbits(s1)) >> 63) return rp1_ERR_NONFINITE;
+    jacobian[0] = -O2_y;
+    jacobian[1] = c1;
+    jacobian[2] = O2_x;
+    jacobian[3] = s1;
+    jacobian[4] = 0.0;
+    jacobian[5] = 0.0;
+    jacobian[6] = 0.0;
+    jacobian[7] = 0.0;
+    jacobian[8] = 0.0;
+    jacobian[9] = 0.0;
+    jacobian[10] = 1.0;
+    jacobian[11] = 0.0;
+    return rp1_OK;
+}
+
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int rp1_tip_bias(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], rp1_real bias[6])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1])) >> 63) return rp1_ERR_NONFINITE;
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real at1_x = -(dq1*dq1)*l1;
+    const rp1_real at1_y = 2.0*dl1*dq1;
+    if ((rp1_expbits(at1_x*c1 - at1_y*s1) | rp1_expbits(at1_x*s1 + at1_y*c1)) >> 63) return rp1_ERR_NONFINITE;
+    bias[0] = at1_x*c1 - at1_y*s1;
+    bias[1] = at1_x*s1 + at1_y*c1;
+    bias[2] = 0.0;
+    bias[3] = 0.0;
+    bias[4] = 0.0;
+    bias[5] = 0.0;
+    return rp1_OK;
+}
+
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int rp1_energy(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], rp1_real *kinetic, rp1_real *potential)
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    const rp1_real B0_1 = L1*mu1;
+    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp1_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+    const rp1_real B8_1_zz = J1zz*L1;
+    const rp1_real x1 = ((1.0/2.0))*(dq1*dq1);
+    const rp1_real Tk1 = ((1.0/2.0))*B0_1*(dl1*dl1) + B7_1*x1 + B8_1_zz*x1;
+    const rp1_real g1_x = c1*gx + gy*s1;
+    const rp1_real Vg1 = B3_1*g1_x;
+    if ((rp1_expbits(Tk1) | rp1_expbits(-Vg1)) >> 63) return rp1_ERR_NONFINITE;
+    kinetic[0] = Tk1;
+    potential[0] = -Vg1;
+    return rp1_OK;
+}
+
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int rp1_gravity(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real u[rp1_NDOF])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0])) >> 63) return rp1_ERR_NONFINITE;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real B0_1 = L1*mu1;
+    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp1_real g1_x = c1*gx + gy*s1;
+    const rp1_real g1_y = c1*gy - gx*s1;
+    if ((rp1_expbits(-B3_1*g1_y) | rp1_expbits(-B0_1*g1_x)) >> 63) return rp1_ERR_NONFINITE;
+    u[0] = -B3_1*g1_y;
+    u[1] = -B0_1*g1_x;
     return rp1_OK;
 }

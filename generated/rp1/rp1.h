@@ -9,6 +9,12 @@
  * rp1_dynamics: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_pose: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_frame_origins: 0 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_jacobian: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_bias: 3 adds, 8 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
@@ -61,6 +67,28 @@ int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF]);
 int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real ddtheta[rp1_NDOF], rp1_real u[rp1_NDOF]);
+/* Where the arm is (docs/model.md): P_OK, or P_ERR_NONFINITE with the outputs untouched. */
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int rp1_tip_pose(const rp1_params *p, const rp1_real theta[rp1_NDOF], rp1_real position[3],
+        rp1_real rotation[9]);
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int rp1_frame_origins(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real origins[3 * (rp1_NLINKS + 1)]);
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int rp1_tip_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real jacobian[6 * rp1_NDOF]);
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int rp1_tip_bias(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], rp1_real bias[6]);
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int rp1_energy(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], rp1_real *kinetic, rp1_real *potential);
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int rp1_gravity(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real u[rp1_NDOF]);
 
 #ifdef __cplusplus
 }

@@ -9,6 +9,12 @@
  * rp2_dynamics: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_pose: 5 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_frame_origins: 4 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_jacobian: 8 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_bias: 10 adds, 20 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
@@ -449,5 +455,245 @@ int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     u[1] = TA2_z;
     u[2] = SA1_x + phiA1_x;
     u[3] = SA2_x;
+    return rp2_OK;
+}
+
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int rp2_tip_pose(const rp2_params *p, const rp2_real theta[rp2_NDOF], rp2_real position[3],
+        rp2_real rotation[9])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real O2_x = c1*l1;
+    const rp2_real O2_y = l1*s1;
+    const rp2_real x0 = c1*c2 - s1*s2;
+    const rp2_real x1 = c1*s2 + c2*s1;
+    const rp2_real O3_x = O2_x + l2*x0;
+    const rp2_real O3_y = O2_y + l2*x1;
+    if ((rp2_expbits(O3_x) | rp2_expbits(O3_y) | rp2_expbits(x0) | rp2_expbits(-x1) | rp2_expbits(x1) | rp2_expbits(x0)) >> 63) return rp2_ERR_NONFINITE;
+    position[0] = O3_x;
+    position[1] = O3_y;
+    position[2] = 0.0;
+    rotation[0] = x0;
+    rotation[1] = -x1;
+    rotation[2] = 0.0;
+    rotation[3] = x1;
+    rotation[4] = x0;
+    rotation[5] = 0.0;
+    rotation[6] = 0.0;
+    rotation[7] = 0.0;
+    rotation[8] = 1.0;
+    return rp2_OK;
+}
+
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int rp2_frame_origins(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real origins[3 * (rp2_NLINKS + 1)])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real O2_x = c1*l1;
+    const rp2_real O2_y = l1*s1;
+    const rp2_real R2_00 = c1*c2 - s1*s2;
+    const rp2_real R2_10 = c1*s2 + c2*s1;
+    const rp2_real O3_x = O2_x + R2_00*l2;
+    const rp2_real O3_y = O2_y + R2_10*l2;
+    if ((rp2_expbits(O2_x) | rp2_expbits(O2_y) | rp2_expbits(O3_x) | rp2_expbits(O3_y)) >> 63) return rp2_ERR_NONFINITE;
+    origins[0] = 0.0;
+    origins[1] = 0.0;
+    origins[2] = 0.0;
+    origins[3] = O2_x;
+    origins[4] = O2_y;
+    origins[5] = 0.0;
+    origins[6] = O3_x;
+    origins[7] = O3_y;
+    origins[8] = 0.0;
+    return rp2_OK;
+}
+
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int rp2_tip_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real jacobian[6 * rp2_NDOF])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real O2_x = c1*l1;
+    const rp2_real O2_y = l1*s1;
+    const rp2_real R2_00 = c1*c2 - s1*s2;
+    const rp2_real R2_10 = c1*s2 + c2*s1;
+    const rp2_real O3_x = O2_x + R2_00*l2;
+    const rp2_real O3_y = O2_y + R2_10*l2;
+    const rp2_real d2_x = -O2_x + O3_x;
+    const rp2_real d2_y = -O2_y + O3_y;
+    if ((rp2_expbits(-O3_y) | rp2_expbits(-d2_y) | rp2_expbits(c1) | rp2_expbits(R2_00) | rp2_expbits(O3_x) | rp2_expbits(d2_x) | rp2_expbits(s1) | rp2_expbits(R2_10)) >> 63) return rp2_ERR_NONFINITE;
+    jacobian[0] = -O3_y;
+    jacobian[1] = -d2_y;
+    jacobian[2] = c1;
+    jacobian[3] = R2_00;
+    jacobian[4] = O3_x;
+    jacobian[5] = d2_x;
+    jacobian[6] = s1;
+    jacobian[7] = R2_10;
+    jacobian[8] = 0.0;
+    jacobian[9] = 0.0;
+    jacobian[10] = 0.0;
+    jacobian[11] = 0.0;
+    jacobian[12] = 0.0;
+    jacobian[13] = 0.0;
+    jacobian[14] = 0.0;
+    jacobian[15] = 0.0;
+    jacobian[16] = 0.0;
+    jacobian[17] = 0.0;
+    jacobian[18] = 0.0;
+    jacobian[19] = 0.0;
+    jacobian[20] = 1.0;
+    jacobian[21] = 1.0;
+    jacobian[22] = 0.0;
+    jacobian[23] = 0.0;
+    return rp2_OK;
+}
+
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int rp2_tip_bias(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], rp2_real bias[6])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3])) >> 63) return rp2_ERR_NONFINITE;
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real at1_x = -(dq1*dq1)*l1;
+    const rp2_real at1_y = 2.0*dl1*dq1;
+    const rp2_real aO2_x = at1_x*c2 + at1_y*s2;
+    const rp2_real aO2_y = -at1_x*s2 + at1_y*c2;
+    const rp2_real at2_x = aO2_x - l2*(w2_z*w2_z);
+    const rp2_real at2_y = aO2_y + 2.0*dl2*w2_z;
+    const rp2_real x0 = c1*c2 - s1*s2;
+    const rp2_real x1 = c1*s2 + c2*s1;
+    if ((rp2_expbits(at2_x*x0 - at2_y*x1) | rp2_expbits(at2_x*x1 + at2_y*x0)) >> 63) return rp2_ERR_NONFINITE;
+    bias[0] = at2_x*x0 - at2_y*x1;
+    bias[1] = at2_x*x1 + at2_y*x0;
+    bias[2] = 0.0;
+    bias[3] = 0.0;
+    bias[4] = 0.0;
+    bias[5] = 0.0;
+    return rp2_OK;
+}
+
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int rp2_energy(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], rp2_real *kinetic, rp2_real *potential)
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real J2zz = p->J[1][2][2];
+    const rp2_real B0_1 = L1*mu1;
+    const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp2_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+    const rp2_real B8_1_zz = J1zz*L1;
+    const rp2_real B0_2 = L2*mu2;
+    const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp2_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+    const rp2_real B8_2_zz = J2zz*L2;
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real vt1_y = dq1*l1;
+    const rp2_real vO2_x = c2*dl1 + s2*vt1_y;
+    const rp2_real vO2_y = c2*vt1_y - dl1*s2;
+    const rp2_real x2 = ((1.0/2.0))*(dq1*dq1);
+    const rp2_real Tk1 = ((1.0/2.0))*B0_1*(dl1*dl1) + B7_1*x2 + B8_1_zz*x2;
+    const rp2_real u2_x = dl2 + vO2_x;
+    const rp2_real x3 = ((1.0/2.0))*(w2_z*w2_z);
+    const rp2_real Tk2 = ((1.0/2.0))*B0_2*((u2_x*u2_x) + (vO2_y*vO2_y)) + B3_2*vO2_y*w2_z + B7_2*x3 + B8_2_zz*x3;
+    const rp2_real g1_x = c1*gx + gy*s1;
+    const rp2_real g1_y = c1*gy - gx*s1;
+    const rp2_real g2_x = c2*g1_x + g1_y*s2;
+    const rp2_real Vg1 = B3_1*g1_x;
+    const rp2_real h2 = g1_x*l1;
+    const rp2_real Vg2 = B0_2*h2 + B3_2*g2_x;
+    if ((rp2_expbits(Tk1 + Tk2) | rp2_expbits(-Vg1 - Vg2)) >> 63) return rp2_ERR_NONFINITE;
+    kinetic[0] = Tk1 + Tk2;
+    potential[0] = -Vg1 - Vg2;
+    return rp2_OK;
+}
+
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int rp2_gravity(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real u[rp2_NDOF])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1])) >> 63) return rp2_ERR_NONFINITE;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real B0_1 = L1*mu1;
+    const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp2_real B0_2 = L2*mu2;
+    const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp2_real g1_x = c1*gx + gy*s1;
+    const rp2_real g1_y = c1*gy - gx*s1;
+    const rp2_real g2_x = c2*g1_x + g1_y*s2;
+    const rp2_real g2_y = c2*g1_y - g1_x*s2;
+    const rp2_real mb1 = B0_1 + B0_2;
+    const rp2_real hpt2_x = B3_2*c2;
+    const rp2_real hpt2_y = B3_2*s2;
+    const rp2_real hb1_x = B0_2*l1 + B3_1 + hpt2_x;
+    if ((rp2_expbits(g1_x*hpt2_y - g1_y*hb1_x) | rp2_expbits(-B3_2*g2_y) | rp2_expbits(-g1_x*mb1) | rp2_expbits(-B0_2*g2_x)) >> 63) return rp2_ERR_NONFINITE;
+    u[0] = g1_x*hpt2_y - g1_y*hb1_x;
+    u[1] = -B3_2*g2_y;
+    u[2] = -g1_x*mb1;
+    u[3] = -B0_2*g2_x;
     return rp2_OK;
 }

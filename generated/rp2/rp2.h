@@ -9,6 +9,12 @@
  * rp2_dynamics: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_pose: 5 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_frame_origins: 4 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_jacobian: 8 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_bias: 10 adds, 20 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
@@ -63,6 +69,28 @@ int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF]);
 int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real ddtheta[rp2_NDOF], rp2_real u[rp2_NDOF]);
+/* Where the arm is (docs/model.md): P_OK, or P_ERR_NONFINITE with the outputs untouched. */
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int rp2_tip_pose(const rp2_params *p, const rp2_real theta[rp2_NDOF], rp2_real position[3],
+        rp2_real rotation[9]);
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int rp2_frame_origins(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real origins[3 * (rp2_NLINKS + 1)]);
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int rp2_tip_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real jacobian[6 * rp2_NDOF]);
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int rp2_tip_bias(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], rp2_real bias[6]);
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int rp2_energy(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], rp2_real *kinetic, rp2_real *potential);
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int rp2_gravity(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real u[rp2_NDOF]);
 
 #ifdef __cplusplus
 }

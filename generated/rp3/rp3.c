@@ -9,6 +9,12 @@
  * rp3_dynamics: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
  * rp3_inverse_dynamics: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_tip_pose: 10 adds, 18 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_frame_origins: 8 adds, 14 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_tip_jacobian: 15 adds, 14 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_tip_bias: 19 adds, 36 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_energy: 40 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_gravity: 23 adds, 37 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
@@ -709,5 +715,337 @@ int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     u[3] = SA1_x + phiA1_x;
     u[4] = x9;
     u[5] = SA3_x;
+    return rp3_OK;
+}
+
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int rp3_tip_pose(const rp3_params *p, const rp3_real theta[rp3_NDOF], rp3_real position[3],
+        rp3_real rotation[9])
+{
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5])) >> 63) return rp3_ERR_NONFINITE;
+    (void)p;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real O2_x = c1*l1;
+    const rp3_real O2_y = l1*s1;
+    const rp3_real x0 = c1*c2 - s1*s2;
+    const rp3_real x1 = c1*s2 + c2*s1;
+    const rp3_real O3_x = O2_x + l2*x0;
+    const rp3_real O3_y = O2_y + l2*x1;
+    const rp3_real R3_00 = c3*x0 - s3*x1;
+    const rp3_real R3_01 = -c3*x1 - s3*x0;
+    const rp3_real R3_10 = c3*x1 + s3*x0;
+    const rp3_real R3_11 = c3*x0 - s3*x1;
+    const rp3_real O4_x = O3_x + R3_00*l3;
+    const rp3_real O4_y = O3_y + R3_10*l3;
+    if ((rp3_expbits(O4_x) | rp3_expbits(O4_y) | rp3_expbits(R3_00) | rp3_expbits(R3_01) | rp3_expbits(R3_10) | rp3_expbits(R3_11)) >> 63) return rp3_ERR_NONFINITE;
+    position[0] = O4_x;
+    position[1] = O4_y;
+    position[2] = 0.0;
+    rotation[0] = R3_00;
+    rotation[1] = R3_01;
+    rotation[2] = 0.0;
+    rotation[3] = R3_10;
+    rotation[4] = R3_11;
+    rotation[5] = 0.0;
+    rotation[6] = 0.0;
+    rotation[7] = 0.0;
+    rotation[8] = 1.0;
+    return rp3_OK;
+}
+
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int rp3_frame_origins(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        rp3_real origins[3 * (rp3_NLINKS + 1)])
+{
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5])) >> 63) return rp3_ERR_NONFINITE;
+    (void)p;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real O2_x = c1*l1;
+    const rp3_real O2_y = l1*s1;
+    const rp3_real x0 = c1*c2 - s1*s2;
+    const rp3_real x1 = c1*s2 + c2*s1;
+    const rp3_real O3_x = O2_x + l2*x0;
+    const rp3_real O3_y = O2_y + l2*x1;
+    const rp3_real R3_00 = c3*x0 - s3*x1;
+    const rp3_real R3_10 = c3*x1 + s3*x0;
+    const rp3_real O4_x = O3_x + R3_00*l3;
+    const rp3_real O4_y = O3_y + R3_10*l3;
+    if ((rp3_expbits(O2_x) | rp3_expbits(O2_y) | rp3_expbits(O3_x) | rp3_expbits(O3_y) | rp3_expbits(O4_x) | rp3_expbits(O4_y)) >> 63) return rp3_ERR_NONFINITE;
+    origins[0] = 0.0;
+    origins[1] = 0.0;
+    origins[2] = 0.0;
+    origins[3] = O2_x;
+    origins[4] = O2_y;
+    origins[5] = 0.0;
+    origins[6] = O3_x;
+    origins[7] = O3_y;
+    origins[8] = 0.0;
+    origins[9] = O4_x;
+    origins[10] = O4_y;
+    origins[11] = 0.0;
+    return rp3_OK;
+}
+
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int rp3_tip_jacobian(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        rp3_real jacobian[6 * rp3_NDOF])
+{
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5])) >> 63) return rp3_ERR_NONFINITE;
+    (void)p;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real O2_x = c1*l1;
+    const rp3_real O2_y = l1*s1;
+    const rp3_real x0 = c1*c2 - s1*s2;
+    const rp3_real x1 = c1*s2 + c2*s1;
+    const rp3_real O3_x = O2_x + l2*x0;
+    const rp3_real O3_y = O2_y + l2*x1;
+    const rp3_real R3_00 = c3*x0 - s3*x1;
+    const rp3_real R3_10 = c3*x1 + s3*x0;
+    const rp3_real O4_x = O3_x + R3_00*l3;
+    const rp3_real O4_y = O3_y + R3_10*l3;
+    const rp3_real d2_x = -O2_x + O4_x;
+    const rp3_real d2_y = -O2_y + O4_y;
+    const rp3_real d3_x = -O3_x + O4_x;
+    const rp3_real d3_y = -O3_y + O4_y;
+    if ((rp3_expbits(-O4_y) | rp3_expbits(-d2_y) | rp3_expbits(-d3_y) | rp3_expbits(c1) | rp3_expbits(x0) | rp3_expbits(R3_00) | rp3_expbits(O4_x) | rp3_expbits(d2_x) | rp3_expbits(d3_x) | rp3_expbits(s1) | rp3_expbits(x1) | rp3_expbits(R3_10)) >> 63) return rp3_ERR_NONFINITE;
+    jacobian[0] = -O4_y;
+    jacobian[1] = -d2_y;
+    jacobian[2] = -d3_y;
+    jacobian[3] = c1;
+    jacobian[4] = x0;
+    jacobian[5] = R3_00;
+    jacobian[6] = O4_x;
+    jacobian[7] = d2_x;
+    jacobian[8] = d3_x;
+    jacobian[9] = s1;
+    jacobian[10] = x1;
+    jacobian[11] = R3_10;
+    jacobian[12] = 0.0;
+    jacobian[13] = 0.0;
+    jacobian[14] = 0.0;
+    jacobian[15] = 0.0;
+    jacobian[16] = 0.0;
+    jacobian[17] = 0.0;
+    jacobian[18] = 0.0;
+    jacobian[19] = 0.0;
+    jacobian[20] = 0.0;
+    jacobian[21] = 0.0;
+    jacobian[22] = 0.0;
+    jacobian[23] = 0.0;
+    jacobian[24] = 0.0;
+    jacobian[25] = 0.0;
+    jacobian[26] = 0.0;
+    jacobian[27] = 0.0;
+    jacobian[28] = 0.0;
+    jacobian[29] = 0.0;
+    jacobian[30] = 1.0;
+    jacobian[31] = 1.0;
+    jacobian[32] = 1.0;
+    jacobian[33] = 0.0;
+    jacobian[34] = 0.0;
+    jacobian[35] = 0.0;
+    return rp3_OK;
+}
+
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int rp3_tip_bias(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], rp3_real bias[6])
+{
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5])) >> 63) return rp3_ERR_NONFINITE;
+    (void)p;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real dq1 = dtheta[0];
+    const rp3_real dq2 = dtheta[1];
+    const rp3_real dq3 = dtheta[2];
+    const rp3_real dl1 = dtheta[3];
+    const rp3_real dl2 = dtheta[4];
+    const rp3_real dl3 = dtheta[5];
+    const rp3_real w2_z = dq1 + dq2;
+    const rp3_real w3_z = dq3 + w2_z;
+    const rp3_real at1_x = -(dq1*dq1)*l1;
+    const rp3_real at1_y = 2.0*dl1*dq1;
+    const rp3_real aO2_x = at1_x*c2 + at1_y*s2;
+    const rp3_real aO2_y = -at1_x*s2 + at1_y*c2;
+    const rp3_real at2_x = aO2_x - l2*(w2_z*w2_z);
+    const rp3_real at2_y = aO2_y + 2.0*dl2*w2_z;
+    const rp3_real aO3_x = at2_x*c3 + at2_y*s3;
+    const rp3_real aO3_y = -at2_x*s3 + at2_y*c3;
+    const rp3_real at3_x = aO3_x - l3*(w3_z*w3_z);
+    const rp3_real at3_y = aO3_y + 2.0*dl3*w3_z;
+    const rp3_real x0 = c1*c2 - s1*s2;
+    const rp3_real x1 = c1*s2 + c2*s1;
+    const rp3_real R3_00 = c3*x0 - s3*x1;
+    const rp3_real R3_01 = -c3*x1 - s3*x0;
+    const rp3_real R3_10 = c3*x1 + s3*x0;
+    const rp3_real R3_11 = c3*x0 - s3*x1;
+    if ((rp3_expbits(R3_00*at3_x + R3_01*at3_y) | rp3_expbits(R3_10*at3_x + R3_11*at3_y)) >> 63) return rp3_ERR_NONFINITE;
+    bias[0] = R3_00*at3_x + R3_01*at3_y;
+    bias[1] = R3_10*at3_x + R3_11*at3_y;
+    bias[2] = 0.0;
+    bias[3] = 0.0;
+    bias[4] = 0.0;
+    bias[5] = 0.0;
+    return rp3_OK;
+}
+
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int rp3_energy(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], rp3_real *kinetic, rp3_real *potential)
+{
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) return rp3_ERR_NONFINITE;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real dq1 = dtheta[0];
+    const rp3_real dq2 = dtheta[1];
+    const rp3_real dq3 = dtheta[2];
+    const rp3_real dl1 = dtheta[3];
+    const rp3_real dl2 = dtheta[4];
+    const rp3_real dl3 = dtheta[5];
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real L1 = p->L[0];
+    const rp3_real L2 = p->L[1];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real J1zz = p->J[0][2][2];
+    const rp3_real J2zz = p->J[1][2][2];
+    const rp3_real J3zz = p->J[2][2][2];
+    const rp3_real B0_1 = L1*mu1;
+    const rp3_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+    const rp3_real B8_1_zz = J1zz*L1;
+    const rp3_real B0_2 = L2*mu2;
+    const rp3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+    const rp3_real B8_2_zz = J2zz*L2;
+    const rp3_real B0_3 = L3*mu3;
+    const rp3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3);
+    const rp3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3));
+    const rp3_real B8_3_zz = J3zz*L3;
+    const rp3_real w2_z = dq1 + dq2;
+    const rp3_real vt1_y = dq1*l1;
+    const rp3_real vO2_x = c2*dl1 + s2*vt1_y;
+    const rp3_real vO2_y = c2*vt1_y - dl1*s2;
+    const rp3_real w3_z = dq3 + w2_z;
+    const rp3_real x3 = dl2 + vO2_x;
+    const rp3_real vt2_y = l2*w2_z + vO2_y;
+    const rp3_real vO3_x = c3*x3 + s3*vt2_y;
+    const rp3_real vO3_y = c3*vt2_y - s3*x3;
+    const rp3_real x4 = ((1.0/2.0))*(dq1*dq1);
+    const rp3_real Tk1 = ((1.0/2.0))*B0_1*(dl1*dl1) + B7_1*x4 + B8_1_zz*x4;
+    const rp3_real x5 = ((1.0/2.0))*(w2_z*w2_z);
+    const rp3_real Tk2 = ((1.0/2.0))*B0_2*((vO2_y*vO2_y) + (x3*x3)) + B3_2*vO2_y*w2_z + B7_2*x5 + B8_2_zz*x5;
+    const rp3_real u3_x = dl3 + vO3_x;
+    const rp3_real x6 = ((1.0/2.0))*(w3_z*w3_z);
+    const rp3_real Tk3 = ((1.0/2.0))*B0_3*((u3_x*u3_x) + (vO3_y*vO3_y)) + B3_3*vO3_y*w3_z + B7_3*x6 + B8_3_zz*x6;
+    const rp3_real g1_x = c1*gx + gy*s1;
+    const rp3_real g1_y = c1*gy - gx*s1;
+    const rp3_real g2_x = c2*g1_x + g1_y*s2;
+    const rp3_real g2_y = c2*g1_y - g1_x*s2;
+    const rp3_real g3_x = c3*g2_x + g2_y*s3;
+    const rp3_real Vg1 = B3_1*g1_x;
+    const rp3_real h2 = g1_x*l1;
+    const rp3_real Vg2 = B0_2*h2 + B3_2*g2_x;
+    const rp3_real h3 = g2_x*l2 + h2;
+    const rp3_real Vg3 = B0_3*h3 + B3_3*g3_x;
+    if ((rp3_expbits(Tk1 + Tk2 + Tk3) | rp3_expbits(-Vg1 - Vg2 - Vg3)) >> 63) return rp3_ERR_NONFINITE;
+    kinetic[0] = Tk1 + Tk2 + Tk3;
+    potential[0] = -Vg1 - Vg2 - Vg3;
+    return rp3_OK;
+}
+
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int rp3_gravity(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        rp3_real u[rp3_NDOF])
+{
+    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2])) >> 63) return rp3_ERR_NONFINITE;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real L1 = p->L[0];
+    const rp3_real L2 = p->L[1];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real B0_1 = L1*mu1;
+    const rp3_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp3_real B0_2 = L2*mu2;
+    const rp3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp3_real B0_3 = L3*mu3;
+    const rp3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3);
+    const rp3_real g1_x = c1*gx + gy*s1;
+    const rp3_real g1_y = c1*gy - gx*s1;
+    const rp3_real g2_x = c2*g1_x + g1_y*s2;
+    const rp3_real g2_y = c2*g1_y - g1_x*s2;
+    const rp3_real g3_x = c3*g2_x + g2_y*s3;
+    const rp3_real g3_y = c3*g2_y - g2_x*s3;
+    const rp3_real mb2 = B0_2 + B0_3;
+    const rp3_real hpt3_x = B3_3*c3;
+    const rp3_real hpt3_y = B3_3*s3;
+    const rp3_real hb2_x = B0_3*l2 + B3_2 + hpt3_x;
+    const rp3_real mb1 = B0_1 + mb2;
+    const rp3_real hpt2_x = c2*hb2_x - hpt3_y*s2;
+    const rp3_real hpt2_y = c2*hpt3_y + hb2_x*s2;
+    const rp3_real hb1_x = B3_1 + hpt2_x + l1*mb2;
+    if ((rp3_expbits(g1_x*hpt2_y - g1_y*hb1_x) | rp3_expbits(g2_x*hpt3_y - g2_y*hb2_x) | rp3_expbits(-B3_3*g3_y) | rp3_expbits(-g1_x*mb1) | rp3_expbits(-g2_x*mb2) | rp3_expbits(-B0_3*g3_x)) >> 63) return rp3_ERR_NONFINITE;
+    u[0] = g1_x*hpt2_y - g1_y*hb1_x;
+    u[1] = g2_x*hpt3_y - g2_y*hb2_x;
+    u[2] = -B3_3*g3_y;
+    u[3] = -g1_x*mb1;
+    u[4] = -g2_x*mb2;
+    u[5] = -B0_3*g3_x;
     return rp3_OK;
 }

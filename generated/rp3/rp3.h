@@ -9,6 +9,12 @@
  * rp3_dynamics: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
  * rp3_inverse_dynamics: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_tip_pose: 10 adds, 18 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_frame_origins: 8 adds, 14 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_tip_jacobian: 15 adds, 14 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_tip_bias: 19 adds, 36 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_energy: 40 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_gravity: 23 adds, 37 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
@@ -65,6 +71,28 @@ int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF]);
 int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF], rp3_real u[rp3_NDOF]);
+/* Where the arm is (docs/model.md): P_OK, or P_ERR_NONFINITE with the outputs untouched. */
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int rp3_tip_pose(const rp3_params *p, const rp3_real theta[rp3_NDOF], rp3_real position[3],
+        rp3_real rotation[9]);
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int rp3_frame_origins(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        rp3_real origins[3 * (rp3_NLINKS + 1)]);
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int rp3_tip_jacobian(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        rp3_real jacobian[6 * rp3_NDOF]);
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int rp3_tip_bias(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], rp3_real bias[6]);
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int rp3_energy(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        const rp3_real dtheta[rp3_NDOF], rp3_real *kinetic, rp3_real *potential);
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int rp3_gravity(const rp3_params *p, const rp3_real theta[rp3_NDOF],
+        rp3_real u[rp3_NDOF]);
 
 #ifdef __cplusplus
 }

@@ -95,7 +95,8 @@ def kinematics(p: Params, theta, dtheta) -> dict:
     out["origins"] = np.array([np.zeros(3)] + [data.oMf[model.getFrameId(f"O{i + 2}")].translation.copy()
                                                for i in range(p.n)])
     out["bias"] = pin.getFrameClassicalAcceleration(model, data, tip, world).vector.copy()
-    out["jacobian"] = pin.computeFrameJacobian(model, data, q, tip, world)[:, k]
+    # (6, nv), which pybind squeezes to (6,) when nv = 1
+    out["jacobian"] = np.reshape(pin.computeFrameJacobian(model, data, q, tip, world), (6, -1))[:, k]
     out["kinetic"] = pin.computeKineticEnergy(model, data, q, v)
     out["potential"] = pin.computePotentialEnergy(model, data, q)
     out["gravity"] = pin.computeGeneralizedGravity(model, data, q)[k]

@@ -96,9 +96,12 @@ class CBackend:
         outputs only on success: the input test, the body (with its pivot checks), the
         test of the result and the stores."""
         values = [self.printer.doprint(sp.sympify(e)) for _, e in fn.outputs]
-        return dict(check_inputs=self.nonfinite(self.checked_inputs(fn)),
+        inputs = self.checked_inputs(fn)
+        # numbers (O_1 = 0, a baked constant) need no test; None: nothing to test
+        results = [v for (_, e), v in zip(fn.outputs, values) if not sp.sympify(e).is_Number]
+        return dict(check_inputs=self.nonfinite(inputs) if inputs else None,
                     body=self.checked_body(fn, fail) if fn.checks else self.body(fn, store=False),
-                    check_result=self.nonfinite(values),
+                    check_result=self.nonfinite(results) if results else None,
                     store=[f"{' = '.join(self.lvalues(slot))} = {v};" for (slot, _), v in zip(fn.outputs, values)])
 
     def checked_inputs(self, fn: Function) -> list:
