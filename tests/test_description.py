@@ -57,9 +57,16 @@ def test_mixed_joints_drop_the_fixed_coordinates():
 
 def test_baked_code_needs_no_params_and_is_smaller():
     robot = load_robot(ROOT / "examples" / "spatial.toml")
-    runtime, baked = generate(robot).ops, generate(robot, Options(bake=True)).ops
+    gen = generate(robot)
+    runtime, baked = gen.ops, generate(robot, Options(bake=True)).ops
+    # the kinematic functions that read no parameter have nothing to fold: the same code
+    free = {f"spatial4_{name}" for name, fn in gen.functions.items() if all(s.arg != "p" for _, s in fn.reads)}
+    assert free == {f"spatial4_{name}" for name in ("tip_pose", "frame_origins", "tip_jacobian", "tip_bias")}
     for name in runtime:
-        assert baked[name].arithmetic < runtime[name].arithmetic, name
+        if name in free:
+            assert baked[name] == runtime[name], name
+        else:
+            assert baked[name].arithmetic < runtime[name].arithmetic, name
     model = load(robot, options=Options(bake=True))
     rng = np.random.default_rng(7)
     theta, dtheta, u = robot_states(rng, robot, 5)

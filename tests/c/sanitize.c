@@ -6,8 +6,8 @@
  * float build. Inputs: random states and parameters, and entries replaced by extremes (huge,
  * tiny, denormal, zero, negative lengths and masses, NaN, inf). Outputs live on the heap at
  * their exact sizes so that ASan sees one element too far. Checked here, beyond what the
- * sanitizers see: the status codes are known ones, a failed P_forward_dynamics leaves
- * ddtheta untouched, and on ordinary inputs everything is finite and I is symmetric.
+ * sanitizers see: the status codes are known ones, a failed int function leaves its
+ * outputs untouched, and on ordinary inputs everything is finite and I is symmetric.
  */
 #include <float.h>
 #include <math.h>
@@ -124,6 +124,39 @@ static int known_sim(int status)
         || status == san_SIM_ERR_BLOWUP;
 }
 
+/* The kinematic functions: P_OK, or P_ERR_NONFINITE with the outputs untouched; on
+ * success every output finite; on ordinary input a success. */
+static void kinematics(const san_params *p, const real *theta, const real *dtheta, int ordinary, long t)
+{
+    enum { NOUT = 8 };
+    const int size[NOUT] = {3, 9, 3 * (NL + 1), 6 * N, 6, 1, 1, N};
+    const int first[6] = {0, 2, 3, 4, 5, 7}, count[6] = {2, 1, 1, 1, 2, 1};
+    real *o[NOUT];
+    int status[6], k, j, a;
+    for (k = 0; k < NOUT; ++k) {
+        o[k] = exact_alloc((size_t)size[k]);
+        for (a = 0; a < size[k]; ++a) o[k][a] = (real)(a + 7);
+    }
+    status[0] = san_tip_pose(p, theta, o[0], o[1]);
+    status[1] = san_frame_origins(p, theta, o[2]);
+    status[2] = san_tip_jacobian(p, theta, o[3]);
+    status[3] = san_tip_bias(p, theta, dtheta, o[4]);
+    status[4] = san_energy(p, theta, dtheta, o[5], o[6]);
+    status[5] = san_gravity(p, theta, o[7]);
+    for (k = 0; k < 6; ++k) {
+        if (status[k] != san_OK && status[k] != san_ERR_NONFINITE) fail("unknown status (kinematics)", t);
+        if (ordinary && status[k] != san_OK) fail("kinematics failed on ordinary input", t);
+        for (j = first[k]; j < first[k] + count[k]; ++j) {
+            for (a = 0; a < size[j]; ++a) {
+                if (status[k] != san_OK && memcmp(&o[j][a], &(real){(real)(a + 7)}, sizeof(real)) != 0)
+                    fail("kinematic output touched on error", t);
+                if (status[k] == san_OK && !isfinite(o[j][a])) fail("kinematic output not finite on success", t);
+            }
+        }
+    }
+    for (k = 0; k < NOUT; ++k) free(o[k]);
+}
+
 int main(int argc, char **argv)
 {
     const long trials = argc > 1 ? atol(argv[1]) : 100000;
@@ -167,6 +200,7 @@ int main(int argc, char **argv)
             }
             if (odds == 0 && (s2 != san_OK || s3 != san_OK)) fail("ldlt or inverse failed on ordinary input", t);
         }
+        kinematics(&p, theta, dtheta, odds == 0, t);
         if (odds == 0) {  /* ordinary robot and state: finite, symmetric, solvable */
             if (!all_finite(inertia, N * N) || !all_finite(Re, N) || !all_finite(inertia2, N * N)
                 || !all_finite(Re2, N)) fail("non-finite output on ordinary input", t);
