@@ -184,8 +184,8 @@ def printed_counts(gen, P):
     """The independent count of every generated function of P.c."""
     found = bodies(gen.files[f"{P}.c"], P)
     known, out = {}, {}
-    for name in ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "inverse_dynamics",
-                 "forward_dynamics_ldlt"):  # callees first
+    callers = ("forward_dynamics_ldlt",)  # after their callees
+    for name in [f for f in found if f not in callers + ("default_params",)] + [f for f in callers if f in found]:
         if name in found:
             out[name] = known[f"{P}_{name}"] = count_body(found[name], P, known)
     return out
