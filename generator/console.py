@@ -1,11 +1,12 @@
 """Command-line plumbing shared by gen-rp and gen-rp simulate.
 
 Exit statuses (README): 0 success; 2 bad input, nothing written (also a path of the wrong
-kind: --out naming a file, --csv naming a folder; and for simulate any output it finds it
-cannot write before the run); 1 the environment failed (gen-rp's --out folder cannot be
-made or written, no working C compiler, an unwritable GEN_RP_CACHE, a write that failed)
-or the simulation failed; 130 interrupted (Ctrl-C). Every failure is one line on stderr:
-`<prog>: error: <what>`.
+kind: --out naming a file, --csv naming a folder, an output that is a FIFO, socket, block
+device or symlink loop (files.py); and for simulate any output it finds it cannot write
+before the run); 1 the environment failed (gen-rp's --out folder cannot be made or
+written, no working C compiler, an unwritable GEN_RP_CACHE, a write that failed: disk
+full, I/O error) or the simulation failed; 130 interrupted (Ctrl-C). Every failure is
+one line on stderr: `<prog>: error: <what>`.
 """
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ import argparse
 import os
 import sys
 from pathlib import Path
+
+from .files import FileError
 
 EXIT_ENVIRONMENT = 1
 EXIT_BAD_INPUT = 2
@@ -91,6 +94,12 @@ def out_file(text: str) -> Path:
     return path
 
 
+def file_error(prog: str, exc: FileError) -> int:
+    """An output that cannot be written (files.FileError): its line, its status (2 a path
+    of a refused kind, 1 a failed write)."""
+    return fail(prog, str(exc), exc.status)
+
+
 def fail(prog: str, message: str, status: int) -> int:
     """Print the one line and return the exit status."""
     print(f"{prog}: error: {' '.join(str(message).split())}", file=sys.stderr)
@@ -99,6 +108,8 @@ def fail(prog: str, message: str, status: int) -> int:
 
 def os_error(exc: OSError) -> str:
     """An OSError as one short line: what went wrong and with which path."""
+    if isinstance(exc, FileError):
+        return str(exc)
     if getattr(exc, "filename", None):
         return f"cannot use {str(exc.filename)!r}: {exc.strerror or exc}"
     return str(exc.strerror or exc)
