@@ -19,11 +19,12 @@ from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
 from .ffi import BuildError
 from .derive.methods import METHODS, derive_with
-from .console import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, os_error,
-                      out_dir, quiet_broken_pipe)
+from .console import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, file_error,
+                      os_error, out_dir, quiet_broken_pipe)
 from .options import FUNCTIONS, Options, check_prefix
 from .pipeline import generate, seed_ops
-from .files import write_files
+from .files import FileError, write_files
+from .params import check_numbers
 from .robot_file import load_robot
 
 PROGRESS_FROM = 6  # links; smaller robots generate in well under a second
@@ -132,6 +133,7 @@ def _generate(argv) -> int:
         else:
             alpha = None if args.alpha is None else tuple(a.strip() for a in args.alpha.split(","))
             robot = Robot(args.links, alpha)
+        check_numbers(robot, args.real)  # each number fits --real (also in pipeline.generate)
     except DescriptionError as exc:
         parser.error(str(exc))
     n = robot.n
@@ -159,6 +161,8 @@ def _generate(argv) -> int:
     progress("writing files")
     try:
         paths = write_files(files, out)
+    except FileError as exc:  # an output of a refused kind (2), a failed write (1)
+        return file_error("gen-rp", exc)
     except OSError as exc:
         parser.exit(1, f"gen-rp: error: cannot write to {out}: {exc.strerror}\n")
     if not args.quiet:

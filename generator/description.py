@@ -9,27 +9,25 @@ the C backend its parameter table and coordinate map, the numpy reference its nu
 Theta holds the free angles in link order, then the free extensions in link order;
 u holds the matching torques tau_i and forces F_i.  The physical parameters (the table
 PARAMETERS) stay symbols, so one derivation serves any numbers; the twists alpha_i and
-the fixed coordinates are numbers known when code is generated.
+the fixed coordinates are numbers known when code is generated.  A Link's numbers follow
+the one set of rules of params.check_params (params.link_problem); whether they fit the
+real type of the C is params.check_numbers, run when code is generated; angle text is
+parsed by angles.py.
 """
 from __future__ import annotations
 
 import math
-import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Optional
 
-import numpy as np
 import sympy as sp
 
-from .params import (PARAM, PARAMETERS, SEED_GRAVITY, SEED_J, SEED_L, SEED_MU, Entry, Param,  # noqa: F401
-                     Params)
+from .angles import MAX_ANGLE_TEXT, MIN_ANGLE, angle_text, angle_value, parse_angle, trig_number  # noqa: F401
+from .params import (PARAM, PARAMETERS, SEED_GRAVITY, SEED_J, SEED_L, SEED_MU, DescriptionError,  # noqa: F401
+                     Entry, Param, Params, link_problem)
 
 MAX_LINKS = 40
 JOINTS = ("RP", "R", "P")
-
-class DescriptionError(ValueError):
-    """A robot description that makes no sense (bad n, twist, parameter, file)."""
-
 
 @dataclass(frozen=True)
 class Coord:
@@ -54,78 +52,6 @@ class Coord:
     @property
     def force_unit(self) -> str:
         return "N m" if self.kind == "q" else "N"
-
-
-# --- twists ------------------------------------------------------------------------------
-_NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
-# Matched on the stripped text, so no two runs of \s* meet: linear time on any input.
-_ANGLE = re.compile(rf"([+-])?\s*(?:({_NUMBER})(?:\s*/\s*({_NUMBER}))?"
-                    rf"|(?:({_NUMBER})\s*\*?\s*)?pi(?:\s*/\s*({_NUMBER}))?)\Z")
-MAX_ANGLE_TEXT = 80  # characters; '-2*pi/3' or a 17-digit float need far fewer
-MIN_ANGLE = 1e-30    # rad; sin(alpha) ~ alpha must stay a normal float (FLT_MIN ~ 1.2e-38)
-
-
-def _show(text) -> str:
-    """An angle as quoted in a message: one short line."""
-    text = repr(text if isinstance(text, str) else str(text))
-    return text if len(text) <= 40 else text[:36] + "...'"
-
-
-def _finite(v, text, what: str = "twist alpha") -> sp.Expr:
-    """v if a double holds it (no overflow to inf) and it is 0 or at least MIN_ANGLE in size."""
-    try:
-        x = float(v)
-    except (TypeError, ValueError, OverflowError):
-        x = math.inf
-    if not math.isfinite(x):
-        raise DescriptionError(f"{what} {_show(text)} is not a finite number (it overflows a double)")
-    if abs(x) < MIN_ANGLE and not sp.sympify(v).is_zero:
-        raise DescriptionError(f"{what} {_show(text)} is not 0 but below {MIN_ANGLE:g} rad "
-                               "(its sine would underflow a float literal); write 0")
-    return v
-
-
-def parse_angle(text: str) -> sp.Expr:
-    """'0.3', '3/4', '-pi/2', '2*pi/3', '1e-3' -> an exact or float angle; never evaluates code."""
-    if len(text) > MAX_ANGLE_TEXT:
-        raise DescriptionError(f"twist alpha is longer than {MAX_ANGLE_TEXT} characters")
-    m = _ANGLE.match(text.strip())
-    if not m:
-        raise DescriptionError(f"twist alpha {_show(text)} is not a number such as 0.3, pi/2 or -2*pi/3")
-    sign, num, den, coef, pi_den = m.groups()
-
-    def exact(t, rational=False):
-        # Decimals times pi stay exact (0.5*pi is pi/2, cos 0 exactly); a plain 0.3 is a float.
-        f = float(sp.Float(t, 30))  # SymPy's exponent is unbounded, a double's is not
-        if not math.isfinite(f) or (f == 0 and re.search(r"[1-9]", re.split(r"[eE]", t)[0])):
-            where = "" if t == text.strip() else f": {_show(t)}"
-            raise DescriptionError(f"twist alpha {_show(text)}{where} is out of the range of a double")
-        return sp.Rational(t) if rational or re.fullmatch(r"\d+", t) else sp.Float(t, 30)
-
-    in_pi = num is None
-    v = exact(num) if num else (exact(coef, True) if coef else sp.Integer(1)) * sp.pi
-    den = den or pi_den
-    if den:
-        d = exact(den, in_pi)
-        if d.is_zero:
-            raise DescriptionError(f"twist alpha {_show(text)} divides by zero")
-        v = v / d
-    return _finite(-v if sign == "-" else v, text)
-
-
-def angle_value(a, what: str = "twist alpha") -> sp.Expr:
-    """A number or the strict angle text as a finite real sympy number."""
-    if isinstance(a, bool):
-        raise DescriptionError(f"{what} {a!r} is not a number")
-    v = parse_angle(a) if isinstance(a, str) else sp.sympify(a)
-    if not isinstance(v, sp.Expr) or v.free_symbols or not v.is_real or not v.is_finite:
-        raise DescriptionError(f"{what} {_show(a)} is not a finite real number")
-    return _finite(v, a, what)
-
-
-def angle_text(v: sp.Expr) -> str:
-    """Short text of an angle: 0, pi/2, 0.3 (floats in their shortest exact form)."""
-    return repr(float(v)) if isinstance(v, sp.Float) else str(v)
 
 
 def _sym(name: str) -> sp.Symbol:
@@ -172,17 +98,11 @@ class Link:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise DescriptionError(f"{key} must be a finite number, got {v!r}")
             object.__setattr__(self, key, float(v))
-        if self.L <= 0:
-            raise DescriptionError(f"L must be positive, got {self.L}")
-        if self.mu < 0 or self.tip_mass < 0:
-            raise DescriptionError("mu and tip_mass must not be negative")
-        J = self.J
-        if any(not math.isfinite(v) for row in J for v in row):
+        if any(not math.isfinite(v) for row in self.J for v in row):
             raise DescriptionError("J must be finite")
-        if any(abs(J[a][b] - J[b][a]) > 1e-12 * max(1.0, abs(J[a][b])) for a in range(3) for b in range(3)):
-            raise DescriptionError("J must be symmetric")
-        if np.linalg.eigvalsh(np.array(J)).min() < -1e-12 * max(1.0, np.abs(J).max()):
-            raise DescriptionError("J must be positive semi-definite")
+        bad = link_problem(self.L, self.mu, self.J, self.tip_mass)  # the rules of params.check_params
+        if bad:
+            raise DescriptionError(f"{bad[0]} {bad[1]}")
         if self.joint == "P":
             if self.angle is None:
                 raise DescriptionError("a P joint needs its fixed angle")
@@ -314,8 +234,8 @@ class Robot:
     tau = property(lambda self: self._per_link("tau", "q", lambda i: sp.S.Zero))    # N m
     force = property(lambda self: self._per_link("F", "l", lambda i: sp.S.Zero))    # N
     # s_i, c_i stand for sin(q_i), cos(q_i): computed once per state
-    sin = property(lambda self: self._per_link("s", "q", lambda i: _trig_number(sp.sin, self._fixed_angle(i))))
-    cos = property(lambda self: self._per_link("c", "q", lambda i: _trig_number(sp.cos, self._fixed_angle(i))))
+    sin = property(lambda self: self._per_link("s", "q", lambda i: trig_number(sp.sin, self._fixed_angle(i))))
+    cos = property(lambda self: self._per_link("c", "q", lambda i: trig_number(sp.cos, self._fixed_angle(i))))
 
     def _kind_list(self, qs, ls) -> list:
         return [(qs if c.kind == "q" else ls)[c.link] for c in self.coords]
@@ -404,14 +324,7 @@ class Robot:
         """A_i = ^{i-1}R_i = Rx(alpha_i) Rz(q_i) (0-based i), in the symbols c_i, s_i."""
         c = self.cos[i] if c is None else c
         s = self.sin[i] if s is None else s
-        ca, sa = _trig_number(sp.cos, self.alpha[i]), _trig_number(sp.sin, self.alpha[i])
+        ca, sa = trig_number(sp.cos, self.alpha[i]), trig_number(sp.sin, self.alpha[i])
         rz = sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
         rx = sp.Matrix([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
         return rx * rz
-
-
-def _trig_number(fn, a):
-    """sin/cos of a twist: exact where it is rational (pi/2 -> 1), else a 17-digit float,
-    so that no function evaluates cos(3/4) or sqrt(2)/2 at run time."""
-    v = fn(a)
-    return v if v.is_Rational else sp.Float(v.evalf(20), 17)

@@ -56,6 +56,8 @@ def _target(path: Path):
         st = None
     except NotADirectoryError:
         raise FileError(errno.ENOTDIR, "a parent is not a folder", path, BAD_INPUT) from None
+    except OSError as exc:  # ELOOP in a folder of the path (bad input), EACCES (environment)
+        raise FileError(exc.errno, exc.strerror, path, BAD_INPUT if exc.errno == errno.ELOOP else ENVIRONMENT) from None
     if st is None:
         if real.parent.is_dir():
             return real, "replace", None

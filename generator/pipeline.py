@@ -18,6 +18,7 @@ from .derive.gibbs_appell import Derivation, derive, derive_inverse
 from .description import Robot
 from .ir import inertia_slots, lower, vector_slots
 from .options import Options
+from .params import check_numbers
 
 
 @dataclass
@@ -94,6 +95,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     if legacy:
         options = replace(options or Options(), **legacy)
     options = options or Options()
+    check_numbers(robot, options.real)  # every number fits options.real (DescriptionError)
     P = options.prefix_for(robot)
     printer = RpPrinter(options.real)
     d = derivation or derive(robot, progress=say)

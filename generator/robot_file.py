@@ -10,7 +10,10 @@
     J = [[8e-4, 0, 0], [0, 8e-4, 0], [0, 0, 8e-4]]
     tip_mass = 0.5                 # kg at O_{i+1}
 
-Every problem is one DescriptionError naming the file, the link and the key.
+Every problem is one DescriptionError naming the file, the link and the key: the keys
+and their types here, the rules of the numbers in params.py (the same for simulate's
+options and the Python API), their fit to --real by params.check_numbers when code is
+generated.  A massless rod (mu = 0) is a valid link: I(Theta) is checked where it is used.
 """
 from __future__ import annotations
 

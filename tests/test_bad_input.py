@@ -7,6 +7,8 @@ unwritable cache) run as subprocesses. Every case snapshots the whole temporary 
 (names, bytes, modification times, hidden temporary files included) before and after.
 """
 import os
+import socket
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -15,7 +17,7 @@ import numpy as np
 import pytest
 
 from gen_rp import cli
-from gen_rp.description import DescriptionError
+from gen_rp.description import DescriptionError, Link, Robot
 from gen_rp.ffi import load
 from gen_rp.params import Params
 
@@ -23,8 +25,41 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def snapshot(root: Path) -> dict:
-    return {str(p.relative_to(root)): (p.is_dir(), None if p.is_dir() else p.read_bytes(), p.stat().st_mtime_ns)
-            for p in sorted(root.rglob("*"))}
+    """Every entry: its type, the bytes of a file or the text of a link, its mtime (lstat:
+    links are not followed, FIFOs and sockets never opened)."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        st = os.lstat(p)
+        body = (p.read_bytes() if stat.S_ISREG(st.st_mode) else os.readlink(p) if stat.S_ISLNK(st.st_mode)
+                else None)
+        out[str(p.relative_to(root))] = (stat.S_IFMT(st.st_mode), body, st.st_mtime_ns)
+    return out
+
+
+ROBOT_FILES = {  # the bad numbers of issue 18 item 3, as robot files
+    "huge.toml": "[[link]]\nL = 1e300\nmu = 1e300\nJ = 1e300\n",      # --bake wrote inf.0
+    "big_J.toml": "[[link]]\nL = 1.0\nmu = 2.0\nJ = 1e300\n",         # --real float: 1e+300F
+    "small_J.toml": "[[link]]\nL = 1.0\nmu = 2.0\nJ = 1e-300\n",      # --real float: 1e-300F
+    "subnormal.toml": "gravity = [0.0, 1e-310, -9.81]\n[[link]]\nL = 1.0\nmu = 2.0\n",
+    "heavy.toml": "[[link]]\nL = 1.0\nmu = 2.0\n[[link]]\nL = 1.0\nmu = 1e20\n",
+}
+
+
+def special_outputs(root: Path):
+    """Folders whose rp2.c (next to an earlier rp2.h) is a FIFO, a socket, a folder, a link
+    loop or a link to /dev/full; and simulate outputs of those kinds."""
+    for name in ("fifo", "sock", "dir", "loop", "full"):
+        d = root / name
+        d.mkdir()
+        (d / "rp2.h").write_text("earlier header\n")
+    os.mkfifo(root / "fifo" / "rp2.c")
+    socket.socket(socket.AF_UNIX).bind(str(root / "sock" / "rp2.c"))  # the node outlives the socket
+    (root / "dir" / "rp2.c").mkdir()
+    os.symlink("rp2.c", root / "loop" / "rp2.c")
+    os.symlink("/dev/full", root / "full" / "rp2.c")
+    os.mkfifo(root / "pipe.csv")
+    socket.socket(socket.AF_UNIX).bind(str(root / "sock.csv"))
+    os.symlink("/dev/full", root / "full.csv")
 
 
 @pytest.fixture
@@ -37,6 +72,9 @@ def place(tmp_path, monkeypatch):
     (tmp_path / "folder").mkdir()
     (tmp_path / "bad.toml").write_text("x = [\n")
     (tmp_path / "math.toml").write_text('name = "math"\n[[link]]\nL = 1.0\nmu = 2.0\n')
+    for name, text in ROBOT_FILES.items():
+        (tmp_path / name).write_text(text)
+    special_outputs(tmp_path)
     monkeypatch.chdir(tmp_path)
     return tmp_path
 
@@ -101,6 +139,18 @@ GEN_RP = [  # (argv, exit status, a word of the message)
     (["--links", "2", "--robot", "bad.toml"], 2, "not allowed"),
     (["--links", "2", "--bogus"], 2, "unrecognized"),
     (["--links", "2", "extra"], 2, "unrecognized"),
+    # numbers that do not fit the real type (issue 18 item 3): file, link and key named
+    (["--robot", "huge.toml", "--bake"], 2, "huge.toml: link 1: mu = 1e+300: the inertia scale"),
+    (["--robot", "huge.toml"], 2, "overflows a double"),
+    (["--robot", "big_J.toml", "--real", "float"], 2, "big_J.toml: link 1: J xx = 1e+300 overflows a float"),
+    (["--robot", "small_J.toml", "--real", "float"], 2, "small_J.toml: link 1: J xx = 1e-300 is below the smallest normal float"),
+    (["--robot", "subnormal.toml"], 2, "subnormal.toml: gravity y = 1e-310 is below the smallest normal double"),
+    (["--robot", "heavy.toml", "--real", "float", "--bake"], 2, "heavy.toml: link 2: mu = 1e+20"),
+    # outputs that are not regular files (issue 18 item 1): refused (2) or a failed write (1)
+    (["--links", "2", "--out", "fifo"], 2, "it is a FIFO"),
+    (["--links", "2", "--out", "sock"], 2, "it is a socket"),
+    (["--links", "2", "--out", "dir"], 2, "it is a folder"),
+    (["--links", "2", "--out", "loop"], 2, "a loop of symbolic links"),
 ]
 
 
@@ -116,7 +166,27 @@ def test_gen_rp_bad_input(place, capsys, argv, status, word):
     assert snapshot(place) == before
 
 
+# A write that fails after the files are staged: nothing under a final name changes, and no
+# temporary file is left, but the folder's own mtime moves (a temporary was made there).
+FAILED_WRITES = [
+    (["--links", "2", "--out", "full"], 1, "cannot write 'full/rp2.c': No space left on device", "full"),
+]
+
+
+@pytest.mark.parametrize("argv,status,word,folder", FAILED_WRITES, ids=[" ".join(r[0]) for r in FAILED_WRITES])
+def test_gen_rp_failed_write(place, capsys, argv, status, word, folder):
+    before = snapshot(place)
+    assert run_cli(argv) == status
+    line = one_line(capsys.readouterr().err)
+    assert line.startswith("gen-rp: error: ") and word in line, line
+    after = snapshot(place)
+    assert after[folder][:2] == before[folder][:2]
+    assert {k: v for k, v in after.items() if k != folder} == {k: v for k, v in before.items() if k != folder}
+
+
 SIM_FILES = ["--csv", "s.csv", "--png", "s.png"]
+SIMULATE_PENDING = pytest.mark.xfail(strict=True, reason="simulate.py does not use params.check_params "
+                                     "and files.write_paths yet")
 SIMULATE = [
     (["--links", "0"], 2, "--links"),
     (["--links", "x"], 2, "--links"),
@@ -155,10 +225,22 @@ SIMULATE = [
     (["--csv", "same.out", "--png", "same.out"], 2, "same file"),
     (["--bogus"], 2, "unrecognized"),
     (["--links", "1", "--duration", "0.01", "--csv", "file.txt/x.csv"], 2, "cannot write there"),  # checked before the run
+    # issue 18 items 1, 3, 5: these wait for simulate.py to call params.check_params and
+    # write through files.write_paths (helper "sim"); strict, so they fail once they pass
+    *(pytest.param(*row, marks=SIMULATE_PENDING) for row in [
+        (["--mu", "1e300"], 2, "--mu (link 1) = 1e+300: the inertia scale"),
+        (["--mu", "1e20", "--real", "float"], 2, "overflows a float"),
+        (["--gravity", "0,1e-310,0"], 2, "--gravity (entry y) = 1e-310"),
+        (["--robot", "heavy.toml", "--real", "float"], 2, "heavy.toml: link 2: mu = 1e+20"),
+        (["--csv", "pipe.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 2, "it is a FIFO"),
+        (["--csv", "sock.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 2, "it is a socket"),
+        (["--csv", "full.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 1, "No space left on device"),
+    ]),
 ]
 
 
-@pytest.mark.parametrize("argv,status,word", SIMULATE, ids=[" ".join(a)[:40] for a, _, _ in SIMULATE])
+@pytest.mark.parametrize("argv,status,word", SIMULATE,
+                         ids=[" ".join((r.values[0] if hasattr(r, "values") else r[0]))[:40] for r in SIMULATE])
 def test_simulate_bad_input(place, capsys, argv, status, word):
     files = [] if "--csv" in argv or "--png" in argv else SIM_FILES
     before = snapshot(place)
@@ -277,6 +359,36 @@ def test_api_out_untouched_when_refused(model):
     assert (out == 7.0).all()
 
 
+API_PENDING = pytest.mark.xfail(strict=True, reason="ffi.Model.params does not call params.check_params "
+                                "yet (helper pipe)")
+PARAMS_RULES = [  # the API refuses what a robot file and an option refuse (params.check_params)
+    (dict(mu=np.array([2.0, -2.0, 2.0])), ["params.mu[1]", "must not be negative"]),
+    (dict(L=np.array([0.0, 1.0, 1.0])), ["params.L[0]", "must be positive"]),
+    (dict(tip_mass=np.array([0.0, 0.0, -1.0])), []),  # no tip_mass in rp3's P_params: not read
+    (dict(J=np.array([[[1e-3, 1e-4, 0], [0, 1e-3, 0], [0, 0, 1e-3]]] * 3)), ["params.J[0]", "symmetric"]),
+    (dict(J=np.array([np.diag([1e-3, -1e-3, 1e-3])] * 3)), ["params.J[0]", "positive semi-definite"]),
+    (dict(mu=np.full(3, 1e300)), ["params.mu", "inertia scale", "overflows a double"]),
+]
+
+
+@pytest.mark.parametrize("change,words", [pytest.param(*r, marks=API_PENDING) if r[1] else r for r in PARAMS_RULES],
+                         ids=[f"params{k}" for k in range(len(PARAMS_RULES))])
+def test_api_params_follow_the_one_validation(change, words):
+    """A ValueError (DescriptionError) naming the field, nothing copied; a field the robot's
+    P_params does not have is not judged."""
+    model = load(3)
+    keep = model.params
+    if not words:
+        model.params = _params(**change)
+        return
+    with pytest.raises(ValueError) as info:
+        model.params = _params(**change)
+    message = str(info.value)
+    assert "\n" not in message and all(w in message for w in words), message
+    for name in ("L", "mu", "J", "gravity"):
+        assert np.array_equal(getattr(model.params, name), getattr(keep, name)), name
+
+
 LOADS = [
     (lambda d: load(0), DescriptionError, "1..40"),
     (lambda d: load(3, prefix="math"), ValueError, "<math.h>"),
@@ -285,6 +397,10 @@ LOADS = [
     (lambda d: load(2, directory=ROOT / "generated" / "rp3", prefix="rp3"), ValueError, "3 links"),
     (lambda d: load(3, real="float", directory=ROOT / "generated" / "rp3"), ValueError, "double"),
     (lambda d: load(3, directory=d), ValueError, "holds no rp3.h"),
+    (lambda d: load(Robot(links=[Link(), Link(mu=1e20)], name="heavy"), real="float"), DescriptionError,
+     "robot heavy: link 2: mu = 1e+20: the inertia scale"),
+    (lambda d: load(Robot(links=[Link(J=1e-39)], name="tiny"), real="float"), DescriptionError,
+     "robot tiny: link 1: J xx = 1e-39 is below the smallest normal float"),
 ]
 
 
@@ -298,4 +414,4 @@ def test_load_bad_input(tmp_path, call, error, word):
 
 
 def test_the_suite_is_large_enough():
-    assert len(GEN_RP) + len(SIMULATE) + 3 + len(API) + 1 + len(LOADS) >= 60
+    assert len(GEN_RP) + len(FAILED_WRITES) + len(SIMULATE) + 3 + len(API) + 1 + len(PARAMS_RULES) + len(LOADS) >= 60

@@ -137,6 +137,11 @@ BAD_FILES = [
     ("bad twist", GOOD + 'twist = "import os"\n', "is not a number such as"),
     ("bad stops", GOOD + "extension_stops = [0.5, 0.1]\n", "lower < upper"),
     ("bad gravity", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 1.0]"), "gravity' must be 3 finite numbers"),
+    # numbers that do not fit the C's double (params.check_numbers): file, link and key
+    ("subnormal J", GOOD + "J = 1e-310\n", "link 1: J xx = 1e-310 is below the smallest normal double"),
+    ("subnormal tip mass", GOOD + "tip_mass = 4e-320\n", "link 1: tip_mass = 4e-320 is below"),
+    ("overflowing inertia", GOOD.replace("mu = 2.0", "mu = 1e200"), "link 1: mu = 1e+200: the inertia scale"),
+    ("overflowing torque", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 0.0, -1e308]"), "gravity torque scale"),
 ]
 
 

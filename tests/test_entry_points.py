@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from gen_rp import cli, description
+from gen_rp import angles, cli
 from gen_rp.description import DescriptionError, Robot, parse_angle
 from gen_rp.ffi import load, status_codes
 from gen_rp.options import Options, check_prefix
@@ -179,7 +179,7 @@ def test_long_twists_never_reach_the_pattern(monkeypatch):
         def match(self, text):
             raise AssertionError(f"pattern run on {len(text)} characters")
 
-    monkeypatch.setattr(description, "_ANGLE", Trap())
+    monkeypatch.setattr(angles, "_ANGLE", Trap())  # parse_angle lives in angles.py
     for text in (" " * 40000, " " * 40000 + "x", "1" + " " * 40000 + "2"):
         with pytest.raises(DescriptionError, match="longer than"):
             parse_angle(text)

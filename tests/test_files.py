@@ -119,7 +119,8 @@ def test_a_link_loop_and_a_dangling_link_into_no_folder_are_refused(tmp_path):
     os.symlink("self", tmp_path / "self")
     os.symlink("missing/x.csv", tmp_path / "nowhere")
     before = kinds(tmp_path)
-    for name, word in (("a", "loop"), ("self", "loop"), ("nowhere", "does not exist")):
+    for name, word in (("a", "loop"), ("self", "loop"), ("nowhere", "does not exist"),
+                       ("a/x.csv", "Too many levels of symbolic links")):
         with pytest.raises(FileError) as info:
             write_paths({tmp_path / "fine.txt": "x", tmp_path / name: "x"})
         assert info.value.status == 2 and word in str(info.value), str(info.value)
