@@ -23,7 +23,7 @@ from typing import Optional
 import numpy as np
 
 from .description import Robot
-from .params import Params
+from .params import Params, check_params
 from . import status
 from .options import Options
 from .backends.c.cdef import cdef
@@ -151,6 +151,7 @@ class Model(KinematicsMethods):
         for prm in self.robot.param_table:
             shape = ((self.n,) if prm.per_link else ()) + prm.shape
             flats.append((prm, self._real(prm.name, getattr(value, prm.name, None), shape).ravel()))
+        check_params(value, self.robot, real=self.real, where="params", stored=True)  # the one validation
         for prm, flat in flats:
             dst = self.ffi.cast(f"{self.prefix}_real *", self.ffi.addressof(getattr(self._p, prm.name)))
             for k, v in enumerate(flat):

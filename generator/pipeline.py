@@ -16,6 +16,7 @@ from .derive.gibbs_appell import Derivation, derive, derive_inverse
 from .description import Robot
 from .ir import inertia_slots, lower, vector_slots
 from .options import Options
+from .params import check_numbers
 
 METHOD_TEXT = {"gibbs-appell": "the recursive Gibbs-Appell formulation (Korayem & Shafei)",
                "lagrange": "a Lagrange derivation (the O(n) recursions by Gibbs-Appell)",
@@ -112,6 +113,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     Deterministic: the same robot and options give byte-identical files."""
     options = _check(robot, options)
     say = progress or (lambda _m: None)
+    check_numbers(robot, options.real)  # every number fits options.real (DescriptionError)
     d = derivation or derive(robot, progress=say)
     fns = lower_all(robot, d, options, say)
     c = CBackend(robot, options)
