@@ -6,7 +6,7 @@ CC      ?= gcc
 CSTRICT := -std=c99 -O2 -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wdouble-promotion -Werror
 LINKS   ?= 3
 
-.PHONY: run test ctest bench bench-quick bench-big bench-deps goldens deps embedded-deps embedded clean
+.PHONY: run test test-fast ctest bench bench-quick bench-big bench-deps goldens deps embedded-deps embedded clean
 
 # Debian packages the project needs: a C/C++ compiler (its ASan/UBSan runtimes come with
 # it), cppcheck for tests/test_static.py, and Python's venv.
@@ -38,9 +38,14 @@ run: $(BIN)/gen-rp
 	$(BIN)/gen-rp --links $(LINKS)
 	@echo; ls -l generated/rp$(LINKS); echo; sed -n '/^#define/,/^int rp$(LINKS)_forward/p' generated/rp$(LINKS)/rp$(LINKS).h
 
-# Everything CI checks: the pytest suite (which also builds and runs tests/c) and ctest.
+# Everything CI checks: the pytest suite (which also builds and runs tests/c) and ctest,
+# one pytest worker per core (pytest-xdist; compiled modules are shared through the cache).
 test: $(BIN)/gen-rp ctest embedded-deps
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n auto
+
+# The edit loop: everything not marked slow (docs/development.md).
+test-fast: $(BIN)/gen-rp
+	$(BIN)/pytest -q -n auto -m "not slow"
 
 # The generated C on Cortex-M4F (float) and Cortex-M3 (double) under QEMU: sizes, stack,
 # undefined symbols, errors against the host's double, instructions per call (embedded/).

@@ -12,11 +12,7 @@ from __future__ import annotations
 
 import enum
 import hashlib
-import importlib.util
-import math
-import os
 import re
-import sys
 from pathlib import Path
 from typing import Optional
 
@@ -26,75 +22,17 @@ from .description import Robot
 from .params import Params, check_params
 from . import status
 from .options import Options
-from .backends.c.cdef import cdef
 from .pipeline import generate
 from .files import write_files
 from .ffi_kinematics import KinematicsMethods
 
-CFLAGS = ["-std=c99", "-O2"]
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("GEN_RP_CACHE", Path.home() / ".cache" / "gen-rp"))
-
-
-class BuildError(RuntimeError):
-    """The generated C could not be built: no working C compiler, or an unwritable cache."""
-
-
-def _one_line(text) -> str:
-    lines = [l.strip() for l in str(text).splitlines() if l.strip()]
-    return lines[-1] if lines else str(text)
+from .ffi_build import CFLAGS, BuildError, _one_line, build, cache_dir  # noqa: F401  (public names)
 
 
 def status_codes(header: str, prefix: str):
     """The return codes a header's text defines (P.h, and P_sim.h after it), as an IntEnum:
     what the header says, to compare with the table (status.codes)."""
     return enum.IntEnum(f"{prefix}_status", list(status.from_header(header, prefix).items()))
-
-
-def build(c_dir: Path, robot: Robot, options: Options):
-    """Build the module for P.c (and P_sim.c with options.sim) in c_dir, once per
-    content, and import it.
-
-    Raises BuildError (one line) if the cache cannot be written or the C not compiled."""
-    import cffi
-
-    options = Options.given(options)
-    prefix, real, sim = options.prefix_for(robot), options.real, options.sim
-    c_dir = Path(c_dir)
-    stems = [prefix] + ([f"{prefix}_sim"] if sim else [])
-    source = "".join((c_dir / f"{s}.{e}").read_text() for s in stems for e in ("c", "h"))
-    key = hashlib.sha256((source + real + " ".join(CFLAGS)).encode()).hexdigest()[:16]
-    name = f"_genrp_{prefix}_{key}"
-    if name in sys.modules:
-        return sys.modules[name]
-    out = cache_dir() / "ffi" / name
-    lib_files = list(out.glob(f"{name}*.so")) if out.is_dir() else []
-    if not lib_files:
-        ffi = cffi.FFI()
-        ffi.cdef(cdef(robot, options))
-        ffi.set_source(name, "".join(f'#include "{s}.h"\n' for s in stems),
-                       sources=[str((c_dir / f"{s}.c").resolve()) for s in stems],
-                       include_dirs=[str(c_dir.resolve())], extra_compile_args=CFLAGS)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise BuildError(f"cannot write the build cache {out} ({exc.strerror}); "
-                             "set GEN_RP_CACHE to a writable folder") from None
-        try:
-            lib_files = [Path(ffi.compile(tmpdir=str(out), verbose=False))]
-        except (cffi.VerificationError, OSError) as exc:
-            cc = os.environ.get("CC", "the default C compiler")
-            why = re.search(r"returned non-zero exit status \d+|No such file or directory.*", str(exc))
-            raise BuildError(f"cannot compile the generated C with {cc} ("
-                             f"{why.group(0) if why else _one_line(exc)[:160]}); set CC to a "
-                             "working C compiler") from None
-    spec = importlib.util.spec_from_file_location(name, lib_files[0])
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules[name] = module
-    return module
 
 
 def _shape(shape) -> str:
@@ -363,7 +301,7 @@ def load(robot, options: Optional[Options] = None, *, out_dir: Optional[Path] = 
         files = generate(robot, options).files
         key = hashlib.sha256("".join(files.values()).encode()).hexdigest()[:16]
         out_dir = cache_dir() / "src" / f"{prefix}_{key}"
-        if not (out_dir / f"{prefix}.c").exists():
+        if not all((out_dir / name).exists() for name in files):  # each file lands whole (renamed)
             try:
                 write_files(files, out_dir)
             except OSError as exc:

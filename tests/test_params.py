@@ -236,7 +236,7 @@ def test_the_bound_accepts_only_what_the_c_computes_and_refuses_close_to_its_lim
     in the C (finite, status OK), and the first one it refuses is at most 100x below the
     first that fails there.  Downwards (tiny robots), what it refuses for underflow fails."""
     robot = payload_robot(3)
-    model, rng = load(robot, real=real), np.random.default_rng(5)
+    model, rng = load(robot, Options(real=real)), np.random.default_rng(5)
     top = int(math.log10(REAL_RANGE[real][0]))
     for name in ("mu", "L", "J", "tip_mass", "gravity"):
         refused = failed = None
@@ -269,7 +269,7 @@ def test_the_bound_accepts_only_what_the_c_computes_and_refuses_close_to_its_lim
 def test_generate_and_load_refuse_what_does_not_fit_the_real_type():
     heavy = Robot(links=[Link(), Link(mu=1e20)], name="heavy")
     generate(heavy)  # a double holds it
-    for call in (lambda: generate(heavy, Options(real="float")), lambda: load(heavy, real="float"),
+    for call in (lambda: generate(heavy, Options(real="float")), lambda: load(heavy, Options(real="float")),
                  lambda: generate(heavy, Options(real="float", bake=True))):
         with pytest.raises(DescriptionError, match="robot heavy: link 2: mu = 1e\\+20: the inertia scale"):
             call()

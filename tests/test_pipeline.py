@@ -204,11 +204,12 @@ def test_pipeline_is_orchestration_only():
     text = "\n".join(lines)
     assert "jinja" not in text and "_real" not in text and "#define" not in text  # no C spellings
     for rel in ("pipeline.py", "options.py", "status.py", "ffi.py", "cli.py", "ir.py", "cse.py",
-                "backends/c/backend.py", "backends/c/printer.py", "backends/c/ldlt.py", "backends/c/cdef.py"):
+                "backends/c/backend.py", "backends/c/printer.py", "backends/c/ldlt.py", "backends/c/cdef.py",
+                "ffi_build.py"):
         assert len((PACKAGE / rel).read_text().splitlines()) <= 400, rel
 
 
-@pytest.mark.parametrize("args,word", [(["--bake"], "not finite as a double"),
+@pytest.mark.parametrize("args,word", [(["--bake"], "overflows a double"),
                                        (["--real", "float"], "float")])
 def test_numbers_the_real_type_cannot_hold_are_bad_input(tmp_path, args, word):
     """issue 18 item 3, last line of defence: never `inf.0` or `1e+300F` in the C."""
