@@ -3,7 +3,8 @@
  * and prints every result as the hex of its bits, so the host compares exact values.
  * Also measures each function's stack by painting and, by SysTick under QEMU -icount,
  * how many instructions a call takes.  Build: -DPREFIX=rp3 -DROBOT_H='"rp3.h"'
- * -DROBOT_SIM_H='"rp3_sim.h"' [-DHAVE_INVERSE_DYNAMICS].
+ * -DROBOT_SIM_H='"rp3_sim.h"' [-DHAVE_INVERSE_DYNAMICS] [-DHAVE_KINEMATICS] [-DTASK_SPACE]
+ * (the example task_space.c, rp3 only, linked in).
  */
 #include <stdint.h>
 #include <string.h>
@@ -11,6 +12,9 @@
 #include ROBOT_H
 #include ROBOT_SIM_H
 #include "semihost.h"
+#ifdef TASK_SPACE
+#include "task_space.h"
+#endif
 
 #define CAT_(a, b) a##_##b
 #define CAT(a, b) CAT_(a, b)
@@ -110,6 +114,9 @@ static void spin(uint32_t rounds)
 static F(params) prm;
 static real mm[NDOF * NDOF], vec[NDOF], xs[2 * NDOF];
 static int status;
+#ifdef HAVE_KINEMATICS
+static real kin[6 * NDOF];  /* the largest kinematic result: the Jacobian */
+#endif
 
 #define MEASURE(tag, call) do { \
         uint32_t r_, t_, used_; \
@@ -122,6 +129,46 @@ static int status;
         t_ = tick_stop(); \
         put_str("ticks " tag); put_int(TICK_REPS); put_int(t_); end_line(); \
     } while (0)
+
+#ifdef HAVE_KINEMATICS
+/* One line per function: "kin <name> <case> <status> <reals>"; the outputs are zeroed first,
+ * so an error status shows the untouched zeros. */
+#define KIN_LINE(name, count, call) do { \
+        memset(kin, 0, sizeof kin); \
+        status = call; \
+        put_str("kin " name); put_int(k); put_int((uint32_t)status); put_reals(kin, count); \
+        end_line(); \
+    } while (0)
+
+static void kinematics(uint32_t k)
+{
+    const real *th = case_theta[k], *dth = case_dtheta[k];
+    KIN_LINE("tip_pose", 12, F(tip_pose)(&prm, th, kin, kin + 3));
+    KIN_LINE("frame_origins", 3 * (NLINKS + 1), F(frame_origins)(&prm, th, kin));
+    KIN_LINE("tip_jacobian", 6 * NDOF, F(tip_jacobian)(&prm, th, kin));
+    KIN_LINE("tip_bias", 6, F(tip_bias)(&prm, th, dth, kin));
+    KIN_LINE("energy", 2, F(energy)(&prm, th, dth, kin, kin + 1));
+    KIN_LINE("gravity", NDOF, F(gravity)(&prm, th, kin));
+}
+#endif
+
+#ifdef TASK_SPACE
+/* The example of task_space.c from the seed's state at rest towards ts_target, TS_CHUNKS
+ * chunks of TS_CHUNK control steps: "ts <chunk> <status> <tip error> <theta> <dtheta>",
+ * chunk 0 before the first step. */
+static void task_space(void)
+{
+    static real theta[NDOF], dtheta[NDOF], error[3];
+    uint32_t c;
+    memcpy(theta, sim_x0, sizeof theta);
+    memset(dtheta, 0, sizeof dtheta);
+    for (c = 0; c <= TS_CHUNKS; ++c) {
+        status = task_space_run(&prm, ts_target, c ? TS_CHUNK : 0, theta, dtheta, error);
+        put_str("ts"); put_int(c); put_int((uint32_t)status);
+        put_reals(error, 3); put_reals(theta, NDOF); put_reals(dtheta, NDOF); end_line();
+    }
+}
+#endif
 
 int main(void)
 {
@@ -147,7 +194,13 @@ int main(void)
         status = F(inverse_dynamics)(&prm, case_theta[k], case_dtheta[k], case_ddtheta[k], vec);
         put_str("id"); put_int((uint32_t)k); put_int((uint32_t)status); put_reals(vec, NDOF); end_line();
 #endif
+#ifdef HAVE_KINEMATICS
+        kinematics((uint32_t)k);
+#endif
     }
+#ifdef TASK_SPACE
+    task_space();
+#endif
 
     /* RK4 from x0, SIM_CHUNKS x SIM_CHUNK steps, all before the first contact (run.py). */
     memcpy(xs, sim_x0, sizeof xs);
@@ -171,6 +224,18 @@ int main(void)
 #ifdef HAVE_INVERSE_DYNAMICS
     MEASURE("inverse_dynamics",
             status = F(inverse_dynamics)(&prm, case_theta[0], case_dtheta[0], case_ddtheta[0], vec));
+#endif
+#ifdef HAVE_KINEMATICS
+    MEASURE("tip_pose", status = F(tip_pose)(&prm, case_theta[0], kin, kin + 3));
+    MEASURE("frame_origins", status = F(frame_origins)(&prm, case_theta[0], kin));
+    MEASURE("tip_jacobian", status = F(tip_jacobian)(&prm, case_theta[0], kin));
+    MEASURE("tip_bias", status = F(tip_bias)(&prm, case_theta[0], case_dtheta[0], kin));
+    MEASURE("energy", status = F(energy)(&prm, case_theta[0], case_dtheta[0], kin, kin + 1));
+    MEASURE("gravity", status = F(gravity)(&prm, case_theta[0], kin));
+#endif
+#ifdef TASK_SPACE
+    MEASURE("task_space_tick",
+            status = task_space_tick(&prm, ts_target, case_theta[0], case_dtheta[0], vec, kin));
 #endif
     memcpy(xs, sim_x0, sizeof xs);
     for (k = 0; k < NDOF; ++k) lock[k] = 0;

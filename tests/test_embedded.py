@@ -1,7 +1,8 @@
 """The generated C on Cortex-M under QEMU (embedded/run.py): the same checks as `make embedded`.
 
 Cortex-M4F in float (hard float) and Cortex-M3 in double (soft float), -Os and -O2, the seed's
-rp3 and a twisted chain; every printed value against the host's double build."""
+rp3, a twisted chain and a spatial robot file; every printed value (the dynamics, the kinematic
+functions, the RK4 stretch and, on rp3, the task-space example) against the host's double build."""
 import importlib.util
 import os
 import sys
@@ -15,6 +16,7 @@ _spec = importlib.util.spec_from_file_location("embedded_run", ROOT / "embedded"
 emb = importlib.util.module_from_spec(_spec)
 sys.modules["embedded_run"] = emb  # dataclasses look their module up
 _spec.loader.exec_module(emb)
+KINEMATICS = emb.emb_host.KINEMATICS  # issue 16's six functions
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +40,8 @@ def test_every_build_ran_and_matches_the_host_double(results):
     assert expected <= set(b)
     for name, r in b.items():
         assert {"mass_matrix", "rhs", "forward_dynamics"} <= set(r["errors"]), name
+        assert set(KINEMATICS) <= set(r["errors"]), name  # issue 16's six functions
+        assert ("task_space" in r["errors"]) == (r["prefix"] == emb.TASK_SPACE_PREFIX), name
         if r["all_rp"]:  # the RK4 stretch too (its stops take Theta = [q.., l..])
             assert "simulate" in r["errors"] and r["sim_steps"] >= emb.SIM_CHUNK, name
         for f, e in r["errors"].items():
@@ -77,6 +81,74 @@ def test_instruction_counts_are_calibrated(results):
     r = results["rp3 m4f float -Os"]
     assert r["instr_per_tick"] == pytest.approx(40, rel=1e-3)
     assert 0 < r["instructions"]["mass_matrix"] < r["instructions"]["forward_dynamics"]
+
+
+def test_kinematic_functions_sized_and_counted(results):
+    """Each new function has its own .text, a stack measured on the target and an instruction
+    count, on the M4F in float and the M3 in double."""
+    for name in ("rp3 m4f float -Os", "rp3 m3 double -Os", "spatial4 m4f float -Os"):
+        r = results[name]
+        P = r["prefix"]
+        funcs = r["files"][f"{P}.o"][1]
+        for f in KINEMATICS:
+            assert funcs[f"{P}_{f}"] > 0, (name, f)
+            assert 0 < r["instructions"][f] < r["instructions"]["simulate"], (name, f)
+            assert r["stack"][f"{P}_{f}"][1] <= r["measured_stack"][f] <= r["stack"][f"{P}_{f}"][1] + 256
+    # soft-float double costs many more instructions than the FPU's float
+    assert results["rp3 m3 double -Os"]["instructions"]["tip_jacobian"] > \
+        3 * results["rp3 m4f float -Os"]["instructions"]["tip_jacobian"]
+
+
+def test_task_space_example(results):
+    """task_space.c on every rp3 build: the tip error shrinks below 10 % of the first in 400
+    steps on the target, and the firmware's trajectory is the host double's within the
+    target's tolerance (float: 1e-4)."""
+    rp3 = [r for r in builds(results).values() if r["prefix"] == "rp3"]
+    assert len(rp3) == 5
+    for r in rp3:
+        e, host = r["tip_errors"], r["host_tip_errors"]
+        assert len(e) == emb.TS_CHUNKS + 1 and e[0] > 0.25  # the tip starts 0.32 m away
+        assert e[-1] < emb.GOAL_TS_SHRINK * e[0], e
+        assert host[-1] < emb.GOAL_TS_SHRINK * host[0], host
+        assert r["errors"]["task_space"] <= r["tol"]
+        assert abs(e[-1] - host[-1]) <= r["tol"] * e[0]
+        assert r["instructions"]["task_space_tick"] > r["instructions"]["tip_jacobian"]
+    # check() sees an error that does not shrink
+    name = "rp3 m4f float -Os"
+    stuck = dict(results[name], tip_errors=[0.3] * (emb.TS_CHUNKS + 1))
+    assert any("task space" in b for b in emb.check({name: stuck}))
+
+
+def test_docs_block(results, tmp_path):
+    """The measured block of docs/embedded.md: written between its markers through
+    write_files, the rest of the page byte for byte; a page without markers is refused."""
+    page = (ROOT / "docs" / "embedded.md").read_text()
+    copy = tmp_path / "embedded.md"
+    copy.write_text(page)
+    text = emb.emb_report.write_docs(copy, results, date="2000-01-01")
+    assert copy.read_text() == text
+    before, after = emb.emb_report.split_docs(page)
+    assert text.startswith(before) and text.endswith(after)
+    block = text[len(before):len(text) - len(after)]
+    assert "Measured 2000-01-01 by `make embedded`" in block
+    r = results["rp3 m4f float -Os"]
+    for f in KINEMATICS:
+        row = next(line for line in block.splitlines() if line.startswith(f"| {f} |"))
+        assert f"| {r['files']['rp3.o'][1]['rp3_' + f]} |" in row
+        assert f"| {r['instructions'][f]:.0f} |" in row
+    assert emb.emb_report.write_docs(copy, results, date="2000-01-01") == text  # deterministic
+    with pytest.raises(ValueError, match="embedded:begin"):
+        emb.emb_report.split_docs(page.replace(emb.emb_report.BEGIN, ""))
+
+
+def test_docs_show_the_example_as_compiled():
+    """The control step printed in docs/embedded.md is the one task_space.c compiles."""
+    page = (ROOT / "docs" / "embedded.md").read_text().splitlines()
+    start = page.index("    int task_space_tick(const rp3_params *p, const rp3_real target[3], "
+                       "const rp3_real theta[rp3_NDOF],")
+    end = page.index("    }", start)
+    shown = "\n".join(line[4:] for line in page[start:end + 1])
+    assert shown in (ROOT / "embedded" / "task_space.c").read_text()
 
 
 def test_check_reports_failures(results):
