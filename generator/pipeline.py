@@ -134,7 +134,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     for name, template in ((f"{P}.h", "header.h.jinja"), (f"{P}.c", "source.c.jinja")):
         files[name] = env.get_template(template).render(g=dict(g, file_name=name), P=P, dim=dim)
     if options.sim:
-        files.update(generate_sim(robot, P, options.real, command=command))
+        files.update(generate_sim(robot, options))
     return Generated(files, ops, fns)
 
 

@@ -1,52 +1,78 @@
-"""P_sim.h and P_sim.c: the simulator's files (templates/c/sim.*.jinja)."""
+"""P_sim.h and P_sim.c: the simulator's files.
+
+P_sim.c is plain C (the body of templates/c/sim.c.jinja) after a short generated part
+(templates/c/sim_config.h.jinja): the names of P, the literals and functions of its real
+type, the tolerances of the loop and the default stops.  Those are the only lines that
+differ between two robots' P_sim.c."""
 from __future__ import annotations
 
 import math
-from typing import Optional
+
+import numpy as np
 
 from ... import __version__
 from ...description import Robot
-from ...options import check_prefix
+from ...options import Options
+from ...stops import check_stops
 from .backend import _describe, _environment, _exponent_bits
 from .printer import RpPrinter
 
+# The loop's tolerances per real type (their meaning: templates/c/sim_config.h.jinja).
+TOLERANCES = {
+    "double": dict(round_off=1e-10, dip=1e-6, release_g=1e-6, release_dt=1e-8, pivot=1e-13),
+    "float": dict(round_off=1e-4, dip=1e-4, release_g=1e-3, release_dt=1e-5, pivot=1e-13),
+}
+SIGN_BIT = {"double": "UINT64_C(0x8000000000000000)", "float": "UINT32_C(0x80000000)"}
 
-def generate_sim(robot: Robot, prefix: Optional[str] = None, real: str = "double",
-                 command: Optional[str] = None, lower=None, upper=None) -> dict:
-    """P_sim.h and P_sim.c: the RK4 loop with joint stops (templates/c/sim.*.jinja).
+
+def sim_stops(robot: Robot, lower=None, upper=None):
+    """The stops as float arrays (N,), +-inf for none: the robot's own where not given.
+    None (or the infinity of its side) means no stop; ValueError for a wrong count or a
+    NaN or wrong-side infinity, DescriptionError (stops.check_stops) for stops that
+    disagree with the model."""
+    N = robot.ndof
+    given = {}
+    for name, values, none in (("lower", lower, -math.inf), ("upper", upper, math.inf)):
+        if values is None:
+            continue
+        values = list(values)
+        if len(values) != N:
+            raise ValueError(f"stops: need {N} lower and {N} upper values, got {len(values)} {name}")
+        out = []
+        for k, v in enumerate(values):
+            v = none if v is None else float(v)
+            if not (math.isfinite(v) or v == none):
+                raise ValueError(f"stop {name}[{k}] = {v!r}: use None for no stop")
+            out.append(v)
+        given[name] = np.array(out)
+    lo, hi = given.get("lower"), given.get("upper")
+    if lo is not None and hi is not None:
+        for k in range(N):
+            if not lo[k] < hi[k]:
+                raise ValueError(f"stops of coordinate {k}: need lower < upper, got {lo[k]!r} and {hi[k]!r}")
+    return check_stops(robot, lo, hi)
+
+
+def generate_sim(robot: Robot, options: Options, lower=None, upper=None) -> dict:
+    """{P_sim.h: text, P_sim.c: text}: the RK4 loop with joint stops.
 
     lower, upper: the stops of P_sim_default_stops, one per coordinate of Theta (m or rad),
     None (or +-inf) for no stop on that side; default: the robot's (Robot.stops(): none
     on the angles, [0, L_i] on the extensions unless its links say otherwise)."""
-    P = check_prefix(prefix or robot.name)
+    P = options.prefix_for(robot)
+    real = options.real
     printer = RpPrinter(real)
-    N = robot.ndof
-    if lower is None or upper is None:
-        lo_default, hi_default = robot.stops()
-        lower = lo_default if lower is None else lower
-        upper = hi_default if upper is None else upper
-    lower, upper = list(lower), list(upper)
-    if len(lower) != N or len(upper) != N:
-        raise ValueError(f"stops: need {N} lower and {N} upper values, got {len(lower)} and {len(upper)}")
-    huge = "HUGE_VAL" + printer.fn.upper()
+    lower, upper = sim_stops(robot, lower, upper)
+    inf = "R_INF"
     stop_lines = []
     for k, (lo, hi) in enumerate(zip(lower, upper)):
-        lo = None if lo is None or lo == -math.inf else lo
-        hi = None if hi is None or hi == math.inf else hi
-        for name, v in (("lower", lo), ("upper", hi)):
-            if v is not None and not math.isfinite(v):
-                raise ValueError(f"stop {name}[{k}] = {v!r}: use None for no stop")
-        if lo is not None and hi is not None and not lo < hi:
-            raise ValueError(f"stops of coordinate {k}: need lower < upper, got {lo!r} and {hi!r}")
-        stop_lines += [f"s->lower[{k}] = {'-' + huge if lo is None else printer.literal(float(lo))};",
-                       f"s->upper[{k}] = {huge if hi is None else printer.literal(float(hi))};"]
-    g = dict(n=robot.n, version=__version__, describe=_describe(robot),
-             command=command or f"gen-rp --links {robot.n} --prefix {P} --real {real} --sim",
-             op_lines=[], fn=printer.fn, stop_lines=stop_lines, **_exponent_bits(real),
-             tol=1e-10 if real == "double" else 1e-4,           # round-off band of a reaction
-             dip=1e-6 if real == "double" else 1e-4,            # Hermite extremum beyond a stop
-             release_g=1e-6 if real == "double" else 1e-3,      # release root: reaction / swing
-             release_dt=1e-8 if real == "double" else 1e-5)     # release root: bracket / sub-step
+        stop_lines += [f"s->lower[{k}] = {'-' + inf if lo == -math.inf else printer.literal(float(lo))};",
+                       f"s->upper[{k}] = {inf if hi == math.inf else printer.literal(float(hi))};"]
+    lit = {name: printer.literal(v) for name, v in TOLERANCES[real].items()}
+    g = dict(n=robot.n, version=__version__, describe=_describe(robot), real=real,
+             command=options.command or f"gen-rp --links {robot.n} --prefix {P} --real {real} --sim",
+             op_lines=[], fn=printer.fn, suffix=printer.lit, stop_lines=stop_lines, lit=lit,
+             exp_sign=SIGN_BIT[real], **_exponent_bits(real))
     env = _environment(printer)
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NX=f"2 * {P}_NDOF")
     return {f"{P}_sim.{ext}": env.get_template(f"sim.{ext}.jinja").render(
