@@ -273,7 +273,11 @@ class Model:
             if values is not None:
                 getattr(stops, name)[0:N] = [float(v) for v in values]
         stats = self.ffi.new(f"{self.prefix}_sim_stats *")
-        out = np.zeros((max(int(steps), 0), 2 * N), self.dtype) if trace else None
+        try:
+            out = np.zeros((max(int(steps), 0), 2 * N), self.dtype) if trace else None
+        except MemoryError:
+            raise ValueError(f"steps = {steps}: a trace of {steps} x {2 * N} values does not fit in "
+                             "memory; call with fewer steps at a time, or trace=False") from None
         fn = getattr(self.lib, f"{self.prefix}_simulate")
         status = fn(self._p, stops, self._ptr(uu), self.ffi.cast(real, dt), int(steps), self._ptr(xs), lock_c,
                     self._ptr(out) if trace else self.ffi.NULL, stats)
