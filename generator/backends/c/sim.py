@@ -71,7 +71,8 @@ def generate_sim(robot: Robot, options: Options, lower=None, upper=None) -> dict
     lit = {name: printer.literal(v) for name, v in TOLERANCES[real].items()}
     g = dict(n=robot.n, version=__version__, describe=_describe(robot), real=real,
              command=options.command or f"gen-rp --links {robot.n} --prefix {P} --real {real} --sim",
-             op_lines=[], fn=printer.fn, suffix=printer.lit, stop_lines=stop_lines, lit=lit,
+             op_lines=[], fn=printer.fn, literal=f"x##{printer.lit}" if printer.lit else "x",
+             stop_lines=stop_lines, lit=lit,
              exp_sign=SIGN_BIT[real], **_exponent_bits(real))
     env = _environment(printer)
     dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NX=f"2 * {P}_NDOF")
