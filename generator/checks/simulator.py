@@ -1,7 +1,7 @@
 """Pure-Python RK4 with the same joint-stop rules as templates/c/sim.c.jinja, over the
 numpy reference dynamics: a check of the C loop (slow; for tests).  The helpers for the
 rules (reduced solve, inelastic catch, which coordinates at a stop are held) also serve
-the adaptive runner in simulate.py.
+the adaptive runner in simulate/engine.py.
 
 Stops: lower[k] <= Theta_k <= upper[k] per coordinate, +-inf for none; lock[k] = -1 / +1
 held at lower / upper, 0 free.
@@ -13,7 +13,7 @@ import numpy as np
 from ..params import Params
 from ..stops import (HELD_FOR_STEP, HERMITE_DIP, MAX_EVENTS_BASE, MAX_EVENTS_PER_N, RELEASE_DT,  # noqa: F401
                      RELEASE_G, RELEASED, ROUND_OFF, SimError, default_stops, inelastic_catch, pulls,
-                     reduced_accel, settle, stops_or_default)
+                     reduced_accel, settle)
 from . import reference
 
 def hermite_exit(l0, v0, l1, v1, h, lo, hi):
@@ -66,15 +66,17 @@ def rest_exit(l0, a0, l1, v1, h, lo, hi):
     return None, 0
 
 
-def simulate(p: Params, x0, u, dt: float, steps: int, lower=None, upper=None, lock=None,
+def simulate(p: Params, x0, u, dt: float, steps: int, lower, upper, lock=None,
              dynamics=None, log=None):
-    """States after each step, shape (steps, 4n), and (lock, stats) at the end.
+    """States after each step, shape (steps, 2N), and (lock, stats) at the end.
 
+    lower, upper: the stops per coordinate of Theta (N,), +-inf for none (for a robot's
+    own: stops.default_stops(robot)).
     dynamics(theta, dtheta, u) -> (I, Re): default the numpy reference (reference.py);
     the compiled Model.dynamics makes it fast.  log: a list that gets (t, h) for every
     sub-step taken.  Raises SimError on a failure, as P_simulate returns it."""
     N = p.ndof
-    lower, upper = stops_or_default(p, lower, upper)
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     u = np.asarray(u, float)
     x = np.array(x0, float)
     lock = np.zeros(N, int) if lock is None else np.array(lock, int)
