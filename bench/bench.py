@@ -125,12 +125,11 @@ def end_to_end():
 
 
 def simulation():
-    from gen_rp.params import Params
+    from gen_rp.description import Robot
     from gen_rp.simulate import SEED_MATLAB_SECONDS, run
 
-    p = Params.seed(3)
     x0 = np.r_[0.0, 0.0, np.pi / 2, 0.4, 0.25, 0.25, np.zeros(6)]
-    best = min(run(p, x0, np.ones(6), 1e-3, 1.5)[3] for _ in range(7))
+    best = min(run(Robot(3), x0, np.ones(6), 1e-3, 1.5)[3] for _ in range(7))
     print(f"## The seed's example, 1.5 s at dt = 1 ms (RK4 with stops in C, one cffi call, best of 7): "
           f"{best * 1e3:.2f} ms; the seed's MATLAB: {SEED_MATLAB_SECONDS} s, "
           f"{SEED_MATLAB_SECONDS / best:.0f}x\n")

@@ -175,15 +175,16 @@ def test_simulate_a_twisted_chain_follows_its_twists():
     twin over the numpy reference of the same twists, and differs from the planar run."""
     from gen_rp.checks.simulator import simulate as twin
     from gen_rp.simulate import run
+    from gen_rp.stops import default_stops
 
     robot = Robot(3, alpha=(0, "pi/2", 0.4))
     p = robot.params()
     x0 = np.r_[0.1, 0.2, 0.3, 0.5, 0.5, 0.5, np.zeros(6)]
     u = np.full(6, 0.5)
-    _, X, _, _ = run(p, x0, u, 1e-3, 0.05, robot=robot)
-    Y = twin(p, x0, u, 1e-3, 50)[0]
+    _, X, _, _ = run(robot, x0, u, 1e-3, 0.05)
+    Y = twin(p, x0, u, 1e-3, 50, *default_stops(robot))[0]
     np.testing.assert_allclose(X[1:], Y, atol=1e-9)
-    _, Z, _, _ = run(Robot(3).params(), x0, u, 1e-3, 0.05)
+    _, Z, _, _ = run(Robot(3), x0, u, 1e-3, 0.05)
     assert np.abs(Z - X).max() > 1e-3
 
 
@@ -198,14 +199,13 @@ def test_sim_header_records_the_command_that_made_it(tmp_path):
 def test_run_without_stops_uses_the_robot_files_stops():
     """simulate.run(robot=...) defaults to the file's stops, not [0, L] (spatial.toml:
     extension_stops [0.1, 0.7] and angle_stops [-2.5, 2.5] on link 1)."""
-    from gen_rp.checks.simulator import default_stops
     from gen_rp.simulate import run
+    from gen_rp.stops import default_stops
 
     robot = load_robot(ROOT / "examples" / "spatial.toml")
-    p = robot.params()
-    lower, upper = default_stops(p, robot)
+    lower, upper = default_stops(robot)
     np.testing.assert_array_equal(lower, [-2.5, -np.inf, -np.inf, -np.inf, 0.1, 0, 0, 0])
     np.testing.assert_array_equal(upper, [2.5, np.inf, np.inf, np.inf, 0.7, 0.6, 0.5, 0.3])
     x0 = np.r_[0, 0, 0, 0, 0.15, 0.3, 0.25, 0.15, 0, 0, 0, 0, -2.0, 0, 0, 0]  # l1 heads for its stop
-    _, X, stats, _ = run(p, x0, np.zeros(8), 1e-3, 0.2, robot=robot)
+    _, X, stats, _ = run(robot, x0, np.zeros(8), 1e-3, 0.2)
     assert stats["contacts"] >= 1 and X[:, 4].min() >= 0.1 - 1e-12

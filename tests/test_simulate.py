@@ -4,9 +4,11 @@ import pytest
 
 from conftest import SEED_THETA
 from gen_rp.checks import reference
+from gen_rp.description import Robot
 from gen_rp.ffi import load
 from gen_rp.params import Params
 from gen_rp.checks.simulator import simulate as python_simulate
+from gen_rp.stops import default_stops
 
 
 def _energy(p, X):
@@ -85,7 +87,7 @@ def test_seed_example_stays_within_stops_and_matches_python(model):
     l = X[:, 3:6]
     assert (l >= 0).all() and (l <= p.L).all()
     assert stats["contacts"] >= 3 and stats["releases"] >= 1  # stops hit, and left
-    Y = np.vstack([x0, python_simulate(p, x0, np.ones(6), dt, steps)[0]])
+    Y = np.vstack([x0, python_simulate(p, x0, np.ones(6), dt, steps, *default_stops(Robot(3)))[0]])
     np.testing.assert_allclose(X, Y, atol=1e-10)
 
 
@@ -122,10 +124,10 @@ def test_adaptive_method_agrees_with_c_rk4():
     """scipy's DOP853 with the stops as located events, against the C loop."""
     from gen_rp.simulate import run, run_adaptive
 
-    p = Params.seed(3)
+    robot = Robot(3)
     x0 = np.r_[SEED_THETA, np.zeros(6)]
-    _, X_rk4, s_rk4, _ = run(p, x0, np.ones(6), 5e-4, 1.5)
-    _, X_ada, s_ada, _ = run_adaptive(p, x0, np.ones(6), 1e-3, 1.5)
+    _, X_rk4, s_rk4, _ = run(robot, x0, np.ones(6), 5e-4, 1.5)
+    _, X_ada, s_ada, _ = run_adaptive(robot, x0, np.ones(6), 1e-3, 1.5)
     assert X_ada.shape == (1501, 12)
     assert (s_rk4["contacts"], s_rk4["releases"]) == (s_ada["contacts"], s_ada["releases"])
     np.testing.assert_allclose(X_rk4[::2], X_ada, atol=1e-7)
@@ -141,3 +143,19 @@ def test_float_loop_follows_double():
     status, b, _, _, _ = m32.simulate(x0.astype(np.float32), np.ones(6), 1e-3, 200)
     assert status == 0 and b.dtype == np.float32
     np.testing.assert_allclose(b, a, atol=1e-3)
+
+
+def test_too_many_steps_is_a_value_error_not_memory(model):
+    """10**12 steps: refused by name before anything is allocated or run (they were a
+    MemoryError); the streaming rk4() plans them without making the time grid."""
+    from gen_rp.simulate import plan, rk4, run
+
+    x0 = np.r_[SEED_THETA, np.zeros(6)]
+    with pytest.raises(ValueError, match="steps"):
+        model.simulate(x0, np.ones(6), 1e-3, 10**12)
+    with pytest.raises(ValueError, match="1000000"):
+        run(Robot(3), x0, np.ones(6), 1e-9, 1e3)
+    assert plan(1e-9, 1e3) == (10**12, 0.0)
+    blocks = rk4(Robot(3), x0, np.ones(6), 1e-9, 1e3)
+    (t0, X0), (t1, X1) = next(blocks), next(blocks)
+    assert t0[0] == 0 and (X0[0] == x0).all() and len(t1) == 20000 and t1[-1] == pytest.approx(2e-5)

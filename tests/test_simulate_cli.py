@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from gen_rp import simulate
+from gen_rp.simulate import plots
 
 OLD_CSV, OLD_PNG = b"old csv\n", b"old png\n"
 
@@ -95,11 +96,12 @@ def test_stall_status_fails_naming_t(outputs, monkeypatch, capsys):
 
 def test_png_failing_late_replaces_nothing(outputs, monkeypatch, capsys):
     """Both files are staged before either is renamed into place."""
-    def broken(path, t, X, n, dt):
-        raise OSError(28, "No space left on device", str(path))
-
-    monkeypatch.setattr(simulate, "plot", broken)
     csv, png = outputs
+
+    def broken(summary, robot, dt):
+        raise OSError(28, "No space left on device", str(png))
+
+    monkeypatch.setattr(plots, "png", broken)
     with pytest.raises(SystemExit) as exc:
         simulate.main(["--duration", "0.01", "--csv", str(csv), "--png", str(png)])
     assert exc.value.code == 1
@@ -130,3 +132,143 @@ def test_adaptive_writes_the_same_grid(tmp_path):
     assert res.returncode == 0, res.stderr
     X = np.loadtxt(tmp_path / "s.csv", delimiter=",", skiprows=1)
     assert X.shape == (51, 13)
+
+
+# --- stops and numbers: one rule for robot files, options and the Python API (issue 18) ------
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("link,key", [
+    ("extension_stops = [2.0, 3.0]", "extension_stops"),
+    ("extension_stops = [0.0, inf]", "extension_stops"),
+    ("extension_stops = [-inf, 0.5]", "extension_stops"),
+    ("angle_stops = [nan, 1.0]", "angle_stops"),
+    ('joint = "R"\nextension = 0.3\nextension_stops = [0.1, 0.5]', "extension_stops"),
+    ('joint = "P"\nangle = 0.3\nangle_stops = [0.1, 0.5]', "angle_stops"),
+])
+def test_robot_file_stops_that_disagree_with_the_model_exit_2(outputs, tmp_path_factory, link, key):
+    csv, png = outputs
+    robot = tmp_path_factory.mktemp("robot") / "stops.toml"
+    robot.write_text(f'name = "stops1"\n[[link]]\nL = 1.0\nmu = 2.0\n{link}\n')
+    res = _sim("--robot", str(robot), "--duration", "0.01", "--csv", str(csv), "--png", str(png))
+    assert res.returncode == 2
+    _one_line(res.stderr, key, "link 1")
+    _untouched(csv, png)
+
+
+def test_stops_are_checked_after_L(outputs):
+    """spatial.toml has extension_stops [0.1, 0.7] on link 1: --L 0.3 would let l1 reach 0.7."""
+    csv, png = outputs
+    res = _sim("--robot", str(ROOT / "examples" / "spatial.toml"), "--L", "0.3", "--duration", "0.01",
+               "--csv", str(csv), "--png", str(png))
+    assert res.returncode == 2
+    _one_line(res.stderr, "link 1: extension_stops", "L = 0.3", "--L")
+    _untouched(csv, png)
+
+
+def test_massless_rod_the_same_rule_everywhere(tmp_path):
+    """mu = 0 on link 1 (its J, the mass of link 2 and q2 = 1 keep I positive definite): the robot file, the option and the Python API all take it (it used
+    to say "--L and --mu must be positive" for a file that gave neither), and all refuse
+    mu < 0 by the same words."""
+    from gen_rp.description import DescriptionError, Link, Robot
+
+    robot = tmp_path / "light.toml"
+    robot.write_text('name = "light2"\n[[link]]\nL = 1.0\nmu = 0.0\nJ = 0.0008\n[[link]]\nL = 1.0\nmu = 2.0\n')
+    for args in (["--robot", str(robot)], ["--links", "2", "--mu", "0,2"]):
+        res = _sim(*args, "--theta0", "0,1,0.25,0.25", "--duration", "0.05", "--csv", str(tmp_path / "s.csv"),
+                   "--no-plot", "-q")
+        assert res.returncode == 0 and res.stderr == "", res.stderr
+    light = Robot(links=[Link(mu=0.0), Link(mu=2.0)])
+    t, X, _, _ = simulate.run(light, np.r_[0, 1, 0.25, 0.25, 0, 0, 0, 0], 1.0, 1e-3, 0.05)
+    assert len(t) == 51 and np.isfinite(X).all()
+    robot.write_text('name = "light2"\n[[link]]\nL = 1.0\nmu = -1.0\n')
+    res = _sim("--robot", str(robot), "--csv", str(tmp_path / "s.csv"), "--no-plot")
+    assert res.returncode == 2 and "mu and tip_mass must not be negative" in res.stderr
+    res = _sim("--links", "2", "--mu", "-1,2", "--csv", str(tmp_path / "s.csv"), "--no-plot")
+    assert res.returncode == 2 and "--mu: link 1: mu and tip_mass must not be negative" in res.stderr
+    with pytest.raises(DescriptionError, match="mu and tip_mass must not be negative"):
+        Link(mu=-1.0)
+
+
+# --- exit statuses, as --help says them (issue 18, item 7) ----------------------------------
+
+def test_help_says_which_failures_are_1_and_which_2():
+    res = _sim("--help")
+    text = " ".join(res.stdout.split())
+    assert res.returncode == 0
+    assert "2 bad input that the command line can fix" in text and "an output path that cannot name a file" in text
+    assert "1 the environment" in text and "an output folder that may not be written" in text
+
+
+def test_an_output_folder_that_cannot_be_made_exits_1(tmp_path):
+    """/proc takes no new folder, even for root: the environment's failure, 1, one line."""
+    res = _sim("--duration", "0.01", "--csv", "/proc/gen-rp-nope/s.csv", "--no-plot")
+    assert res.returncode == 1
+    _one_line(res.stderr, "gen-rp simulate: error:", "/proc/gen-rp-nope")
+
+
+# --- long runs: streamed CSV, bounded memory, a quiet plot (issue 18, items 7 and 8) ----------
+
+def test_streamed_csv_is_the_text_of_savetxt(tmp_path, monkeypatch):
+    """Blocks of 7 steps, a shorter last step: the same bytes as np.savetxt of the whole run."""
+    import io
+
+    from gen_rp.description import Robot
+    from gen_rp.simulate import engine
+
+    monkeypatch.setattr(engine, "BLOCK_ROWS", 7)
+    csv = tmp_path / "s.csv"
+    simulate.main(["--duration", "0.1005", "--csv", str(csv), "--no-plot", "-q"])
+    t, X, _, _ = simulate.run(Robot(3), np.r_[0, 0, np.pi / 2, 0.4, 0.25, 0.25, np.zeros(6)], 1.0,
+                              1e-3, 0.1005)
+    whole = io.StringIO()
+    np.savetxt(whole, np.column_stack([t, X]), delimiter=",", fmt="%.12g",
+               header=",".join(simulate.columns(Robot(3))), comments="")
+    assert csv.read_text() == whole.getvalue() and len(t) == 102
+
+
+def test_memory_does_not_grow_with_the_run(tmp_path):
+    """Python's peak allocation (tracemalloc) of 2e4 and of 1e5 steps: the same few MB (the
+    whole trace of 1e5 steps alone is 3.2 MB; the old run held it, and savetxt's copies)."""
+    script = ("import sys, tracemalloc\nfrom gen_rp.simulate import main\n"
+              "main(['--links', '1', '--duration', '0.01', '--csv', sys.argv[1], '--no-plot', '-q'])\n"
+              "for d in ('20', '100'):\n"
+              "    tracemalloc.start()\n"
+              "    main(['--links', '1', '--duration', d, '--csv', sys.argv[1], '--no-plot', '-q'])\n"
+              "    print(tracemalloc.get_traced_memory()[1])\n"
+              "    tracemalloc.stop()\n")
+    res = subprocess.run([sys.executable, "-c", script, str(tmp_path / "s.csv")], capture_output=True, text=True)
+    assert res.returncode == 0 and res.stderr == "", res.stderr
+    short, long = (int(v) for v in res.stdout.split())
+    assert long < 1.3 * short and long < 8e6, (short, long)
+    assert len((tmp_path / "s.csv").read_text().splitlines()) == 100002
+
+
+def test_plot_of_a_million_steps_is_bounded_and_quiet():
+    """The summary keeps at most 4000 points per curve, each curve's minimum and maximum
+    among them, and draws without a warning."""
+    import warnings
+
+    from gen_rp.description import Robot
+    from gen_rp.simulate import plots, trace
+
+    robot = Robot(3)
+    rows = 10**6
+    summary = trace.Decimated(rows)
+    rng = np.random.default_rng(7)
+    lows, highs = np.full(12, np.inf), np.full(12, -np.inf)
+    for start in range(0, rows, 65536):
+        t = np.arange(start, min(rows, start + 65536)) * 1e-3
+        X = np.cumsum(rng.normal(size=(len(t), 12)), axis=0)
+        X[len(t) // 2, 5] += 100.0  # a spike one sample wide
+        lows, highs = np.minimum(lows, X.min(axis=0)), np.maximum(highs, X.max(axis=0))
+        summary.add(np.column_stack([t, X]))
+    for k in range(12):
+        ts, vs = summary.series(k)
+        assert len(vs) <= trace.PLOT_POINTS and (np.diff(ts) >= 0).all()
+        assert vs.min() == lows[k] and vs.max() == highs[k]
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        png = plots.png(summary, robot, 1e-3)
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and not seen, [str(w.message) for w in seen]

@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 
 from conftest import SEED_THETA, random_case
-from gen_rp.description import Robot
+from gen_rp.description import Link, Robot
 from gen_rp.ffi import load
+from gen_rp.options import Options
 from gen_rp.params import Params
 from gen_rp.backends.c.sim import generate_sim
-from gen_rp.checks.simulator import SimError, default_stops
+from gen_rp.checks.simulator import SimError
 from gen_rp.checks.simulator import simulate as python_simulate
+from gen_rp.stops import default_stops
 
 ARGS, STALL, BLOWUP = 10, 11, 12
 
@@ -27,6 +29,13 @@ def _start(rng, p):
         dtheta[n:][pick < 0.7] = 0.0
     u = rng.normal(size=2 * n) * rng.choice([1.0, 5.0, 20.0])
     return np.r_[rng.uniform(-np.pi, np.pi, n), l, dtheta], u
+
+
+def _robot_of(p):
+    """The seed's chain with the numbers of p (its stops follow p.L)."""
+    links = [Link(twist=float(a), L=float(L), mu=float(mu), J=J.tolist())
+             for a, L, mu, J in zip(p.alpha, p.L, p.mu, p.J)]
+    return Robot(links=links, gravity=tuple(p.gravity))
 
 
 def _within(rows, lower, upper):
@@ -61,7 +70,7 @@ def test_random_starts_never_cross_a_stop(robots):
         model, params = robots[0] if trial % 2 == 0 else robots[1 + trial % (len(robots) - 1)]
         p = params(rng)
         model.params = p
-        lower, upper = default_stops(p)
+        lower, upper = default_stops(_robot_of(p))
         x0, u = _start(rng, p)
         dt, steps = float(rng.choice([1e-3, 3e-3, 1e-2])), 30
         status, trace, _, lock, stats = model.simulate(x0, u, dt, steps, lower=lower, upper=upper)
@@ -88,7 +97,7 @@ def test_python_twin_obeys_the_stops_on_its_own(robots):
         model, params = robots[trial % len(robots)]
         p = params(rng)
         model.params = p
-        lower, upper = default_stops(p)
+        lower, upper = default_stops(_robot_of(p))
         x0, u = _start(rng, p)
         dt, steps = float(rng.choice([1e-3, 1e-2])), 10
         log = []
@@ -126,7 +135,7 @@ def test_chatter_case_u50_finishes():
     assert status == 0 and stats["steps"] == 2000 and stats["t"] == pytest.approx(20.0)
     assert stats["min_substep"] > 1e-6
     assert stats["substeps"] < 2 * 2000 + 50 * stats["releases"]
-    lower, upper = default_stops(Params.seed(3))
+    lower, upper = default_stops(Robot(3))
     assert _within(trace, lower, upper)
     assert np.ptp(trace[1000:, 0]) > 1.0  # still moving after t = 10 s, not a flat line
 
@@ -147,13 +156,13 @@ def test_adaptive_agrees_with_rk4_at_u50():
     """The case where adaptive held l2 at L while the stop pulled (2.45 rad off at 0.5 s)."""
     from gen_rp.simulate import run, run_adaptive
 
-    p = Params.seed(3)
+    robot = Robot(3)
     x0 = np.r_[SEED_THETA, np.zeros(6)]
     u = np.full(6, 50.0)
-    _, fine, s_fine, _ = run(p, x0, u, 1e-5, 0.5)
-    _, coarse, s_coarse, _ = run(p, x0, u, 1e-4, 0.5)
+    _, fine, s_fine, _ = run(robot, x0, u, 1e-5, 0.5)
+    _, coarse, s_coarse, _ = run(robot, x0, u, 1e-4, 0.5)
     seen = []
-    _, ada, s_ada, _ = run_adaptive(p, x0, u, 1e-3, 0.5, progress=lambda t, total: seen.append(t))
+    _, ada, s_ada, _ = run_adaptive(robot, x0, u, 1e-3, 0.5, progress=lambda t, total: seen.append(t))
     rk4_spread = np.abs(coarse[::10] - fine[::100]).max()
     assert rk4_spread < 1e-7
     assert np.abs(ada - fine[::100]).max() < max(10 * rk4_spread, 1e-7)
@@ -165,7 +174,7 @@ def test_adaptive_agrees_with_rk4_at_u50():
 def test_stops_on_an_angle_and_on_the_extension_from_the_robot():
     """Stops per coordinate: q_1 in [-0.5, 0.3] from generate_sim, l_1 in [0.2, 0.9]."""
     robot = Robot(1)
-    files = generate_sim(robot, "rp1a", lower=[-0.5, 0.2], upper=[0.3, 0.9])
+    files = generate_sim(robot, Options(prefix="rp1a"), lower=[-0.5, 0.2], upper=[0.3, 0.9])
     assert "s->lower[0] = -0.5;" in files["rp1a_sim.c"] and "s->upper[1] = 0.9;" in files["rp1a_sim.c"]
     model = load(1, prefix="rp1a", sim=True)  # default stops: none on q, [0, 1] on l
     p = Params.seed(1)
@@ -192,7 +201,7 @@ def test_stops_on_an_angle_and_on_the_extension_from_the_robot():
 ])
 def test_generate_sim_refuses_bad_stops(lower, upper, word):
     with pytest.raises(ValueError, match=word):
-        generate_sim(Robot(1), lower=lower, upper=upper)
+        generate_sim(Robot(1), Options(), lower=lower, upper=upper)
 
 
 def test_simulate_codes_for_bad_arguments():
@@ -204,7 +213,7 @@ def test_simulate_codes_for_bad_arguments():
         status, _, x, _, stats = model.simulate(x0, u, dt, steps)
         assert status == ARGS and stats["steps"] == 0 and (x == x0).all(), (dt, steps)
     assert model.simulate(x0, u, 1e-3, 0)[0] == 0
-    lower, upper = default_stops(Params.seed(3))
+    lower, upper = default_stops(Robot(3))
     bad_lower = lower.copy()
     bad_lower[4] = 1.0  # = upper
     assert model.simulate(x0, u, 1e-3, 5, lower=bad_lower, upper=upper)[0] == ARGS
@@ -249,7 +258,7 @@ def test_float_loop_keeps_the_stops():
     for trial in range(200):
         p = Params.seed(3)
         model.params = p
-        lower, upper = default_stops(p)
+        lower, upper = default_stops(Robot(3))
         x0, u = _start(rng, p)
         status, trace, _, _, stats = model.simulate(x0.astype(np.float32), u, 1e-3, 20,
                                                     lower=lower, upper=upper)
@@ -282,3 +291,82 @@ def test_robot_file_stops_reach_the_c():
             Y, _, _ = python_simulate(p, x0, u, 2e-3, 25, lower, upper, dynamics=model.dynamics)
             np.testing.assert_allclose(Y, trace, atol=1e-8)
     assert held > 30  # the angle stop really held
+
+
+# --- stops that disagree with the model are refused, naming the key (issue 18, item 4) -------
+
+BAD_LINK_STOPS = [  # (fields of one link, L = 1; the key the message must name)
+    (dict(extension_stops=(2.0, 3.0)), "extension_stops"),        # simulated with l in [2, 3]
+    (dict(extension_stops=(0.0, math.inf)), "extension_stops"),   # started at l = inf
+    (dict(extension_stops=(-math.inf, 0.5)), "extension_stops"),  # a numpy warning, then --theta0
+    (dict(extension_stops=(-0.1, 0.5)), "extension_stops"),
+    (dict(extension_stops=(0.2, 1.5)), "extension_stops"),
+    (dict(angle_stops=(math.inf, math.inf)), "angle_stops"),
+    (dict(angle_stops=(math.nan, 1.0)), "angle_stops"),
+    (dict(joint="R", extension=0.3, extension_stops=(0.1, 0.5)), "extension_stops"),  # fixed l
+    (dict(joint="P", angle=0.3, angle_stops=(0.1, 0.5)), "angle_stops"),              # fixed q
+]
+
+
+def _one_link(fields):
+    """A robot of one link (L = 1) with these fields, or the DescriptionError of the link."""
+    from gen_rp.description import DescriptionError
+
+    try:
+        return Robot(links=[Link(**dict(dict(L=1.0, mu=2.0), **fields))], name="stop1")
+    except DescriptionError as exc:
+        return exc
+
+
+@pytest.mark.parametrize("fields,key", BAD_LINK_STOPS, ids=[str(f) for f, _ in BAD_LINK_STOPS])
+def test_bad_stops_of_a_link_are_refused_naming_the_key(fields, key):
+    """By the description (a NaN, lower >= upper) or by stops.check_stops (the model's
+    rules), in generate_sim and in simulate.run alike."""
+    from gen_rp.description import DescriptionError
+    from gen_rp.simulate import run
+    from gen_rp.stops import check_stops
+
+    robot = _one_link(fields)
+    if isinstance(robot, DescriptionError):
+        assert key in str(robot)
+        return
+    for refuse in (lambda: check_stops(robot), lambda: generate_sim(robot, Options()),
+                   lambda: run(robot, np.zeros(2 * robot.ndof), 0.0, 1e-3, 0.01)):
+        with pytest.raises(DescriptionError, match=key):
+            refuse()
+
+
+def test_good_stops_pass():
+    from gen_rp.stops import check_stops
+
+    for fields in (dict(extension_stops=(0.0, 1.0)), dict(extension_stops=(0.1, 0.7)),
+                   dict(angle_stops=(-2.5, 2.5)), dict(angle_stops=(-math.inf, 0.5)),
+                   dict(joint="R", extension=0.3, angle_stops=(-1.0, 1.0))):
+        robot = _one_link(fields)
+        lower, upper = check_stops(robot)
+        np.testing.assert_array_equal(lower, robot.stops()[0])
+        np.testing.assert_array_equal(upper, robot.stops()[1])
+
+
+@pytest.mark.parametrize("k,lo,hi,word", [
+    (1, 0.0, 1.5, "within [0, L = 1]"), (1, -0.1, 0.5, "within [0, L = 1]"),
+    (1, 0.0, math.inf, "finite"), (1, -math.inf, 0.5, "finite"),
+    (0, math.inf, math.inf, "angle stop"), (0, -1.0, -math.inf, "angle stop"),
+    (0, math.nan, 1.0, "not a number"), (1, 0.5, 0.5, "lower < upper"),
+])
+def test_bad_stops_given_per_coordinate_are_refused(k, lo, hi, word):
+    """lower / upper of the Python API (simulate.run, stops.check_stops): the message names
+    the coordinate and its index."""
+    from gen_rp.description import DescriptionError
+    from gen_rp.simulate import run
+    from gen_rp.stops import check_stops
+
+    robot = Robot(1)
+    lower, upper = np.array([-np.inf, 0.0]), np.array([np.inf, 1.0])
+    lower[k], upper[k] = lo, hi
+    name = robot.coords[k].name
+    with pytest.raises(DescriptionError, match=rf"{name} \(lower\[{k}\]") as exc:
+        check_stops(robot, lower, upper)
+    assert word in str(exc.value)
+    with pytest.raises(DescriptionError, match=name):
+        run(robot, np.array([0.0, 0.5, 0.0, 0.0]), 0.0, 1e-3, 0.01, lower=lower, upper=upper)

@@ -203,7 +203,12 @@ int main(int argc, char **argv)
             if (odds == 0 && isfinite(lo) && isfinite(hi)) x[i] = uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo));
         }
         if (odds == 0) dt = (real)1e-3;
-        status = san_simulate(&p, use_stops, u, dt, steps, x, lock, trace, next() % 2 ? &stats : NULL);
+        {
+            const int finite_in = all_finite(x, 2 * N) && all_finite(u, N);
+            status = san_simulate(&p, use_stops, u, dt, steps, x, lock, trace, next() % 2 ? &stats : NULL);
+            /* the last good state on every status (tests/test_simulate_contract.py checks the rest) */
+            if (finite_in && !all_finite(x, 2 * N)) fail("simulate left x non-finite", t);
+        }
         if (!known_sim(status)) fail("unknown simulate status", t);
         for (i = 0; i < N; ++i) {
             if (lock[i] < -1 || lock[i] > 1) fail("lock out of -1..1", t);
