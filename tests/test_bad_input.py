@@ -155,6 +155,9 @@ SIMULATE = [
     (["--csv", "same.out", "--png", "same.out"], 2, "same file"),
     (["--bogus"], 2, "unrecognized"),
     (["--links", "1", "--duration", "0.01", "--csv", "file.txt/x.csv"], 2, "cannot write there"),  # checked before the run
+    (["--robot", str(ROOT / "examples" / "spatial.toml"), "--L", "0.3"], 2, "extension_stops"),  # l1 to 0.7 > L
+    (["--links", "2", "--mu", "-1,2"], 2, "--mu: link 1"),
+    (["--links", "2", "--L", "1,0"], 2, "--L: link 2"),
 ]
 
 
