@@ -2,7 +2,7 @@
 
     gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
            [--alpha A,B,C] [--bake] [--sim]
-    gen-rp simulate ...                (generator/simulate.py)
+    gen-rp simulate ...                (generator/simulate/cli.py)
     gen-rp compare --links 1..8 ...    (generator/compare.py)
 
 Exit statuses and the one-line errors: generator/options.py.
