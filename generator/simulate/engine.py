@@ -8,6 +8,7 @@ blocks for the Python API, up to MAX_STEPS steps.
 """
 from __future__ import annotations
 
+import itertools
 import math
 import time
 
@@ -104,7 +105,8 @@ def rk4(robot: Robot, x0, u, dt: float, duration: float, real="double", lower=No
 
 def _rk4_blocks(model, x, u, dt, duration, steps, last, rows, lower, upper, progress, totals):
     yield np.zeros(1), x[None, :].copy()
-    calls = [(dt, min(rows, steps - k)) for k in range(0, steps, rows)] + ([(last, 1)] if last else [])
+    calls = itertools.chain(((dt, min(rows, steps - k)) for k in range(0, steps, rows)),
+                            [(last, 1)] if last else [])  # made as they are used: any length
     lock, done, t_done = None, 0, 0.0
     for h, k in calls:
         t0 = time.perf_counter()
