@@ -104,12 +104,16 @@ def check_output(path) -> Path:
 
 
 def _put(fh, data):
-    """data: text (UTF-8, \\n line ends), bytes, or a function that writes to fh (a binary
-    file object; np.savetxt and Figure.savefig take one), which lets a writer stream."""
+    """data: text (UTF-8, \\n line ends), bytes, a function that writes to fh (a binary
+    file object; np.savetxt and Figure.savefig take one), or an iterable of text or bytes
+    chunks, written as they come: a writer may stream."""
     if callable(data):
         data(fh)
-    else:
+    elif isinstance(data, (str, bytes)):
         fh.write(data if isinstance(data, bytes) else data.encode("utf-8"))
+    else:
+        for chunk in data:
+            fh.write(chunk if isinstance(chunk, bytes) else chunk.encode("utf-8"))
 
 
 def _stage(real: Path, data) -> str:
@@ -135,8 +139,9 @@ def _in_place(real: Path, data):
 
 def write_paths(items: dict) -> list:
     """{path: data} -> the paths, written as the module docstring says: every file or none.
-    All paths are checked first (FileError, status 2: nothing written); then every regular
-    file is staged, then the devices are written, and only then is each staged file renamed."""
+    All paths are checked first (FileError, status 2: nothing written); then, in the order
+    given, each regular file is staged and each device written; only then is each staged
+    file renamed."""
     targets, seen = [], {}
     for path in items:
         real, how, mode = _target(Path(path))
@@ -146,19 +151,16 @@ def write_paths(items: dict) -> list:
         targets.append((real, path, how, mode))
     staged = []
     try:
-        for stage in (True, False):
-            for real, path, how, mode in targets:
-                if (how == "in place") == stage:
-                    continue
-                try:
-                    if how == "make":
-                        real.parent.mkdir(parents=True, exist_ok=True)
-                    if stage:
-                        staged.append((_stage(real, items[path]), real, mode))
-                    else:
-                        _in_place(real, items[path])
-                except OSError as exc:
-                    raise _failed(exc, path) from None
+        for real, path, how, mode in targets:  # in order: a later output may read what an earlier one wrote
+            try:
+                if how == "make":
+                    real.parent.mkdir(parents=True, exist_ok=True)
+                if how == "in place":
+                    _in_place(real, items[path])
+                else:
+                    staged.append((_stage(real, items[path]), real, mode))
+            except OSError as exc:
+                raise _failed(exc, path) from None
     except BaseException:
         for tmp, _, _ in staged:
             os.unlink(tmp)

@@ -3,7 +3,6 @@
 derivations live in derive/, every C spelling in backends/c/."""
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
@@ -132,16 +131,8 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     files = c.render(fns, solver, method=METHOD_TEXT.get(d.method, d.method), command=command,
                      op_lines=op_lines)
     if options.sim:
-        files.update(_sim_files(robot, replace(options, command=command)))
+        files.update(generate_sim(robot, replace(options, command=command)))
     return Generated(files, ops, fns)
-
-
-def _sim_files(robot: Robot, options: Options) -> dict:
-    """P_sim.h and P_sim.c.  A shim while backends/c/sim.py still takes (robot, prefix, real,
-    command=): remove the second branch once it takes (robot, options, lower=None, upper=None)."""
-    if "options" in inspect.signature(generate_sim).parameters:
-        return generate_sim(robot, options)
-    return generate_sim(robot, options.prefix_for(robot), options.real, command=options.command)
 
 
 def seed_ops(n: int) -> int:

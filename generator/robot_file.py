@@ -22,6 +22,7 @@ import tomllib
 from pathlib import Path
 
 from .description import MAX_LINKS, DescriptionError, Link, Robot
+from .stops import check_stops
 
 TOP_KEYS = {"name": "the C prefix", "gravity": "gravity vector, m/s^2", "link": "the links, in order"}
 LINK_KEYS = {"joint", "twist", "L", "mu", "J", "tip_mass", "angle", "extension",
@@ -114,4 +115,9 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
         except DescriptionError as exc:
             raise DescriptionError(f"{at}: {exc}") from None
     payload = any("tip_mass" in raw for raw in raw_links)
-    return Robot(links=links, gravity=gravity, name=name, source=where, payload=payload)
+    robot = Robot(links=links, gravity=gravity, name=name, source=where, payload=payload)
+    try:  # stops that disagree with the model (stops.py: the rule the simulator applies)
+        check_stops(robot)
+    except DescriptionError as exc:
+        raise DescriptionError(f"{where}: {exc}") from None
+    return robot

@@ -186,8 +186,6 @@ def test_gen_rp_failed_write(place, capsys, argv, status, word, folder):
 
 
 SIM_FILES = ["--csv", "s.csv", "--png", "s.png"]
-SIMULATE_PENDING = pytest.mark.xfail(strict=True, reason="simulate.py does not use params.check_params "
-                                     "and files.write_paths yet")
 SIMULATE = [
     (["--links", "0"], 2, "--links"),
     (["--links", "x"], 2, "--links"),
@@ -226,17 +224,17 @@ SIMULATE = [
     (["--csv", "same.out", "--png", "same.out"], 2, "same file"),
     (["--bogus"], 2, "unrecognized"),
     (["--links", "1", "--duration", "0.01", "--csv", "file.txt/x.csv"], 2, "cannot write there"),  # checked before the run
-    # issue 18 items 1, 3, 5: these wait for simulate.py to call params.check_params and
-    # write through files.write_paths (helper "sim"); strict, so they fail once they pass
-    *(pytest.param(*row, marks=SIMULATE_PENDING) for row in [
-        (["--mu", "1e300"], 2, "--mu (link 1) = 1e+300: the inertia scale"),
-        (["--mu", "1e20", "--real", "float"], 2, "overflows a float"),
-        (["--gravity", "0,1e-310,0"], 2, "--gravity (entry y) = 1e-310"),
-        (["--robot", "heavy.toml", "--real", "float"], 2, "heavy.toml: link 2: mu = 1e+20"),
-        (["--csv", "pipe.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 2, "it is a FIFO"),
-        (["--csv", "sock.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 2, "it is a socket"),
-        (["--csv", "full.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 1, "No space left on device"),
-    ]),
+    # issue 18 items 1, 3, 5: params.check_params and files.check_output in simulate
+    (["--mu", "1e300"], 2, "--mu (link 1) = 1e+300: the inertia scale"),
+    (["--mu", "1e20", "--real", "float"], 2, "overflows a float"),
+    (["--gravity", "0,1e-310,0"], 2, "--gravity (entry y) = 1e-310"),
+    (["--robot", "heavy.toml", "--real", "float"], 2, "heavy.toml: link 2: mu = 1e+20"),
+    (["--csv", "pipe.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 2, "it is a FIFO"),
+    (["--csv", "sock.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 2, "it is a socket"),
+    (["--csv", "full.csv", "--links", "1", "--duration", "0.01", "--no-plot"], 1, "No space left on device"),
+    (["--robot", str(ROOT / "examples" / "spatial.toml"), "--L", "0.3"], 2, "extension_stops"),  # l1 to 0.7 > L
+    (["--links", "2", "--mu", "-1,2"], 2, "--mu: link 1"),
+    (["--links", "2", "--L", "1,0"], 2, "--L: link 2"),
 ]
 
 

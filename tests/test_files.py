@@ -21,7 +21,6 @@ from gen_rp.files import FileError, check_output, write_files, write_paths
 
 # gen-rp simulate still stages through its own writer (simulate.py, helper "sim"); these
 # cases pass once it writes through files.write_paths and checks with files.check_output.
-SIMULATE_PENDING = pytest.mark.xfail(strict=True, reason="simulate.py does not write through files.py yet")
 
 
 def kinds(root: Path) -> dict:
@@ -363,7 +362,6 @@ def _simulate(argv, capsys):
     return gen_rp(["simulate", "--links", "1", "--duration", "0.01", "--no-plot", "-q", *argv], capsys)
 
 
-@SIMULATE_PENDING
 def test_simulate_csv_to_a_character_device_keeps_the_device(tmp_path, capsys):
     """The issue's repro: `mknod /tmp/n c 1 3; gen-rp simulate --csv /tmp/n` made n a file."""
     node = tmp_path / "n"
@@ -373,7 +371,6 @@ def test_simulate_csv_to_a_character_device_keeps_the_device(tmp_path, capsys):
     assert stat.S_ISCHR(os.lstat(node).st_mode)
 
 
-@SIMULATE_PENDING
 @pytest.mark.parametrize("kind,status,word", [("fifo", 2, "FIFO"), ("socket", 2, "socket"),
                                               ("full node", 1, "No space left on device")])
 def test_simulate_csv_refuses_or_fails_with_one_line(tmp_path, capsys, alarm, kind, status, word):
@@ -394,7 +391,6 @@ def test_simulate_csv_refuses_or_fails_with_one_line(tmp_path, capsys, alarm, ki
         keep.close()
 
 
-@SIMULATE_PENDING
 def test_simulate_csv_through_a_symlink_keeps_the_link(tmp_path, capsys):
     (tmp_path / "data").mkdir()
     os.symlink("data/run.csv", tmp_path / "s.csv")

@@ -167,7 +167,6 @@ def test_a_massless_rod_passes_every_entry_point_and_the_c_decides(tmp_path, cap
         assert (codes == status).all(), (tip, codes)
 
 
-@pytest.mark.xfail(strict=True, reason="simulate.py still refuses mu = 0 itself (helper sim: params.check_params)")
 def test_simulate_runs_a_robot_file_with_a_massless_rod(tmp_path, capsys):
     f = tmp_path / "light.toml"
     f.write_text(MASSLESS.format(tip="0.5"))
