@@ -2,8 +2,8 @@
 
     gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
            [--alpha A,B,C] [--bake] [--sim]
-    gen-rp simulate ...                (generator/simulate.py)
-    gen-rp compare --links 1..8 ...    (generator/compare.py)
+    gen-rp simulate ...                (generator/simulate/cli.py)
+    gen-rp compare --links 1..8 ...    (generator/compare/)
 
 Exit statuses and the one-line errors: generator/options.py.
 """
@@ -17,13 +17,15 @@ from pathlib import Path
 
 from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
+from .backends.c.printer import NumberError
 from .ffi import BuildError
 from .derive.methods import METHODS, derive_with
-from .console import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, os_error,
-                      out_dir, quiet_broken_pipe)
+from .console import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, file_error,
+                      os_error, out_dir, quiet_broken_pipe)
 from .options import FUNCTIONS, Options, check_prefix
 from .pipeline import generate, seed_ops
-from .files import write_files
+from .files import FileError, write_files
+from .params import check_numbers
 from .robot_file import load_robot
 
 PROGRESS_FROM = 6  # links; smaller robots generate in well under a second
@@ -132,6 +134,7 @@ def _generate(argv) -> int:
         else:
             alpha = None if args.alpha is None else tuple(a.strip() for a in args.alpha.split(","))
             robot = Robot(args.links, alpha)
+        check_numbers(robot, args.real)  # each number fits --real (also in pipeline.generate)
     except DescriptionError as exc:
         parser.error(str(exc))
     n = robot.n
@@ -154,11 +157,17 @@ def _generate(argv) -> int:
     options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, command=command,
                       **({"functions": args.functions} if args.functions else {}))
     derivation = None if args.method == "gibbs-appell" else derive_with(robot, args.method, progress)
-    gen = generate(robot, options, derivation=derivation, progress=progress)
+    try:
+        gen = generate(robot, options, derivation=derivation, progress=progress)
+    except NumberError as exc:  # e.g. 1e300 with --real float, or overflowing with --bake
+        parser.error(f"{exc}: the description's numbers do not fit --real {args.real}"
+                     + (" once folded by --bake" if args.bake else ""))
     files = dict(gen.files)
     progress("writing files")
     try:
         paths = write_files(files, out)
+    except FileError as exc:  # an output of a refused kind (2), a failed write (1)
+        return file_error("gen-rp", exc)
     except OSError as exc:
         parser.exit(1, f"gen-rp: error: cannot write to {out}: {exc.strerror}\n")
     if not args.quiet:

@@ -10,7 +10,10 @@
     J = [[8e-4, 0, 0], [0, 8e-4, 0], [0, 0, 8e-4]]
     tip_mass = 0.5                 # kg at O_{i+1}
 
-Every problem is one DescriptionError naming the file, the link and the key.
+Every problem is one DescriptionError naming the file, the link and the key: the keys
+and their types here, the rules of the numbers in params.py (the same for simulate's
+options and the Python API), their fit to --real by params.check_numbers when code is
+generated.  A massless rod (mu = 0) is a valid link: I(Theta) is checked where it is used.
 """
 from __future__ import annotations
 
@@ -19,6 +22,7 @@ import tomllib
 from pathlib import Path
 
 from .description import MAX_LINKS, DescriptionError, Link, Robot
+from .stops import check_stops
 
 TOP_KEYS = {"name": "the C prefix", "gravity": "gravity vector, m/s^2", "link": "the links, in order"}
 LINK_KEYS = {"joint", "twist", "L", "mu", "J", "tip_mass", "angle", "extension",
@@ -111,4 +115,9 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
         except DescriptionError as exc:
             raise DescriptionError(f"{at}: {exc}") from None
     payload = any("tip_mass" in raw for raw in raw_links)
-    return Robot(links=links, gravity=gravity, name=name, source=where, payload=payload)
+    robot = Robot(links=links, gravity=gravity, name=name, source=where, payload=payload)
+    try:  # stops that disagree with the model (stops.py: the rule the simulator applies)
+        check_stops(robot)
+    except DescriptionError as exc:
+        raise DescriptionError(f"{where}: {exc}") from None
+    return robot

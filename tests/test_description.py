@@ -57,9 +57,16 @@ def test_mixed_joints_drop_the_fixed_coordinates():
 
 def test_baked_code_needs_no_params_and_is_smaller():
     robot = load_robot(ROOT / "examples" / "spatial.toml")
-    runtime, baked = generate(robot).ops, generate(robot, Options(bake=True)).ops
+    gen = generate(robot)
+    runtime, baked = gen.ops, generate(robot, Options(bake=True)).ops
+    # the kinematic functions that read no parameter have nothing to fold: the same code
+    free = {f"spatial4_{name}" for name, fn in gen.functions.items() if all(s.arg != "p" for _, s in fn.reads)}
+    assert free == {f"spatial4_{name}" for name in ("tip_pose", "frame_origins", "tip_jacobian", "tip_bias")}
     for name in runtime:
-        assert baked[name].arithmetic < runtime[name].arithmetic, name
+        if name in free:
+            assert baked[name] == runtime[name], name
+        else:
+            assert baked[name].arithmetic < runtime[name].arithmetic, name
     model = load(robot, options=Options(bake=True))
     rng = np.random.default_rng(7)
     theta, dtheta, u = robot_states(rng, robot, 5)
@@ -74,7 +81,7 @@ def test_baked_code_needs_no_params_and_is_smaller():
 
 
 def test_model_params_are_the_description_numbers():
-    model = load(3, alpha=(0.3, 0.2, 0.1))
+    model = load(Robot(3, (0.3, 0.2, 0.1)))
     np.testing.assert_allclose(model.params.alpha, [0.3, 0.2, 0.1])
     robot = load_robot(ROOT / "examples" / "spatial.toml")
     p = load(robot).params
@@ -90,7 +97,7 @@ def test_examples_generate_and_match_the_reference(path, tmp_path):
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     robot = load_robot(path)
-    model = load(robot, directory=tmp_path)
+    model = load(robot, out_dir=tmp_path)
     rng = np.random.default_rng(3)
     theta, dtheta, u = robot_states(rng, robot, 50)
     p = robot.params()
@@ -137,6 +144,11 @@ BAD_FILES = [
     ("bad twist", GOOD + 'twist = "import os"\n', "is not a number such as"),
     ("bad stops", GOOD + "extension_stops = [0.5, 0.1]\n", "lower < upper"),
     ("bad gravity", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 1.0]"), "gravity' must be 3 finite numbers"),
+    # numbers that do not fit the C's double (params.check_numbers): file, link and key
+    ("subnormal J", GOOD + "J = 1e-310\n", "link 1: J xx = 1e-310 is below the smallest normal double"),
+    ("subnormal tip mass", GOOD + "tip_mass = 4e-320\n", "link 1: tip_mass = 4e-320 is below"),
+    ("overflowing inertia", GOOD.replace("mu = 2.0", "mu = 1e200"), "link 1: mu = 1e+200: the inertia scale"),
+    ("overflowing torque", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 0.0, -1e308]"), "gravity torque scale"),
 ]
 
 
@@ -175,15 +187,16 @@ def test_simulate_a_twisted_chain_follows_its_twists():
     twin over the numpy reference of the same twists, and differs from the planar run."""
     from gen_rp.checks.simulator import simulate as twin
     from gen_rp.simulate import run
+    from gen_rp.stops import default_stops
 
     robot = Robot(3, alpha=(0, "pi/2", 0.4))
     p = robot.params()
     x0 = np.r_[0.1, 0.2, 0.3, 0.5, 0.5, 0.5, np.zeros(6)]
     u = np.full(6, 0.5)
-    _, X, _, _ = run(p, x0, u, 1e-3, 0.05, robot=robot)
-    Y = twin(p, x0, u, 1e-3, 50)[0]
+    _, X, _, _ = run(robot, x0, u, 1e-3, 0.05)
+    Y = twin(p, x0, u, 1e-3, 50, *default_stops(robot))[0]
     np.testing.assert_allclose(X[1:], Y, atol=1e-9)
-    _, Z, _, _ = run(Robot(3).params(), x0, u, 1e-3, 0.05)
+    _, Z, _, _ = run(Robot(3), x0, u, 1e-3, 0.05)
     assert np.abs(Z - X).max() > 1e-3
 
 
@@ -198,14 +211,13 @@ def test_sim_header_records_the_command_that_made_it(tmp_path):
 def test_run_without_stops_uses_the_robot_files_stops():
     """simulate.run(robot=...) defaults to the file's stops, not [0, L] (spatial.toml:
     extension_stops [0.1, 0.7] and angle_stops [-2.5, 2.5] on link 1)."""
-    from gen_rp.checks.simulator import default_stops
     from gen_rp.simulate import run
+    from gen_rp.stops import default_stops
 
     robot = load_robot(ROOT / "examples" / "spatial.toml")
-    p = robot.params()
-    lower, upper = default_stops(p, robot)
+    lower, upper = default_stops(robot)
     np.testing.assert_array_equal(lower, [-2.5, -np.inf, -np.inf, -np.inf, 0.1, 0, 0, 0])
     np.testing.assert_array_equal(upper, [2.5, np.inf, np.inf, np.inf, 0.7, 0.6, 0.5, 0.3])
     x0 = np.r_[0, 0, 0, 0, 0.15, 0.3, 0.25, 0.15, 0, 0, 0, 0, -2.0, 0, 0, 0]  # l1 heads for its stop
-    _, X, stats, _ = run(p, x0, np.zeros(8), 1e-3, 0.2, robot=robot)
+    _, X, stats, _ = run(robot, x0, np.zeros(8), 1e-3, 0.2)
     assert stats["contacts"] >= 1 and X[:, 4].min() >= 0.1 - 1e-12

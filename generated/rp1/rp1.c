@@ -9,10 +9,16 @@
  * rp1_dynamics: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_pose: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_frame_origins: 0 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_jacobian: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_bias: 3 adds, 8 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics_derivatives: 8 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp1_forward_dynamics_derivatives: 37 adds, 80 muls, 8 divs, 6 calls (sin/cos included in calls)
- * rp1_rk4_step: 500 adds, 712 muls, 33 divs, 24 calls (sin/cos included in calls)
+ * rp1_rk4_step: 432 adds, 633 muls, 33 divs, 24 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #include "rp1.h"
@@ -235,6 +241,158 @@ int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     return rp1_OK;
 }
 
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int rp1_tip_pose(const rp1_params *p, const rp1_real theta[rp1_NDOF], rp1_real position[3],
+        rp1_real rotation[9])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real O2_x = c1*l1;
+    const rp1_real O2_y = l1*s1;
+    if ((rp1_expbits(O2_x) | rp1_expbits(O2_y) | rp1_expbits(c1) | rp1_expbits(-s1) | rp1_expbits(s1) | rp1_expbits(c1)) >> 63) return rp1_ERR_NONFINITE;
+    position[0] = O2_x;
+    position[1] = O2_y;
+    position[2] = 0.0;
+    rotation[0] = c1;
+    rotation[1] = -s1;
+    rotation[2] = 0.0;
+    rotation[3] = s1;
+    rotation[4] = c1;
+    rotation[5] = 0.0;
+    rotation[6] = 0.0;
+    rotation[7] = 0.0;
+    rotation[8] = 1.0;
+    return rp1_OK;
+}
+
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int rp1_frame_origins(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real origins[3 * (rp1_NLINKS + 1)])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real O2_x = c1*l1;
+    const rp1_real O2_y = l1*s1;
+    if ((rp1_expbits(O2_x) | rp1_expbits(O2_y)) >> 63) return rp1_ERR_NONFINITE;
+    origins[0] = 0.0;
+    origins[1] = 0.0;
+    origins[2] = 0.0;
+    origins[3] = O2_x;
+    origins[4] = O2_y;
+    origins[5] = 0.0;
+    return rp1_OK;
+}
+
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int rp1_tip_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real jacobian[6 * rp1_NDOF])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real O2_x = c1*l1;
+    const rp1_real O2_y = l1*s1;
+    if ((rp1_expbits(-O2_y) | rp1_expbits(c1) | rp1_expbits(O2_x) | rp1_expbits(s1)) >> 63) return rp1_ERR_NONFINITE;
+    jacobian[0] = -O2_y;
+    jacobian[1] = c1;
+    jacobian[2] = O2_x;
+    jacobian[3] = s1;
+    jacobian[4] = 0.0;
+    jacobian[5] = 0.0;
+    jacobian[6] = 0.0;
+    jacobian[7] = 0.0;
+    jacobian[8] = 0.0;
+    jacobian[9] = 0.0;
+    jacobian[10] = 1.0;
+    jacobian[11] = 0.0;
+    return rp1_OK;
+}
+
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int rp1_tip_bias(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], rp1_real bias[6])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1])) >> 63) return rp1_ERR_NONFINITE;
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real at1_x = -(dq1*dq1)*l1;
+    const rp1_real at1_y = 2.0*dl1*dq1;
+    if ((rp1_expbits(at1_x*c1 - at1_y*s1) | rp1_expbits(at1_x*s1 + at1_y*c1)) >> 63) return rp1_ERR_NONFINITE;
+    bias[0] = at1_x*c1 - at1_y*s1;
+    bias[1] = at1_x*s1 + at1_y*c1;
+    bias[2] = 0.0;
+    bias[3] = 0.0;
+    bias[4] = 0.0;
+    bias[5] = 0.0;
+    return rp1_OK;
+}
+
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int rp1_energy(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        const rp1_real dtheta[rp1_NDOF], rp1_real *kinetic, rp1_real *potential)
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    const rp1_real B0_1 = L1*mu1;
+    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp1_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+    const rp1_real B8_1_zz = J1zz*L1;
+    const rp1_real x1 = ((1.0/2.0))*(dq1*dq1);
+    const rp1_real Tk1 = ((1.0/2.0))*B0_1*(dl1*dl1) + B7_1*x1 + B8_1_zz*x1;
+    const rp1_real g1_x = c1*gx + gy*s1;
+    const rp1_real Vg1 = B3_1*g1_x;
+    if ((rp1_expbits(Tk1) | rp1_expbits(-Vg1)) >> 63) return rp1_ERR_NONFINITE;
+    kinetic[0] = Tk1;
+    potential[0] = -Vg1;
+    return rp1_OK;
+}
+
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int rp1_gravity(const rp1_params *p, const rp1_real theta[rp1_NDOF],
+        rp1_real u[rp1_NDOF])
+{
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0])) >> 63) return rp1_ERR_NONFINITE;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real B0_1 = L1*mu1;
+    const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp1_real g1_x = c1*gx + gy*s1;
+    const rp1_real g1_y = c1*gy - gx*s1;
+    if ((rp1_expbits(-B3_1*g1_y) | rp1_expbits(-B0_1*g1_x)) >> 63) return rp1_ERR_NONFINITE;
+    u[0] = -B3_1*g1_y;
+    u[1] = -B0_1*g1_x;
+    return rp1_OK;
+}
+
 /* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp1_inverse_dynamics_derivatives_0(const rp1_real *v, rp1_real *res)
 {
@@ -334,15 +492,15 @@ int rp1_inverse_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
 static int rp1_deriv_ldlt(rp1_real a[rp1_NDOF * rp1_NDOF], rp1_real d[rp1_NDOF])
 {
     int i, j, k;
-    for (j = 0; j < rp1_NDOF; ++j) {
-        rp1_real dj = a[j * rp1_NDOF + j];
-        for (k = 0; k < j; ++k) dj -= a[j * rp1_NDOF + k] * a[j * rp1_NDOF + k] * d[k];
-        if (!(dj > 3.552713678800501e-15 * fabs(a[j * rp1_NDOF + j]))) return 1;
+    for (j = 0; j < 2; ++j) {
+        rp1_real dj = a[j * 2 + j];
+        for (k = 0; k < j; ++k) dj -= a[j * 2 + k] * a[j * 2 + k] * d[k];
+        if (!(dj > 3.552713678800501e-15 * fabs(a[j * 2 + j]))) return 1;
         d[j] = dj;
-        for (i = j + 1; i < rp1_NDOF; ++i) {
-            rp1_real w = a[i * rp1_NDOF + j];
-            for (k = 0; k < j; ++k) w -= a[i * rp1_NDOF + k] * a[j * rp1_NDOF + k] * d[k];
-            a[i * rp1_NDOF + j] = w / dj;
+        for (i = j + 1; i < 2; ++i) {
+            rp1_real w = a[i * 2 + j];
+            for (k = 0; k < j; ++k) w -= a[i * 2 + k] * a[j * 2 + k] * d[k];
+            a[i * 2 + j] = w / dj;
         }
     }
     return 0;
@@ -353,20 +511,20 @@ static void rp1_deriv_solve(const rp1_real a[rp1_NDOF * rp1_NDOF], const rp1_rea
         rp1_real b[rp1_NDOF * rp1_NDOF], const rp1_real s)
 {
     int i, k, c;
-    for (i = 0; i < rp1_NDOF; ++i) {  /* L y = b */
+    for (i = 0; i < 2; ++i) {  /* L y = b */
         for (k = 0; k < i; ++k) {
-            const rp1_real l = a[i * rp1_NDOF + k];
-            for (c = 0; c < rp1_NDOF; ++c) b[i * rp1_NDOF + c] -= l * b[k * rp1_NDOF + c];
+            const rp1_real l = a[i * 2 + k];
+            for (c = 0; c < 2; ++c) b[i * 2 + c] -= l * b[k * 2 + c];
         }
     }
-    for (i = 0; i < rp1_NDOF; ++i) {  /* D z = y, with the sign s */
+    for (i = 0; i < 2; ++i) {  /* D z = y, with the sign s */
         const rp1_real r = s / d[i];
-        for (c = 0; c < rp1_NDOF; ++c) b[i * rp1_NDOF + c] *= r;
+        for (c = 0; c < 2; ++c) b[i * 2 + c] *= r;
     }
-    for (i = rp1_NDOF - 1; i >= 0; --i) {  /* L^T x = z */
-        for (k = i + 1; k < rp1_NDOF; ++k) {
-            const rp1_real l = a[k * rp1_NDOF + i];
-            for (c = 0; c < rp1_NDOF; ++c) b[i * rp1_NDOF + c] -= l * b[k * rp1_NDOF + c];
+    for (i = 2 - 1; i >= 0; --i) {  /* L^T x = z */
+        for (k = i + 1; k < 2; ++k) {
+            const rp1_real l = a[k * 2 + i];
+            for (c = 0; c < 2; ++c) b[i * 2 + c] -= l * b[k * 2 + c];
         }
     }
 }
@@ -376,7 +534,7 @@ int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF],
         rp1_real dfd_dtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_ddtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_du[rp1_NDOF * rp1_NDOF])
 {
-    rp1_real dd[rp1_NDOF], a[rp1_NDOF * rp1_NDOF], d[rp1_NDOF], jq[rp1_NDOF * rp1_NDOF], jv[rp1_NDOF * rp1_NDOF], minv[rp1_NDOF * rp1_NDOF];
+    rp1_real dd[2], a[4], d[2], jq[4], jv[4], minv[4];
     uint64_t bits = 0;
     int i, status = rp1_forward_dynamics(p, theta, dtheta, u, dd);
     if (status) return status;
@@ -384,14 +542,15 @@ int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
     if (status) return status;
     rp1_mass_matrix(p, theta, a);
     if (rp1_deriv_ldlt(a, d)) return rp1_ERR_NOT_SPD;
-    for (i = 0; i < rp1_NDOF * rp1_NDOF; ++i) minv[i] = i % (rp1_NDOF + 1) ? 0.0 : 1.0;
+    for (i = 0; i < 4; ++i) minv[i] = 0.0;
+    for (i = 0; i < 2; ++i) minv[i * 2 + i] = 1.0;
     rp1_deriv_solve(a, d, jq, -1.0);
     rp1_deriv_solve(a, d, jv, -1.0);
     rp1_deriv_solve(a, d, minv, 1.0);
-    for (i = 0; i < rp1_NDOF * rp1_NDOF; ++i) bits |= rp1_expbits(jq[i]) | rp1_expbits(jv[i]) | rp1_expbits(minv[i]);
+    for (i = 0; i < 4; ++i) bits |= rp1_expbits(jq[i]) | rp1_expbits(jv[i]) | rp1_expbits(minv[i]);
     if (bits >> 63) return rp1_ERR_NONFINITE;
-    for (i = 0; i < rp1_NDOF; ++i) ddtheta[i] = dd[i];
-    for (i = 0; i < rp1_NDOF * rp1_NDOF; ++i) {
+    for (i = 0; i < 2; ++i) ddtheta[i] = dd[i];
+    for (i = 0; i < 4; ++i) {
         dfd_dtheta[i] = jq[i];
         dfd_ddtheta[i] = jv[i];
         dfd_du[i] = minv[i];
@@ -399,96 +558,197 @@ int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
     return rp1_OK;
 }
 
+/* x_next of one RK4 step without the Jacobians: four P_forward_dynamics. */
+static int rp1_rk4_values(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_real u[rp1_NDOF],
+        const rp1_real dt, rp1_real x_next[2 * rp1_NDOF])
+{
+    rp1_real xs[4], k[4], acc[4];
+    const rp1_real half = 0.5 * dt, sixth = dt / 6.0;
+    uint64_t bits = rp1_expbits(dt);
+    int i, status;
+    if (bits >> 63) return rp1_ERR_NONFINITE;
+    for (i = 0; i < 4; ++i) xs[i] = x[i];
+    for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
+    status = rp1_forward_dynamics(p, xs, &xs[2], u, &k[2]);
+    if (status) return status;
+    for (i = 0; i < 4; ++i) acc[i] = k[i];
+    for (i = 0; i < 4; ++i) xs[i] = x[i] + half * k[i];
+    for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
+    status = rp1_forward_dynamics(p, xs, &xs[2], u, &k[2]);
+    if (status) return status;
+    for (i = 0; i < 4; ++i) acc[i] += 2.0 * k[i];
+    for (i = 0; i < 4; ++i) xs[i] = x[i] + half * k[i];
+    for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
+    status = rp1_forward_dynamics(p, xs, &xs[2], u, &k[2]);
+    if (status) return status;
+    for (i = 0; i < 4; ++i) acc[i] += 2.0 * k[i];
+    for (i = 0; i < 4; ++i) xs[i] = x[i] + dt * k[i];
+    for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
+    status = rp1_forward_dynamics(p, xs, &xs[2], u, &k[2]);
+    if (status) return status;
+    for (i = 0; i < 4; ++i) acc[i] += k[i];
+    for (i = 0; i < 4; ++i) {
+        acc[i] = x[i] + sixth * acc[i];
+        bits |= rp1_expbits(acc[i]);
+    }
+    if (bits >> 63) return rp1_ERR_NONFINITE;
+    for (i = 0; i < 4; ++i) x_next[i] = acc[i];
+    return rp1_OK;
+}
+
 /* One RK4 step and its Jacobians.  Stage s: x_s = x + c_s dt k_{s-1}, k_s = f(x_s); with
  * P_s = dx_s/dx, dk_s/dx = [P_s below; F_theta P_s above + F_dtheta P_s below] (F the
  * dFD of stage s), P_{s+1} = 1 + c_{s+1} dt dk_s/dx; likewise Q_s = dx_s/du with
  * dk_s/du = [Q_s below; F_theta Q_s above + F_dtheta Q_s below + I^-1], Q_1 = 0.  Then
- * x_next = x + dt/6 sum w_s k_s, A = 1 + dt/6 sum w_s dk_s/dx, B = dt/6 sum w_s dk_s/du. */
+ * x_next = x + dt/6 sum w_s k_s, A = 1 + dt/6 sum w_s dk_s/dx, B = dt/6 sum w_s dk_s/du.
+ * With A or B both are computed (the count in the preamble is of this path). */
 int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_real u[rp1_NDOF],
         const rp1_real dt, rp1_real x_next[2 * rp1_NDOF], rp1_real A[4 * rp1_NDOF * rp1_NDOF], rp1_real B[2 * rp1_NDOF * rp1_NDOF])
 {
-    const rp1_real c[4] = { 0.0, 0.5, 0.5, 1.0 };
-    const rp1_real w[4] = { 1.0, 2.0, 2.0, 1.0 };
-    rp1_real xs[2 * rp1_NDOF], k[2 * rp1_NDOF] = {0}, acc[2 * rp1_NDOF] = {0}, fq[rp1_NDOF * rp1_NDOF], fv[rp1_NDOF * rp1_NDOF], minv[rp1_NDOF * rp1_NDOF];
-    rp1_real px[4 * rp1_NDOF * rp1_NDOF], kx[2 * rp1_NDOF * rp1_NDOF], ax[4 * rp1_NDOF * rp1_NDOF] = {0};
-    rp1_real qu[2 * rp1_NDOF * rp1_NDOF] = {0}, ku[rp1_NDOF * rp1_NDOF], bu[2 * rp1_NDOF * rp1_NDOF] = {0};
+    rp1_real xs[4], k[4], acc[4], fq[4], fv[4], minv[4];
+    rp1_real px[16], kx[8], ax[16], qu[8], ku[4], bu[8];
+    const rp1_real half = 0.5 * dt, sixth = dt / 6.0;
     uint64_t bits = rp1_expbits(dt);
-    const int want_a = A != 0, want_b = B != 0;
-    const int nx = 2 * rp1_NDOF;
-    const rp1_real sixth = dt / 6.0;
-    int s, i, j, m, status;
-    if (bits >> 63) return rp1_ERR_NONFINITE;  /* x and u: P_forward_dynamics checks */
-    for (i = 0; i < nx * nx; ++i) px[i] = i % (nx + 1) ? 0.0 : 1.0;
-    for (s = 0; s < 4; ++s) {
-        const rp1_real h = c[s] * dt, next = s < 3 ? c[s + 1] * dt : 0.0;
-        for (i = 0; i < nx; ++i) xs[i] = s ? x[i] + h * k[i] : x[i];
-        for (i = 0; i < rp1_NDOF; ++i) k[i] = xs[rp1_NDOF + i];
-        status = want_a || want_b
-            ? rp1_forward_dynamics_derivatives(p, xs, xs + rp1_NDOF, u, k + rp1_NDOF, fq, fv, minv)
-            : rp1_forward_dynamics(p, xs, xs + rp1_NDOF, u, k + rp1_NDOF);
-        if (status) return status;
-        for (i = 0; i < nx; ++i) acc[i] += w[s] * k[i];
-        if (want_a) {
-            for (i = 0; i < rp1_NDOF; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-                for (j = 0; j < nx; ++j) {
-                    rp1_real sum = 0.0;
-                    if (s == 0) {  /* P = 1 */
-                        sum = j < rp1_NDOF ? fq[i * rp1_NDOF + j] : fv[i * rp1_NDOF + j - rp1_NDOF];
-                    }
-                    for (m = 0; s && m < rp1_NDOF; ++m) {
-                        sum += fq[i * rp1_NDOF + m] * px[m * nx + j] + fv[i * rp1_NDOF + m] * px[(rp1_NDOF + m) * nx + j];
-                    }
-                    kx[i * nx + j] = sum;
-                }
-            }
-            for (i = 0; i < rp1_NDOF * nx; ++i) {
-                ax[i] += w[s] * px[rp1_NDOF * nx + i];     /* dk/dx above: P below */
-                ax[rp1_NDOF * nx + i] += w[s] * kx[i];
-                px[i] = (i % nx == i / nx ? 1.0 : 0.0) + next * px[rp1_NDOF * nx + i];
-                px[rp1_NDOF * nx + i] = (i % nx == rp1_NDOF + i / nx ? 1.0 : 0.0) + next * kx[i];
-            }
-        }
-        if (want_b) {
-            for (i = 0; i < rp1_NDOF; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-                for (j = 0; j < rp1_NDOF; ++j) {
-                    rp1_real sum = minv[i * rp1_NDOF + j];
-                    for (m = 0; s && m < rp1_NDOF; ++m) {  /* Q = 0 at the first stage */
-                        sum += fq[i * rp1_NDOF + m] * qu[m * rp1_NDOF + j] + fv[i * rp1_NDOF + m] * qu[(rp1_NDOF + m) * rp1_NDOF + j];
-                    }
-                    ku[i * rp1_NDOF + j] = sum;
-                }
-            }
-            for (i = 0; i < rp1_NDOF * rp1_NDOF; ++i) {
-                bu[i] += w[s] * qu[rp1_NDOF * rp1_NDOF + i];
-                bu[rp1_NDOF * rp1_NDOF + i] += w[s] * ku[i];
-                qu[i] = next * qu[rp1_NDOF * rp1_NDOF + i];
-                qu[rp1_NDOF * rp1_NDOF + i] = next * ku[i];
-            }
-        }
-    }
-    for (i = 0; i < nx; ++i) {
-        acc[i] = x[i] + sixth * acc[i];
-        bits |= rp1_expbits(acc[i]);
-    }
-    if (want_a) {
-        for (i = 0; i < nx * nx; ++i) {
-            ax[i] = (i % (nx + 1) ? 0.0 : 1.0) + sixth * ax[i];
-            bits |= rp1_expbits(ax[i]);
-        }
-    }
-    if (want_b) {
-        for (i = 0; i < nx * rp1_NDOF; ++i) {
-            bu[i] = sixth * bu[i];
-            bits |= rp1_expbits(bu[i]);
-        }
-    }
+    int i, j, m, status;
+    if (A == 0 && B == 0) return rp1_rk4_values(p, x, u, dt, x_next);
     if (bits >> 63) return rp1_ERR_NONFINITE;
-    for (i = 0; i < nx; ++i) x_next[i] = acc[i];
-    if (want_a) {
-        for (i = 0; i < nx * nx; ++i) A[i] = ax[i];
+    for (i = 0; i < 16; ++i) px[i] = ax[i] = 0.0;
+    for (i = 0; i < 8; ++i) qu[i] = bu[i] = 0.0;
+    for (i = 0; i < 4; ++i) px[i * 4 + i] = 1.0;
+    /* stage 1 */
+    for (i = 0; i < 4; ++i) xs[i] = x[i];
+    for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
+    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, &k[2], fq, fv, minv);
+    if (status) return status;
+    for (i = 0; i < 4; ++i) acc[i] = k[i];
+    for (i = 0; i < 2; ++i) {  /* P = 1: kx = [F_theta F_dtheta], ku = I^-1 (Q = 0) */
+        for (j = 0; j < 2; ++j) {
+            kx[i * 4 + j] = fq[i * 2 + j];
+            kx[i * 4 + 2 + j] = fv[i * 2 + j];
+            ku[i * 2 + j] = minv[i * 2 + j];
+        }
     }
-    if (want_b) {
-        for (i = 0; i < nx * rp1_NDOF; ++i) B[i] = bu[i];
+    for (i = 0; i < 8; ++i) {  /* dk/dx = [P below; kx] */
+        ax[i] += px[8 + i];
+        ax[8 + i] += kx[i];
+        px[i] = half * px[8 + i];
+        px[8 + i] = half * kx[i];
+    }
+    for (i = 0; i < 4; ++i) px[i * 4 + i] += 1.0;  /* P_{s+1} = 1 + c dt dk/dx */
+    for (i = 0; i < 4; ++i) {  /* dk/du = [Q below; ku] */
+        bu[i] += qu[4 + i];
+        bu[4 + i] += ku[i];
+        qu[i] = half * qu[4 + i];
+        qu[4 + i] = half * ku[i];
+    }
+    /* stage 2 */
+    for (i = 0; i < 4; ++i) xs[i] = x[i] + half * k[i];
+    for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
+    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, &k[2], fq, fv, minv);
+    if (status) return status;
+    for (i = 0; i < 4; ++i) acc[i] += 2.0 * k[i];
+    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+        for (j = 0; j < 4; ++j) {
+            rp1_real sum = 0.0;
+            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * px[m * 4 + j] + fv[i * 2 + m] * px[(2 + m) * 4 + j];
+            kx[i * 4 + j] = sum;
+        }
+    }
+    for (i = 0; i < 2; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        for (j = 0; j < 2; ++j) {
+            rp1_real sum = minv[i * 2 + j];
+            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * qu[m * 2 + j] + fv[i * 2 + m] * qu[(2 + m) * 2 + j];
+            ku[i * 2 + j] = sum;
+        }
+    }
+    for (i = 0; i < 8; ++i) {  /* dk/dx = [P below; kx] */
+        ax[i] += 2.0 * px[8 + i];
+        ax[8 + i] += 2.0 * kx[i];
+        px[i] = half * px[8 + i];
+        px[8 + i] = half * kx[i];
+    }
+    for (i = 0; i < 4; ++i) px[i * 4 + i] += 1.0;  /* P_{s+1} = 1 + c dt dk/dx */
+    for (i = 0; i < 4; ++i) {  /* dk/du = [Q below; ku] */
+        bu[i] += 2.0 * qu[4 + i];
+        bu[4 + i] += 2.0 * ku[i];
+        qu[i] = half * qu[4 + i];
+        qu[4 + i] = half * ku[i];
+    }
+    /* stage 3 */
+    for (i = 0; i < 4; ++i) xs[i] = x[i] + half * k[i];
+    for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
+    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, &k[2], fq, fv, minv);
+    if (status) return status;
+    for (i = 0; i < 4; ++i) acc[i] += 2.0 * k[i];
+    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+        for (j = 0; j < 4; ++j) {
+            rp1_real sum = 0.0;
+            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * px[m * 4 + j] + fv[i * 2 + m] * px[(2 + m) * 4 + j];
+            kx[i * 4 + j] = sum;
+        }
+    }
+    for (i = 0; i < 2; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        for (j = 0; j < 2; ++j) {
+            rp1_real sum = minv[i * 2 + j];
+            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * qu[m * 2 + j] + fv[i * 2 + m] * qu[(2 + m) * 2 + j];
+            ku[i * 2 + j] = sum;
+        }
+    }
+    for (i = 0; i < 8; ++i) {  /* dk/dx = [P below; kx] */
+        ax[i] += 2.0 * px[8 + i];
+        ax[8 + i] += 2.0 * kx[i];
+        px[i] = dt * px[8 + i];
+        px[8 + i] = dt * kx[i];
+    }
+    for (i = 0; i < 4; ++i) px[i * 4 + i] += 1.0;  /* P_{s+1} = 1 + c dt dk/dx */
+    for (i = 0; i < 4; ++i) {  /* dk/du = [Q below; ku] */
+        bu[i] += 2.0 * qu[4 + i];
+        bu[4 + i] += 2.0 * ku[i];
+        qu[i] = dt * qu[4 + i];
+        qu[4 + i] = dt * ku[i];
+    }
+    /* stage 4 */
+    for (i = 0; i < 4; ++i) xs[i] = x[i] + dt * k[i];
+    for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
+    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, &k[2], fq, fv, minv);
+    if (status) return status;
+    for (i = 0; i < 4; ++i) acc[i] += k[i];
+    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+        for (j = 0; j < 4; ++j) {
+            rp1_real sum = 0.0;
+            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * px[m * 4 + j] + fv[i * 2 + m] * px[(2 + m) * 4 + j];
+            kx[i * 4 + j] = sum;
+        }
+    }
+    for (i = 0; i < 2; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        for (j = 0; j < 2; ++j) {
+            rp1_real sum = minv[i * 2 + j];
+            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * qu[m * 2 + j] + fv[i * 2 + m] * qu[(2 + m) * 2 + j];
+            ku[i * 2 + j] = sum;
+        }
+    }
+    for (i = 0; i < 8; ++i) {  /* dk/dx = [P below; kx] */
+        ax[i] += px[8 + i];
+        ax[8 + i] += kx[i];
+    }
+    for (i = 0; i < 4; ++i) {  /* dk/du = [Q below; ku] */
+        bu[i] += qu[4 + i];
+        bu[4 + i] += ku[i];
+    }
+    for (i = 0; i < 4; ++i) acc[i] = x[i] + sixth * acc[i];
+    for (i = 0; i < 16; ++i) ax[i] = sixth * ax[i];
+    for (i = 0; i < 4; ++i) ax[i * 4 + i] += 1.0;
+    for (i = 0; i < 8; ++i) bu[i] = sixth * bu[i];
+    for (i = 0; i < 4; ++i) bits |= rp1_expbits(acc[i]);
+    for (i = 0; i < 16; ++i) bits |= rp1_expbits(ax[i]);
+    for (i = 0; i < 8; ++i) bits |= rp1_expbits(bu[i]);
+    if (bits >> 63) return rp1_ERR_NONFINITE;
+    for (i = 0; i < 4; ++i) x_next[i] = acc[i];
+    if (A) {
+        for (i = 0; i < 16; ++i) A[i] = ax[i];
+    }
+    if (B) {
+        for (i = 0; i < 8; ++i) B[i] = bu[i];
     }
     return rp1_OK;
 }

@@ -9,10 +9,16 @@
  * rp2_dynamics: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_pose: 5 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_frame_origins: 4 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_jacobian: 8 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_bias: 10 adds, 20 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics_derivatives: 68 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
  * rp2_forward_dynamics_derivatives: 286 adds, 440 muls, 20 divs, 14 calls (sin/cos included in calls)
- * rp2_rk4_step: 3064 adds, 3840 muls, 81 divs, 56 calls (sin/cos included in calls)
+ * rp2_rk4_step: 2768 adds, 3537 muls, 81 divs, 56 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
 #include "rp2.h"
@@ -455,6 +461,246 @@ int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     return rp2_OK;
 }
 
+/* The tip O_{n+1} in the base frame, and ^0R_n row-major (frame n's axes in the base frame). */
+int rp2_tip_pose(const rp2_params *p, const rp2_real theta[rp2_NDOF], rp2_real position[3],
+        rp2_real rotation[9])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real O2_x = c1*l1;
+    const rp2_real O2_y = l1*s1;
+    const rp2_real x0 = c1*c2 - s1*s2;
+    const rp2_real x1 = c1*s2 + c2*s1;
+    const rp2_real O3_x = O2_x + l2*x0;
+    const rp2_real O3_y = O2_y + l2*x1;
+    if ((rp2_expbits(O3_x) | rp2_expbits(O3_y) | rp2_expbits(x0) | rp2_expbits(-x1) | rp2_expbits(x1) | rp2_expbits(x0)) >> 63) return rp2_ERR_NONFINITE;
+    position[0] = O3_x;
+    position[1] = O3_y;
+    position[2] = 0.0;
+    rotation[0] = x0;
+    rotation[1] = -x1;
+    rotation[2] = 0.0;
+    rotation[3] = x1;
+    rotation[4] = x0;
+    rotation[5] = 0.0;
+    rotation[6] = 0.0;
+    rotation[7] = 0.0;
+    rotation[8] = 1.0;
+    return rp2_OK;
+}
+
+/* O_1 (the base origin) .. O_{n+1} in the base frame, x, y, z of each. */
+int rp2_frame_origins(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real origins[3 * (rp2_NLINKS + 1)])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real O2_x = c1*l1;
+    const rp2_real O2_y = l1*s1;
+    const rp2_real R2_00 = c1*c2 - s1*s2;
+    const rp2_real R2_10 = c1*s2 + c2*s1;
+    const rp2_real O3_x = O2_x + R2_00*l2;
+    const rp2_real O3_y = O2_y + R2_10*l2;
+    if ((rp2_expbits(O2_x) | rp2_expbits(O2_y) | rp2_expbits(O3_x) | rp2_expbits(O3_y)) >> 63) return rp2_ERR_NONFINITE;
+    origins[0] = 0.0;
+    origins[1] = 0.0;
+    origins[2] = 0.0;
+    origins[3] = O2_x;
+    origins[4] = O2_y;
+    origins[5] = 0.0;
+    origins[6] = O3_x;
+    origins[7] = O3_y;
+    origins[8] = 0.0;
+    return rp2_OK;
+}
+
+/* 6 x NDOF row-major: [v; w] = J dtheta, the tip's velocity (rows 0-2) and frame n's angular
+ * velocity (rows 3-5), base-frame axes. */
+int rp2_tip_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real jacobian[6 * rp2_NDOF])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real O2_x = c1*l1;
+    const rp2_real O2_y = l1*s1;
+    const rp2_real R2_00 = c1*c2 - s1*s2;
+    const rp2_real R2_10 = c1*s2 + c2*s1;
+    const rp2_real O3_x = O2_x + R2_00*l2;
+    const rp2_real O3_y = O2_y + R2_10*l2;
+    const rp2_real d2_x = -O2_x + O3_x;
+    const rp2_real d2_y = -O2_y + O3_y;
+    if ((rp2_expbits(-O3_y) | rp2_expbits(-d2_y) | rp2_expbits(c1) | rp2_expbits(R2_00) | rp2_expbits(O3_x) | rp2_expbits(d2_x) | rp2_expbits(s1) | rp2_expbits(R2_10)) >> 63) return rp2_ERR_NONFINITE;
+    jacobian[0] = -O3_y;
+    jacobian[1] = -d2_y;
+    jacobian[2] = c1;
+    jacobian[3] = R2_00;
+    jacobian[4] = O3_x;
+    jacobian[5] = d2_x;
+    jacobian[6] = s1;
+    jacobian[7] = R2_10;
+    jacobian[8] = 0.0;
+    jacobian[9] = 0.0;
+    jacobian[10] = 0.0;
+    jacobian[11] = 0.0;
+    jacobian[12] = 0.0;
+    jacobian[13] = 0.0;
+    jacobian[14] = 0.0;
+    jacobian[15] = 0.0;
+    jacobian[16] = 0.0;
+    jacobian[17] = 0.0;
+    jacobian[18] = 0.0;
+    jacobian[19] = 0.0;
+    jacobian[20] = 1.0;
+    jacobian[21] = 1.0;
+    jacobian[22] = 0.0;
+    jacobian[23] = 0.0;
+    return rp2_OK;
+}
+
+/* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
+ * gravity, base frame: [a; alpha] = J ddtheta + bias. */
+int rp2_tip_bias(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], rp2_real bias[6])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3])) >> 63) return rp2_ERR_NONFINITE;
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real at1_x = -(dq1*dq1)*l1;
+    const rp2_real at1_y = 2.0*dl1*dq1;
+    const rp2_real aO2_x = at1_x*c2 + at1_y*s2;
+    const rp2_real aO2_y = -at1_x*s2 + at1_y*c2;
+    const rp2_real at2_x = aO2_x - l2*(w2_z*w2_z);
+    const rp2_real at2_y = aO2_y + 2.0*dl2*w2_z;
+    const rp2_real x0 = c1*c2 - s1*s2;
+    const rp2_real x1 = c1*s2 + c2*s1;
+    if ((rp2_expbits(at2_x*x0 - at2_y*x1) | rp2_expbits(at2_x*x1 + at2_y*x0)) >> 63) return rp2_ERR_NONFINITE;
+    bias[0] = at2_x*x0 - at2_y*x1;
+    bias[1] = at2_x*x1 + at2_y*x0;
+    bias[2] = 0.0;
+    bias[3] = 0.0;
+    bias[4] = 0.0;
+    bias[5] = 0.0;
+    return rp2_OK;
+}
+
+/* kinetic = 1/2 dtheta^T I dtheta; potential = -sum of m g.r over all mass (rods, tip masses),
+ * r measured from O_1. */
+int rp2_energy(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        const rp2_real dtheta[rp2_NDOF], rp2_real *kinetic, rp2_real *potential)
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real J2zz = p->J[1][2][2];
+    const rp2_real B0_1 = L1*mu1;
+    const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp2_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+    const rp2_real B8_1_zz = J1zz*L1;
+    const rp2_real B0_2 = L2*mu2;
+    const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp2_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+    const rp2_real B8_2_zz = J2zz*L2;
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real vt1_y = dq1*l1;
+    const rp2_real vO2_x = c2*dl1 + s2*vt1_y;
+    const rp2_real vO2_y = c2*vt1_y - dl1*s2;
+    const rp2_real x2 = ((1.0/2.0))*(dq1*dq1);
+    const rp2_real Tk1 = ((1.0/2.0))*B0_1*(dl1*dl1) + B7_1*x2 + B8_1_zz*x2;
+    const rp2_real u2_x = dl2 + vO2_x;
+    const rp2_real x3 = ((1.0/2.0))*(w2_z*w2_z);
+    const rp2_real Tk2 = ((1.0/2.0))*B0_2*((u2_x*u2_x) + (vO2_y*vO2_y)) + B3_2*vO2_y*w2_z + B7_2*x3 + B8_2_zz*x3;
+    const rp2_real g1_x = c1*gx + gy*s1;
+    const rp2_real g1_y = c1*gy - gx*s1;
+    const rp2_real g2_x = c2*g1_x + g1_y*s2;
+    const rp2_real Vg1 = B3_1*g1_x;
+    const rp2_real h2 = g1_x*l1;
+    const rp2_real Vg2 = B0_2*h2 + B3_2*g2_x;
+    if ((rp2_expbits(Tk1 + Tk2) | rp2_expbits(-Vg1 - Vg2)) >> 63) return rp2_ERR_NONFINITE;
+    kinetic[0] = Tk1 + Tk2;
+    potential[0] = -Vg1 - Vg2;
+    return rp2_OK;
+}
+
+/* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
+int rp2_gravity(const rp2_params *p, const rp2_real theta[rp2_NDOF],
+        rp2_real u[rp2_NDOF])
+{
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1])) >> 63) return rp2_ERR_NONFINITE;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real B0_1 = L1*mu1;
+    const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+    const rp2_real B0_2 = L2*mu2;
+    const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+    const rp2_real g1_x = c1*gx + gy*s1;
+    const rp2_real g1_y = c1*gy - gx*s1;
+    const rp2_real g2_x = c2*g1_x + g1_y*s2;
+    const rp2_real g2_y = c2*g1_y - g1_x*s2;
+    const rp2_real mb1 = B0_1 + B0_2;
+    const rp2_real hpt2_x = B3_2*c2;
+    const rp2_real hpt2_y = B3_2*s2;
+    const rp2_real hb1_x = B0_2*l1 + B3_1 + hpt2_x;
+    if ((rp2_expbits(g1_x*hpt2_y - g1_y*hb1_x) | rp2_expbits(-B3_2*g2_y) | rp2_expbits(-g1_x*mb1) | rp2_expbits(-B0_2*g2_x)) >> 63) return rp2_ERR_NONFINITE;
+    u[0] = g1_x*hpt2_y - g1_y*hb1_x;
+    u[1] = -B3_2*g2_y;
+    u[2] = -g1_x*mb1;
+    u[3] = -B0_2*g2_x;
+    return rp2_OK;
+}
+
 /* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
 static void rp2_inverse_dynamics_derivatives_0(const rp2_real *v, rp2_real *res)
 {
@@ -767,15 +1013,15 @@ int rp2_inverse_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
 static int rp2_deriv_ldlt(rp2_real a[rp2_NDOF * rp2_NDOF], rp2_real d[rp2_NDOF])
 {
     int i, j, k;
-    for (j = 0; j < rp2_NDOF; ++j) {
-        rp2_real dj = a[j * rp2_NDOF + j];
-        for (k = 0; k < j; ++k) dj -= a[j * rp2_NDOF + k] * a[j * rp2_NDOF + k] * d[k];
-        if (!(dj > 7.105427357601002e-15 * fabs(a[j * rp2_NDOF + j]))) return 1;
+    for (j = 0; j < 4; ++j) {
+        rp2_real dj = a[j * 4 + j];
+        for (k = 0; k < j; ++k) dj -= a[j * 4 + k] * a[j * 4 + k] * d[k];
+        if (!(dj > 7.105427357601002e-15 * fabs(a[j * 4 + j]))) return 1;
         d[j] = dj;
-        for (i = j + 1; i < rp2_NDOF; ++i) {
-            rp2_real w = a[i * rp2_NDOF + j];
-            for (k = 0; k < j; ++k) w -= a[i * rp2_NDOF + k] * a[j * rp2_NDOF + k] * d[k];
-            a[i * rp2_NDOF + j] = w / dj;
+        for (i = j + 1; i < 4; ++i) {
+            rp2_real w = a[i * 4 + j];
+            for (k = 0; k < j; ++k) w -= a[i * 4 + k] * a[j * 4 + k] * d[k];
+            a[i * 4 + j] = w / dj;
         }
     }
     return 0;
@@ -786,20 +1032,20 @@ static void rp2_deriv_solve(const rp2_real a[rp2_NDOF * rp2_NDOF], const rp2_rea
         rp2_real b[rp2_NDOF * rp2_NDOF], const rp2_real s)
 {
     int i, k, c;
-    for (i = 0; i < rp2_NDOF; ++i) {  /* L y = b */
+    for (i = 0; i < 4; ++i) {  /* L y = b */
         for (k = 0; k < i; ++k) {
-            const rp2_real l = a[i * rp2_NDOF + k];
-            for (c = 0; c < rp2_NDOF; ++c) b[i * rp2_NDOF + c] -= l * b[k * rp2_NDOF + c];
+            const rp2_real l = a[i * 4 + k];
+            for (c = 0; c < 4; ++c) b[i * 4 + c] -= l * b[k * 4 + c];
         }
     }
-    for (i = 0; i < rp2_NDOF; ++i) {  /* D z = y, with the sign s */
+    for (i = 0; i < 4; ++i) {  /* D z = y, with the sign s */
         const rp2_real r = s / d[i];
-        for (c = 0; c < rp2_NDOF; ++c) b[i * rp2_NDOF + c] *= r;
+        for (c = 0; c < 4; ++c) b[i * 4 + c] *= r;
     }
-    for (i = rp2_NDOF - 1; i >= 0; --i) {  /* L^T x = z */
-        for (k = i + 1; k < rp2_NDOF; ++k) {
-            const rp2_real l = a[k * rp2_NDOF + i];
-            for (c = 0; c < rp2_NDOF; ++c) b[i * rp2_NDOF + c] -= l * b[k * rp2_NDOF + c];
+    for (i = 4 - 1; i >= 0; --i) {  /* L^T x = z */
+        for (k = i + 1; k < 4; ++k) {
+            const rp2_real l = a[k * 4 + i];
+            for (c = 0; c < 4; ++c) b[i * 4 + c] -= l * b[k * 4 + c];
         }
     }
 }
@@ -809,7 +1055,7 @@ int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF],
         rp2_real dfd_dtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_ddtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_du[rp2_NDOF * rp2_NDOF])
 {
-    rp2_real dd[rp2_NDOF], a[rp2_NDOF * rp2_NDOF], d[rp2_NDOF], jq[rp2_NDOF * rp2_NDOF], jv[rp2_NDOF * rp2_NDOF], minv[rp2_NDOF * rp2_NDOF];
+    rp2_real dd[4], a[16], d[4], jq[16], jv[16], minv[16];
     uint64_t bits = 0;
     int i, status = rp2_forward_dynamics(p, theta, dtheta, u, dd);
     if (status) return status;
@@ -817,14 +1063,15 @@ int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
     if (status) return status;
     rp2_mass_matrix(p, theta, a);
     if (rp2_deriv_ldlt(a, d)) return rp2_ERR_NOT_SPD;
-    for (i = 0; i < rp2_NDOF * rp2_NDOF; ++i) minv[i] = i % (rp2_NDOF + 1) ? 0.0 : 1.0;
+    for (i = 0; i < 16; ++i) minv[i] = 0.0;
+    for (i = 0; i < 4; ++i) minv[i * 4 + i] = 1.0;
     rp2_deriv_solve(a, d, jq, -1.0);
     rp2_deriv_solve(a, d, jv, -1.0);
     rp2_deriv_solve(a, d, minv, 1.0);
-    for (i = 0; i < rp2_NDOF * rp2_NDOF; ++i) bits |= rp2_expbits(jq[i]) | rp2_expbits(jv[i]) | rp2_expbits(minv[i]);
+    for (i = 0; i < 16; ++i) bits |= rp2_expbits(jq[i]) | rp2_expbits(jv[i]) | rp2_expbits(minv[i]);
     if (bits >> 63) return rp2_ERR_NONFINITE;
-    for (i = 0; i < rp2_NDOF; ++i) ddtheta[i] = dd[i];
-    for (i = 0; i < rp2_NDOF * rp2_NDOF; ++i) {
+    for (i = 0; i < 4; ++i) ddtheta[i] = dd[i];
+    for (i = 0; i < 16; ++i) {
         dfd_dtheta[i] = jq[i];
         dfd_ddtheta[i] = jv[i];
         dfd_du[i] = minv[i];
@@ -832,96 +1079,197 @@ int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
     return rp2_OK;
 }
 
+/* x_next of one RK4 step without the Jacobians: four P_forward_dynamics. */
+static int rp2_rk4_values(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_real u[rp2_NDOF],
+        const rp2_real dt, rp2_real x_next[2 * rp2_NDOF])
+{
+    rp2_real xs[8], k[8], acc[8];
+    const rp2_real half = 0.5 * dt, sixth = dt / 6.0;
+    uint64_t bits = rp2_expbits(dt);
+    int i, status;
+    if (bits >> 63) return rp2_ERR_NONFINITE;
+    for (i = 0; i < 8; ++i) xs[i] = x[i];
+    for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
+    status = rp2_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    for (i = 0; i < 8; ++i) acc[i] = k[i];
+    for (i = 0; i < 8; ++i) xs[i] = x[i] + half * k[i];
+    for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
+    status = rp2_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
+    for (i = 0; i < 8; ++i) xs[i] = x[i] + half * k[i];
+    for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
+    status = rp2_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
+    for (i = 0; i < 8; ++i) xs[i] = x[i] + dt * k[i];
+    for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
+    status = rp2_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    for (i = 0; i < 8; ++i) acc[i] += k[i];
+    for (i = 0; i < 8; ++i) {
+        acc[i] = x[i] + sixth * acc[i];
+        bits |= rp2_expbits(acc[i]);
+    }
+    if (bits >> 63) return rp2_ERR_NONFINITE;
+    for (i = 0; i < 8; ++i) x_next[i] = acc[i];
+    return rp2_OK;
+}
+
 /* One RK4 step and its Jacobians.  Stage s: x_s = x + c_s dt k_{s-1}, k_s = f(x_s); with
  * P_s = dx_s/dx, dk_s/dx = [P_s below; F_theta P_s above + F_dtheta P_s below] (F the
  * dFD of stage s), P_{s+1} = 1 + c_{s+1} dt dk_s/dx; likewise Q_s = dx_s/du with
  * dk_s/du = [Q_s below; F_theta Q_s above + F_dtheta Q_s below + I^-1], Q_1 = 0.  Then
- * x_next = x + dt/6 sum w_s k_s, A = 1 + dt/6 sum w_s dk_s/dx, B = dt/6 sum w_s dk_s/du. */
+ * x_next = x + dt/6 sum w_s k_s, A = 1 + dt/6 sum w_s dk_s/dx, B = dt/6 sum w_s dk_s/du.
+ * With A or B both are computed (the count in the preamble is of this path). */
 int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_real u[rp2_NDOF],
         const rp2_real dt, rp2_real x_next[2 * rp2_NDOF], rp2_real A[4 * rp2_NDOF * rp2_NDOF], rp2_real B[2 * rp2_NDOF * rp2_NDOF])
 {
-    const rp2_real c[4] = { 0.0, 0.5, 0.5, 1.0 };
-    const rp2_real w[4] = { 1.0, 2.0, 2.0, 1.0 };
-    rp2_real xs[2 * rp2_NDOF], k[2 * rp2_NDOF] = {0}, acc[2 * rp2_NDOF] = {0}, fq[rp2_NDOF * rp2_NDOF], fv[rp2_NDOF * rp2_NDOF], minv[rp2_NDOF * rp2_NDOF];
-    rp2_real px[4 * rp2_NDOF * rp2_NDOF], kx[2 * rp2_NDOF * rp2_NDOF], ax[4 * rp2_NDOF * rp2_NDOF] = {0};
-    rp2_real qu[2 * rp2_NDOF * rp2_NDOF] = {0}, ku[rp2_NDOF * rp2_NDOF], bu[2 * rp2_NDOF * rp2_NDOF] = {0};
+    rp2_real xs[8], k[8], acc[8], fq[16], fv[16], minv[16];
+    rp2_real px[64], kx[32], ax[64], qu[32], ku[16], bu[32];
+    const rp2_real half = 0.5 * dt, sixth = dt / 6.0;
     uint64_t bits = rp2_expbits(dt);
-    const int want_a = A != 0, want_b = B != 0;
-    const int nx = 2 * rp2_NDOF;
-    const rp2_real sixth = dt / 6.0;
-    int s, i, j, m, status;
-    if (bits >> 63) return rp2_ERR_NONFINITE;  /* x and u: P_forward_dynamics checks */
-    for (i = 0; i < nx * nx; ++i) px[i] = i % (nx + 1) ? 0.0 : 1.0;
-    for (s = 0; s < 4; ++s) {
-        const rp2_real h = c[s] * dt, next = s < 3 ? c[s + 1] * dt : 0.0;
-        for (i = 0; i < nx; ++i) xs[i] = s ? x[i] + h * k[i] : x[i];
-        for (i = 0; i < rp2_NDOF; ++i) k[i] = xs[rp2_NDOF + i];
-        status = want_a || want_b
-            ? rp2_forward_dynamics_derivatives(p, xs, xs + rp2_NDOF, u, k + rp2_NDOF, fq, fv, minv)
-            : rp2_forward_dynamics(p, xs, xs + rp2_NDOF, u, k + rp2_NDOF);
-        if (status) return status;
-        for (i = 0; i < nx; ++i) acc[i] += w[s] * k[i];
-        if (want_a) {
-            for (i = 0; i < rp2_NDOF; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-                for (j = 0; j < nx; ++j) {
-                    rp2_real sum = 0.0;
-                    if (s == 0) {  /* P = 1 */
-                        sum = j < rp2_NDOF ? fq[i * rp2_NDOF + j] : fv[i * rp2_NDOF + j - rp2_NDOF];
-                    }
-                    for (m = 0; s && m < rp2_NDOF; ++m) {
-                        sum += fq[i * rp2_NDOF + m] * px[m * nx + j] + fv[i * rp2_NDOF + m] * px[(rp2_NDOF + m) * nx + j];
-                    }
-                    kx[i * nx + j] = sum;
-                }
-            }
-            for (i = 0; i < rp2_NDOF * nx; ++i) {
-                ax[i] += w[s] * px[rp2_NDOF * nx + i];     /* dk/dx above: P below */
-                ax[rp2_NDOF * nx + i] += w[s] * kx[i];
-                px[i] = (i % nx == i / nx ? 1.0 : 0.0) + next * px[rp2_NDOF * nx + i];
-                px[rp2_NDOF * nx + i] = (i % nx == rp2_NDOF + i / nx ? 1.0 : 0.0) + next * kx[i];
-            }
-        }
-        if (want_b) {
-            for (i = 0; i < rp2_NDOF; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-                for (j = 0; j < rp2_NDOF; ++j) {
-                    rp2_real sum = minv[i * rp2_NDOF + j];
-                    for (m = 0; s && m < rp2_NDOF; ++m) {  /* Q = 0 at the first stage */
-                        sum += fq[i * rp2_NDOF + m] * qu[m * rp2_NDOF + j] + fv[i * rp2_NDOF + m] * qu[(rp2_NDOF + m) * rp2_NDOF + j];
-                    }
-                    ku[i * rp2_NDOF + j] = sum;
-                }
-            }
-            for (i = 0; i < rp2_NDOF * rp2_NDOF; ++i) {
-                bu[i] += w[s] * qu[rp2_NDOF * rp2_NDOF + i];
-                bu[rp2_NDOF * rp2_NDOF + i] += w[s] * ku[i];
-                qu[i] = next * qu[rp2_NDOF * rp2_NDOF + i];
-                qu[rp2_NDOF * rp2_NDOF + i] = next * ku[i];
-            }
-        }
-    }
-    for (i = 0; i < nx; ++i) {
-        acc[i] = x[i] + sixth * acc[i];
-        bits |= rp2_expbits(acc[i]);
-    }
-    if (want_a) {
-        for (i = 0; i < nx * nx; ++i) {
-            ax[i] = (i % (nx + 1) ? 0.0 : 1.0) + sixth * ax[i];
-            bits |= rp2_expbits(ax[i]);
-        }
-    }
-    if (want_b) {
-        for (i = 0; i < nx * rp2_NDOF; ++i) {
-            bu[i] = sixth * bu[i];
-            bits |= rp2_expbits(bu[i]);
-        }
-    }
+    int i, j, m, status;
+    if (A == 0 && B == 0) return rp2_rk4_values(p, x, u, dt, x_next);
     if (bits >> 63) return rp2_ERR_NONFINITE;
-    for (i = 0; i < nx; ++i) x_next[i] = acc[i];
-    if (want_a) {
-        for (i = 0; i < nx * nx; ++i) A[i] = ax[i];
+    for (i = 0; i < 64; ++i) px[i] = ax[i] = 0.0;
+    for (i = 0; i < 32; ++i) qu[i] = bu[i] = 0.0;
+    for (i = 0; i < 8; ++i) px[i * 8 + i] = 1.0;
+    /* stage 1 */
+    for (i = 0; i < 8; ++i) xs[i] = x[i];
+    for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
+    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    if (status) return status;
+    for (i = 0; i < 8; ++i) acc[i] = k[i];
+    for (i = 0; i < 4; ++i) {  /* P = 1: kx = [F_theta F_dtheta], ku = I^-1 (Q = 0) */
+        for (j = 0; j < 4; ++j) {
+            kx[i * 8 + j] = fq[i * 4 + j];
+            kx[i * 8 + 4 + j] = fv[i * 4 + j];
+            ku[i * 4 + j] = minv[i * 4 + j];
+        }
     }
-    if (want_b) {
-        for (i = 0; i < nx * rp2_NDOF; ++i) B[i] = bu[i];
+    for (i = 0; i < 32; ++i) {  /* dk/dx = [P below; kx] */
+        ax[i] += px[32 + i];
+        ax[32 + i] += kx[i];
+        px[i] = half * px[32 + i];
+        px[32 + i] = half * kx[i];
+    }
+    for (i = 0; i < 8; ++i) px[i * 8 + i] += 1.0;  /* P_{s+1} = 1 + c dt dk/dx */
+    for (i = 0; i < 16; ++i) {  /* dk/du = [Q below; ku] */
+        bu[i] += qu[16 + i];
+        bu[16 + i] += ku[i];
+        qu[i] = half * qu[16 + i];
+        qu[16 + i] = half * ku[i];
+    }
+    /* stage 2 */
+    for (i = 0; i < 8; ++i) xs[i] = x[i] + half * k[i];
+    for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
+    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    if (status) return status;
+    for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
+    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+        for (j = 0; j < 8; ++j) {
+            rp2_real sum = 0.0;
+            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * px[m * 8 + j] + fv[i * 4 + m] * px[(4 + m) * 8 + j];
+            kx[i * 8 + j] = sum;
+        }
+    }
+    for (i = 0; i < 4; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        for (j = 0; j < 4; ++j) {
+            rp2_real sum = minv[i * 4 + j];
+            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * qu[m * 4 + j] + fv[i * 4 + m] * qu[(4 + m) * 4 + j];
+            ku[i * 4 + j] = sum;
+        }
+    }
+    for (i = 0; i < 32; ++i) {  /* dk/dx = [P below; kx] */
+        ax[i] += 2.0 * px[32 + i];
+        ax[32 + i] += 2.0 * kx[i];
+        px[i] = half * px[32 + i];
+        px[32 + i] = half * kx[i];
+    }
+    for (i = 0; i < 8; ++i) px[i * 8 + i] += 1.0;  /* P_{s+1} = 1 + c dt dk/dx */
+    for (i = 0; i < 16; ++i) {  /* dk/du = [Q below; ku] */
+        bu[i] += 2.0 * qu[16 + i];
+        bu[16 + i] += 2.0 * ku[i];
+        qu[i] = half * qu[16 + i];
+        qu[16 + i] = half * ku[i];
+    }
+    /* stage 3 */
+    for (i = 0; i < 8; ++i) xs[i] = x[i] + half * k[i];
+    for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
+    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    if (status) return status;
+    for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
+    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+        for (j = 0; j < 8; ++j) {
+            rp2_real sum = 0.0;
+            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * px[m * 8 + j] + fv[i * 4 + m] * px[(4 + m) * 8 + j];
+            kx[i * 8 + j] = sum;
+        }
+    }
+    for (i = 0; i < 4; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        for (j = 0; j < 4; ++j) {
+            rp2_real sum = minv[i * 4 + j];
+            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * qu[m * 4 + j] + fv[i * 4 + m] * qu[(4 + m) * 4 + j];
+            ku[i * 4 + j] = sum;
+        }
+    }
+    for (i = 0; i < 32; ++i) {  /* dk/dx = [P below; kx] */
+        ax[i] += 2.0 * px[32 + i];
+        ax[32 + i] += 2.0 * kx[i];
+        px[i] = dt * px[32 + i];
+        px[32 + i] = dt * kx[i];
+    }
+    for (i = 0; i < 8; ++i) px[i * 8 + i] += 1.0;  /* P_{s+1} = 1 + c dt dk/dx */
+    for (i = 0; i < 16; ++i) {  /* dk/du = [Q below; ku] */
+        bu[i] += 2.0 * qu[16 + i];
+        bu[16 + i] += 2.0 * ku[i];
+        qu[i] = dt * qu[16 + i];
+        qu[16 + i] = dt * ku[i];
+    }
+    /* stage 4 */
+    for (i = 0; i < 8; ++i) xs[i] = x[i] + dt * k[i];
+    for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
+    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    if (status) return status;
+    for (i = 0; i < 8; ++i) acc[i] += k[i];
+    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
+        for (j = 0; j < 8; ++j) {
+            rp2_real sum = 0.0;
+            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * px[m * 8 + j] + fv[i * 4 + m] * px[(4 + m) * 8 + j];
+            kx[i * 8 + j] = sum;
+        }
+    }
+    for (i = 0; i < 4; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        for (j = 0; j < 4; ++j) {
+            rp2_real sum = minv[i * 4 + j];
+            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * qu[m * 4 + j] + fv[i * 4 + m] * qu[(4 + m) * 4 + j];
+            ku[i * 4 + j] = sum;
+        }
+    }
+    for (i = 0; i < 32; ++i) {  /* dk/dx = [P below; kx] */
+        ax[i] += px[32 + i];
+        ax[32 + i] += kx[i];
+    }
+    for (i = 0; i < 16; ++i) {  /* dk/du = [Q below; ku] */
+        bu[i] += qu[16 + i];
+        bu[16 + i] += ku[i];
+    }
+    for (i = 0; i < 8; ++i) acc[i] = x[i] + sixth * acc[i];
+    for (i = 0; i < 64; ++i) ax[i] = sixth * ax[i];
+    for (i = 0; i < 8; ++i) ax[i * 8 + i] += 1.0;
+    for (i = 0; i < 32; ++i) bu[i] = sixth * bu[i];
+    for (i = 0; i < 8; ++i) bits |= rp2_expbits(acc[i]);
+    for (i = 0; i < 64; ++i) bits |= rp2_expbits(ax[i]);
+    for (i = 0; i < 32; ++i) bits |= rp2_expbits(bu[i]);
+    if (bits >> 63) return rp2_ERR_NONFINITE;
+    for (i = 0; i < 8; ++i) x_next[i] = acc[i];
+    if (A) {
+        for (i = 0; i < 64; ++i) A[i] = ax[i];
+    }
+    if (B) {
+        for (i = 0; i < 32; ++i) B[i] = bu[i];
     }
     return rp2_OK;
 }

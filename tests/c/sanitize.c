@@ -6,8 +6,8 @@
  * float build. Inputs: random states and parameters, and entries replaced by extremes (huge,
  * tiny, denormal, zero, negative lengths and masses, NaN, inf). Outputs live on the heap at
  * their exact sizes so that ASan sees one element too far. Checked here, beyond what the
- * sanitizers see: the status codes are known ones, a failed P_forward_dynamics leaves
- * ddtheta untouched, and on ordinary inputs everything is finite and I is symmetric.
+ * sanitizers see: the status codes are known ones, a failed int function leaves its
+ * outputs untouched, and on ordinary inputs everything is finite and I is symmetric.
  * The derivatives (P_inverse_dynamics_derivatives, P_forward_dynamics_derivatives,
  * P_rk4_step with and without A, B) run on a quarter of the states, with the same checks.
  */
@@ -178,6 +178,39 @@ static void check_derivatives(const san_params *p, const real *theta, const real
     free(jq); free(jv); free(fu); free(f0); free(x); free(xn); free(A); free(B);
 }
 
+/* The kinematic functions: P_OK, or P_ERR_NONFINITE with the outputs untouched; on
+ * success every output finite; on ordinary input a success. */
+static void kinematics(const san_params *p, const real *theta, const real *dtheta, int ordinary, long t)
+{
+    enum { NOUT = 8 };
+    const int size[NOUT] = {3, 9, 3 * (NL + 1), 6 * N, 6, 1, 1, N};
+    const int first[6] = {0, 2, 3, 4, 5, 7}, count[6] = {2, 1, 1, 1, 2, 1};
+    real *o[NOUT];
+    int status[6], k, j, a;
+    for (k = 0; k < NOUT; ++k) {
+        o[k] = exact_alloc((size_t)size[k]);
+        for (a = 0; a < size[k]; ++a) o[k][a] = (real)(a + 7);
+    }
+    status[0] = san_tip_pose(p, theta, o[0], o[1]);
+    status[1] = san_frame_origins(p, theta, o[2]);
+    status[2] = san_tip_jacobian(p, theta, o[3]);
+    status[3] = san_tip_bias(p, theta, dtheta, o[4]);
+    status[4] = san_energy(p, theta, dtheta, o[5], o[6]);
+    status[5] = san_gravity(p, theta, o[7]);
+    for (k = 0; k < 6; ++k) {
+        if (status[k] != san_OK && status[k] != san_ERR_NONFINITE) fail("unknown status (kinematics)", t);
+        if (ordinary && status[k] != san_OK) fail("kinematics failed on ordinary input", t);
+        for (j = first[k]; j < first[k] + count[k]; ++j) {
+            for (a = 0; a < size[j]; ++a) {
+                if (status[k] != san_OK && memcmp(&o[j][a], &(real){(real)(a + 7)}, sizeof(real)) != 0)
+                    fail("kinematic output touched on error", t);
+                if (status[k] == san_OK && !isfinite(o[j][a])) fail("kinematic output not finite on success", t);
+            }
+        }
+    }
+    for (k = 0; k < NOUT; ++k) free(o[k]);
+}
+
 int main(int argc, char **argv)
 {
     const long trials = argc > 1 ? atol(argv[1]) : 100000;
@@ -221,6 +254,7 @@ int main(int argc, char **argv)
             }
             if (odds == 0 && (s2 != san_OK || s3 != san_OK)) fail("ldlt or inverse failed on ordinary input", t);
         }
+        kinematics(&p, theta, dtheta, odds == 0, t);
         if (t % 8 < 2) check_derivatives(&p, theta, dtheta, u, dd, odds, t);
         if (odds == 0) {  /* ordinary robot and state: finite, symmetric, solvable */
             if (!all_finite(inertia, N * N) || !all_finite(Re, N) || !all_finite(inertia2, N * N)
@@ -258,7 +292,12 @@ int main(int argc, char **argv)
             if (odds == 0 && isfinite(lo) && isfinite(hi)) x[i] = uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo));
         }
         if (odds == 0) dt = (real)1e-3;
-        status = san_simulate(&p, use_stops, u, dt, steps, x, lock, trace, next() % 2 ? &stats : NULL);
+        {
+            const int finite_in = all_finite(x, 2 * N) && all_finite(u, N);
+            status = san_simulate(&p, use_stops, u, dt, steps, x, lock, trace, next() % 2 ? &stats : NULL);
+            /* the last good state on every status (tests/test_simulate_contract.py checks the rest) */
+            if (finite_in && !all_finite(x, 2 * N)) fail("simulate left x non-finite", t);
+        }
         if (!known_sim(status)) fail("unknown simulate status", t);
         for (i = 0; i < N; ++i) {
             if (lock[i] < -1 || lock[i] > 1) fail("lock out of -1..1", t);

@@ -68,18 +68,24 @@ def solve_ops(N: int) -> OpCount:
 
 
 def rk4_loop_ops(N: int) -> OpCount:
-    """P_rk4_step with A and B, besides its four P_forward_dynamics_derivatives (the first
-    stage, where dx_s/dx = 1 and dx_s/du = 0, skips the products)."""
+    """P_rk4_step with A and B, besides its four P_forward_dynamics_derivatives: the stage
+    states, the sums of k, the products F P and F Q (skipped at the first stage, where
+    P = 1 and Q = 0), their sums and the next P, Q."""
     X = 2 * N
-    total = OpCount(adds=3 * X, muls=3 * X, divs=1)                          # x_s, stages 2-4; dt/6
+    total = OpCount(muls=1, divs=1)                                          # half, sixth
     for s in range(4):
-        total += OpCount(adds=X, muls=X)                                     # acc += w k
+        w = 2 if s in (1, 2) else 1
         if s:
+            total += OpCount(adds=X, muls=X)                                 # x_s
+            total += OpCount(adds=X, muls=X if w == 2 else 0)                # acc += w k
             total += OpCount(adds=2 * N * X * N, muls=2 * N * X * N)         # kx
             total += OpCount(adds=2 * N * N * N, muls=2 * N * N * N)         # ku
-        total += OpCount(adds=4 * N * X, muls=4 * N * X)                     # ax, px
-        total += OpCount(adds=2 * N * N, muls=4 * N * N)                     # bu, qu
-    return total + OpCount(adds=X + X * X, muls=X + X * X + X * N)           # x_next, A, B
+        scale = 1 if w == 2 else 0
+        total += OpCount(adds=2 * N * X, muls=2 * N * X * scale)             # ax
+        total += OpCount(adds=2 * N * N, muls=2 * N * N * scale)             # bu
+        if s < 3:
+            total += OpCount(adds=X, muls=2 * N * X + 2 * N * N)             # next P, Q
+    return total + OpCount(adds=2 * X, muls=X + X * X + X * N)               # x_next, A, B
 
 
 def composed_ops(P: str, N: int, ops: dict, want) -> dict:
