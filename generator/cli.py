@@ -1,7 +1,7 @@
 """gen-rp: the command line.
 
     gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
-           [--alpha A,B,C] [--bake] [--sim]
+           [--alpha A,B,C] [--bake] [--sim] [--casadi]
     gen-rp simulate ...                (generator/simulate/cli.py)
     gen-rp compare --links 1..8 ...    (generator/compare/)
 
@@ -79,7 +79,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--alpha", help="twists alpha_i about x_{i-1}, comma-separated radians "
                    "(e.g. -pi/2,0,0.3); default all 0, the seed's planar arm")
     p.add_argument("--functions", type=_functions, help="comma-separated subset of "
-                   f"{','.join(FUNCTIONS)} (default all; what --sim needs is added)")
+                   f"{','.join(FUNCTIONS)} (default all; what --sim and --casadi need is added)")
     p.add_argument("--method", choices=METHODS, default="gibbs-appell", help="how I and Re are "
                    "derived (default gibbs-appell), for P_mass_matrix, P_rhs, P_dynamics and the "
                    "LDL^T route; the O(n) recursions and the interface are the same either way")
@@ -87,6 +87,10 @@ def _parser() -> argparse.ArgumentParser:
                    "code (fewer operations); P_params is then not read and p may be NULL")
     p.add_argument("--sim", action="store_true", help="also write <prefix>_sim.h/.c: the RK4 loop "
                    "with joint stops that `gen-rp simulate` runs")
+    p.add_argument("--casadi", action="store_true", help="also write <prefix>_casadi.c: CasADi "
+                   "external functions (forward and inverse dynamics, the RK4 step, the tip "
+                   "position), each with its jac_ from the analytical derivatives (docs/casadi.md); "
+                   "what they call is added to --functions")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
     p.add_argument("--version", action="version", version=f"gen-rp {__version__}")
     return p
@@ -153,8 +157,10 @@ def _generate(argv) -> int:
                        + (["--alpha", robot.alpha_text(",")] if args.alpha else [])
                        + (["--method", args.method] if args.method != "gibbs-appell" else [])
                        + (["--functions", ",".join(args.functions)] if args.functions else [])
-                       + (["--bake"] if args.bake else []) + (["--sim"] if args.sim else []))
-    options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, command=command,
+                       + (["--bake"] if args.bake else []) + (["--sim"] if args.sim else [])
+                       + (["--casadi"] if args.casadi else []))
+    options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, casadi=args.casadi,
+                      command=command,
                       **({"functions": args.functions} if args.functions else {}))
     derivation = None if args.method == "gibbs-appell" else derive_with(robot, args.method, progress)
     try:

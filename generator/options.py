@@ -43,6 +43,10 @@ METHODS = ("gibbs-appell",)
 # What P_sim.c calls (templates/c/sim.c.jinja): P_forward_dynamics while nothing is held,
 # P_dynamics for the held set, P_mass_matrix for the impulse at a contact.
 SIM_NEEDS = ("mass_matrix", "dynamics", "forward_dynamics")
+# What P_casadi.c calls (templates/casadi/casadi.c.jinja): each bridge function and what
+# its jac_ is made of.
+CASADI_NEEDS = ("forward_dynamics", "forward_dynamics_derivatives", "inverse_dynamics",
+                "inverse_dynamics_derivatives", "mass_matrix", "rk4_step", "tip_pose", "tip_jacobian")
 
 
 def check_prefix(prefix: str) -> str:
@@ -66,9 +70,11 @@ class Options:
     real:      "double" or "float": the C type of every number
     functions: which public functions to emit, a non-empty tuple of FUNCTIONS names
                (each brings what it calls, NEEDS, as forward_dynamics_ldlt brings dynamics;
-               sim brings SIM_NEEDS)
+               sim brings SIM_NEEDS, casadi CASADI_NEEDS)
     bake:      fold the description's numbers into the code; P_params is then not read
     sim:       also emit P_sim.h/.c, the RK4 loop with joint stops
+    casadi:    also emit P_casadi.c, CasADi external functions with their jac_ (wrapper.py
+               of backends/casadi)
     command:   the command line recorded in the files' preamble
     """
 
@@ -77,6 +83,7 @@ class Options:
     functions: tuple = FUNCTIONS
     bake: bool = False
     sim: bool = False
+    casadi: bool = False
     command: Optional[str] = None
 
     def __post_init__(self):
@@ -96,7 +103,7 @@ class Options:
         if not self.functions:
             raise ValueError(f"functions is empty; choose from {', '.join(FUNCTIONS)}")
         object.__setattr__(self, "functions", tuple(self.functions))
-        for name in ("bake", "sim"):
+        for name in ("bake", "sim", "casadi"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.command is not None and not isinstance(self.command, str):
@@ -118,10 +125,12 @@ class Options:
     def wanted(self) -> tuple:
         """The functions emitted, in FUNCTIONS order: those asked for, what they call (NEEDS,
         transitively: the LDL^T route calls P_dynamics), and with sim what P_sim.c calls
-        (SIM_NEEDS)."""
+        (SIM_NEEDS), with casadi what P_casadi.c calls (CASADI_NEEDS)."""
         want = set(self.functions)
         if self.sim:
             want |= set(SIM_NEEDS)
+        if self.casadi:
+            want |= set(CASADI_NEEDS)
         while True:
             more = {f for w in want for f in NEEDS.get(w, ())} - want
             if not more:

@@ -1,6 +1,6 @@
 """The pipeline: robot + options -> derivations -> CSE and IR (ir.py) -> the C backend
-(backends/c/) -> the text of P.h, P.c (and P_sim.h, P_sim.c).  Orchestration only: the
-derivations live in derive/, every C spelling in backends/c/."""
+(backends/c/) -> the text of P.h, P.c (and P_sim.h, P_sim.c; P_casadi.c by backends/casadi/).
+Orchestration only: the derivations live in derive/, every C spelling in backends/."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
@@ -10,6 +10,7 @@ from .backends.c.backend import CBackend
 from .backends.c.derivatives import composed_ops
 from .backends.c.printer import spd_tolerance
 from .backends.c.sim import generate_sim
+from .backends.casadi.wrapper import generate_casadi
 from .derive.aba import derive_forward
 from .derive import kinematics
 from .derive.derivatives import inverse_dynamics_derivatives
@@ -135,7 +136,7 @@ def _lower_derivatives(robot: Robot, options: Options, say) -> dict:
 
 def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Optional[Derivation] = None,
              progress: Optional[Callable[[str], None]] = None) -> Generated:
-    """P.h and P.c (and P_sim.h, P_sim.c with options.sim) for `robot`.
+    """P.h and P.c for `robot` (P_sim.h, P_sim.c with options.sim; P_casadi.c with casadi).
 
     options: an options.Options (default Options()); derivation: I and Re derived already
     (derive/methods.py), else by Gibbs-Appell; progress: called with the name of each stage.
@@ -163,6 +164,8 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
                      op_lines=op_lines)
     if options.sim:
         files.update(generate_sim(robot, replace(options, command=command)))
+    if options.casadi:
+        files.update(generate_casadi(robot, options, command))
     return Generated(files, ops, fns)
 
 

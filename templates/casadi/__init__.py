@@ -1,0 +1,1 @@
+"""Jinja templates of the CasADi bridge (package data)."""
