@@ -55,8 +55,8 @@ def build(c_dir: Path, robot: Robot, options: Options):
         ffi.set_source(name, "".join(f'#include "{s}.h"\n' for s in stems),
                        sources=[str((c_dir / f"{s}.c").resolve()) for s in stems],
                        include_dirs=[str(c_dir.resolve())], extra_compile_args=CFLAGS)
-        try:  # compiled in a private folder, then renamed whole: parallel builds (pytest -n) never meet
-            out.parent.mkdir(parents=True, exist_ok=True)
+        try:  # compiled in a private folder, the library then renamed into place: parallel
+            out.mkdir(parents=True, exist_ok=True)  # builds (pytest -n) never see half a file
             tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out.parent))
         except OSError as exc:
             raise BuildError(f"cannot write the build cache {out} ({exc.strerror}); "
@@ -70,13 +70,17 @@ def build(c_dir: Path, robot: Robot, options: Options):
             raise BuildError(f"cannot compile the generated C with {cc} ("
                              f"{why.group(0) if why else _one_line(exc)[:160]}); set CC to a "
                              "working C compiler") from None
-        try:
-            os.rename(tmp, out)
-        except OSError:  # another process finished the same build first
+        try:  # the same content gives the same library: a replace by another build is harmless
+            for lib in tmp.glob(f"{name}*.so"):
+                os.replace(lib, out / lib.name)
+        except OSError as exc:
+            raise BuildError(f"cannot write the build cache {out} ({exc.strerror}); "
+                             "set GEN_RP_CACHE to a writable folder") from None
+        finally:
             shutil.rmtree(tmp, ignore_errors=True)
         lib_files = list(out.glob(f"{name}*.so"))
         if not lib_files:
-            raise BuildError(f"the build cache {out} holds no library; remove it or set GEN_RP_CACHE")
+            raise BuildError(f"cffi built no library for {name} in {out}")
     spec = importlib.util.spec_from_file_location(name, lib_files[0])
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

@@ -108,9 +108,15 @@ def test_options_validation(kwargs, word):
 
 
 def test_wanted_adds_what_the_simulator_calls():
-    """Every public function that sim.c.jinja calls is in SIM_NEEDS, and sim brings them."""
-    template = (PACKAGE / "backends" / "c" / "templates" / "sim.c.jinja").read_text()
-    called = {f for f in re.findall(r"\{\{ P \}\}_(\w+)\(", template) if f in FUNCTIONS}
+    """Every public function that sim.c.jinja calls (through sim_config.h's model_<f> names)
+    is in SIM_NEEDS, and sim brings them."""
+    templates = PACKAGE / "backends" / "c" / "templates"
+    source = (templates / "sim.c.jinja").read_text()
+    config = (templates / "sim_config.h.jinja").read_text()
+    aliases = dict(re.findall(r"#define (model_\w+) \{\{ P \}\}_(\w+)", config))
+    called = {aliases[m] for m in re.findall(r"\b(model_\w+)\(", source) if m in aliases}
+    called |= {f for f in re.findall(r"\{\{ P \}\}_(\w+)\(", source)}
+    called &= set(FUNCTIONS)
     assert called and called <= set(SIM_NEEDS)
     for fns in [(f,) for f in FUNCTIONS] + [FUNCTIONS]:
         want = Options(functions=fns, sim=True).wanted()

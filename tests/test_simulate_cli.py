@@ -184,10 +184,10 @@ def test_massless_rod_the_same_rule_everywhere(tmp_path):
     assert len(t) == 51 and np.isfinite(X).all()
     robot.write_text('name = "light2"\n[[link]]\nL = 1.0\nmu = -1.0\n')
     res = _sim("--robot", str(robot), "--csv", str(tmp_path / "s.csv"), "--no-plot")
-    assert res.returncode == 2 and "mu and tip_mass must not be negative" in res.stderr
+    assert res.returncode == 2 and "mu must not be negative" in res.stderr
     res = _sim("--links", "2", "--mu", "-1,2", "--csv", str(tmp_path / "s.csv"), "--no-plot")
-    assert res.returncode == 2 and "--mu: link 1: mu and tip_mass must not be negative" in res.stderr
-    with pytest.raises(DescriptionError, match="mu and tip_mass must not be negative"):
+    assert res.returncode == 2 and "--mu: link 1: mu must not be negative" in res.stderr
+    with pytest.raises(DescriptionError, match="mu must not be negative"):
         Link(mu=-1.0)
 
 

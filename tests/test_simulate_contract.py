@@ -95,7 +95,7 @@ def test_the_driver_finds_a_broken_contract(tmp_path):
 
 @pytest.fixture(scope="module")
 def mixed():
-    return load(load_robot(ROOT / "examples" / "mixed.toml"), sim=True)
+    return load(load_robot(ROOT / "examples" / "mixed.toml"), Options(sim=True))
 
 
 def test_huge_rates_at_the_stops_leave_the_callers_state(mixed):
