@@ -54,17 +54,21 @@ ctest: | deps
 	./build/test_seed
 
 # The benchmark (bench/bench.py): gen-rp's C against Pinocchio's C++ and CasADi's generated C.
-# SLEEF (Debian libsleef-dev) binds the sine/cosine hook for the trigonometry floor.
+# It writes its tables between the bench markers of docs/benchmarks.md and the plot docs/bench.png.
+# SLEEF (Debian libsleef-dev) binds the sine/cosine hook for the trigonometry floor; valgrind's
+# callgrind counts instructions per call.
 bench-deps: | deps
 	@echo '#include <sleef.h>' | $(CC) -E - >/dev/null 2>&1 \
 	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libsleef-dev; }
+	@{ command -v valgrind && test -f /usr/include/valgrind/callgrind.h; } >/dev/null 2>&1 \
+	  || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq valgrind; }
 
-# Everything, n = 1..20 (the first run builds Pinocchio's driver, about 2 minutes, and every rp<n>).
+# Everything, n = 1..20 (the first run builds Pinocchio's driver, about 3 minutes, and every rp<n>).
 bench: $(BIN)/gen-rp bench-deps
 	$(BIN)/pip install -q ".[bench]"
 	$(BIN)/python bench/bench.py
 
-# Speed and op counts for n <= 6 only, fewer and shorter runs.
+# Speed and op counts for n <= 6 only, fewer runs (it too rewrites the docs block, saying so).
 bench-quick: $(BIN)/gen-rp bench-deps
 	$(BIN)/pip install -q ".[bench]"
 	$(BIN)/python bench/bench.py --quick

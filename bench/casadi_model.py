@@ -7,6 +7,11 @@ one of the two), written with Featherstone's spatial algebra in CasADi SX:
     dynamics(theta, dtheta, p) -> (M, bias)   CRBA + RNEA with ddtheta = 0, one function
     aba(theta, dtheta, u, p)   -> ddtheta     articulated-body algorithm
     rnea(theta, dtheta, ddtheta, p) -> u      recursive Newton-Euler
+    tip_pose(theta, p) -> (position, rotation)  forward kinematics to O_{n+1}, frame n's axes
+    tip_jacobian(theta, p) -> jacobian        6 x N: casadi.jacobian of the position, then
+                                              the z axes of the revolute joints (angular rows)
+    gravity_rnea(theta, p) -> u               RNEA at zero velocity and acceleration
+    gravity_dV(theta, p) -> u                 casadi.gradient of the potential V
 
 in gen-rp's coordinate order (Theta = [free q.., free l..]).  The physical parameters are
 inputs, as in the generated C: p holds the numbers of P_params in struct order
@@ -103,6 +108,7 @@ class Chain:
                 offset = np.zeros(3)
             else:
                 offset = body
+        self.tip = ca.DM(offset)      # O_{n+1} in the last joint's frame
 
     # --- spatial algebra on [w; v] / [n; f] with 3-vectors -------------------------------
     @staticmethod
@@ -232,7 +238,29 @@ class Chain:
             a[s[k]] += qdd[k]
         return qdd
 
-    # --- the three functions, in Theta order --------------------------------------------
+    # --- kinematics and gravity ---------------------------------------------------------
+    def forward(self, q):
+        """World (R, p) of every joint frame, chain order: R_k = R_{k-1} R_j, p_k = p_{k-1} + R_{k-1} p_j."""
+        R, p, out = ca.SX.eye(3), ca.SX.zeros(3), []
+        for k, j in enumerate(self.joints):
+            Rj, pj = self.transform(j, q[k])
+            p = p + ca.mtimes(R, pj)
+            R = ca.mtimes(R, Rj)
+            out.append((R, p))
+        return out
+
+    def tip_pose(self, q):
+        R, p = self.forward(q)[-1]
+        return p + ca.mtimes(R, self.tip), R
+
+    def potential(self, q):
+        """V = -g . sum of m c over the bodies (c from O_1, world frame): zero where gravity is."""
+        first = ca.SX.zeros(3)
+        for (R, p), j in zip(self.forward(q), self.joints):
+            first = first + j.m * p + ca.mtimes(R, j.h)
+        return -ca.dot(self.gravity, first)
+
+    # --- the functions, in Theta order --------------------------------------------
     def _chain_order(self, x):
         return [x[j.coord] for j in self.joints]
 
@@ -257,6 +285,18 @@ class Chain:
         opts = {"cse": cse}
         tau, _ = self.rnea(q, qd, self._chain_order(ddth))
         qdd = self.aba(q, qd, self._chain_order(u))
+        position, rotation = self.tip_pose(q)
+        angular = ca.SX.zeros(3, N)
+        for (R, _), j in zip(self.forward(q), self.joints):
+            if j.kind == "RZ":
+                angular[:, j.coord] = R[:, 2]
+        jac = ca.vertcat(ca.jacobian(position, th), angular)
+        g_rnea, _ = self.rnea(q, zero, zero)
+        g_dV = ca.gradient(self.potential(q), th)
+        # dense, row-major outputs: CasADi's C writes only the structural nonzeros, column-major
+        row_major = lambda m: ca.reshape(m.T, m.numel(), 1)  # noqa: E731
+        two = lambda name, out, names: ca.Function(  # noqa: E731
+            f"{prefix}_{name}", [th, self.p], [ca.densify(o) for o in out], ["theta", "p"], names, opts)
         return {
             "dynamics": ca.Function(f"{prefix}_dynamics", [th, dth, self.p], [M, self._theta_order(bias)],
                                     ["theta", "dtheta", "p"], ["M", "bias"], opts),
@@ -264,6 +304,10 @@ class Chain:
                                ["theta", "dtheta", "u", "p"], ["ddtheta"], opts),
             "rnea": ca.Function(f"{prefix}_rnea", [th, dth, ddth, self.p], [self._theta_order(tau)],
                                 ["theta", "dtheta", "ddtheta", "p"], ["u"], opts),
+            "tip_pose": two("tip_pose", [position, row_major(rotation)], ["position", "rotation"]),
+            "tip_jacobian": two("tip_jacobian", [row_major(jac)], ["jacobian"]),
+            "gravity_rnea": two("gravity_rnea", [self._theta_order(g_rnea)], ["u"]),
+            "gravity_dV": two("gravity_dV", [g_dV], ["u"]),
         }
 
     def parameter_values(self) -> np.ndarray:
@@ -285,7 +329,7 @@ def op_count(fn: ca.Function) -> dict:
 
 
 def generate_c(robot: Robot, out_dir, prefix: str = "cas") -> dict:
-    """Write <prefix>.c / <prefix>.h with the three functions; return them."""
+    """Write <prefix>.c / <prefix>.h with every function of Chain.functions; return them."""
     from pathlib import Path
 
     out_dir = Path(out_dir)

@@ -2,10 +2,14 @@
 CasADi's generated C (bench/casadi_model.py) and Pinocchio's C++, on the same states.
 
     h = Harness(Robot(3))
-    h.ours()            -> {"mass_matrix+rhs": ns, "dynamics": ns, ..., "sincos": ns}
-    h.casadi()          -> {"crba+rnea": ns, "aba": ns, "rnea": ns}
-    h.pinocchio()       -> {"crba+nonLinearEffects": ns, "aba": ns, "rnea": ns}
-    h.check_*()         -> the outputs at state 0, in gen-rp's coordinate order
+    h.ours()            -> {"mass_matrix+rhs": ns, "dynamics": ns, ..., "tip_pose+tip_jacobian": ns,
+                            "gravity": ns, "sincos": ns}
+    h.casadi()          -> {"crba+rnea": ns, "aba": ns, "rnea": ns, "tip_pose+tip_jacobian": ns,
+                            "gravity_rnea": ns, "gravity_dV": ns}
+    h.pinocchio()       -> {"crba+nonLinearEffects": ns, "aba": ns, "rnea": ns,
+                            "framesForwardKinematics+computeFrameJacobian": ns,
+                            "computeGeneralizedGravity": ns}
+    h.check_*(state=0)  -> the outputs at one of the states, in gen-rp's coordinate order
 
 Objects are cached in build/bench by the hash of their source and flags; each records how
 long gcc took, its peak memory and the object's size (compile cost).
@@ -15,10 +19,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import re
 import shlex
 import subprocess
-import sys
 import sysconfig
 import time
 from dataclasses import dataclass
@@ -130,9 +132,10 @@ def run_driver(cmd: list) -> dict:
     return {label: float(v) for label, v in (line.rsplit(" ", 1) for line in out.splitlines())}
 
 
-def run_check(cmd: list) -> dict:
+def run_check(cmd: list, state: int = 0) -> dict:
     """'label v1 v2 ..' lines -> {label: array}."""
-    out = subprocess.run([str(c) for c in cmd] + ["check"], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run([str(c) for c in cmd] + ["check", str(state)], check=True, capture_output=True,
+                         text=True).stdout
     res = {}
     for line in out.splitlines():
         label, *vals = line.split()
@@ -200,6 +203,7 @@ class Harness:
         # the functions this generator emits, found in the header's text
         self.has_ldlt = f"{self.P}_forward_dynamics_ldlt(" in header
         self.has_id = f"{self.P}_inverse_dynamics(" in header
+        self.has_kin = all(f"{self.P}_{f}(" in header for f in ("tip_pose", "tip_jacobian", "gravity"))
         self.st = states(robot)
         self.states_path = write_states(self.dir / "states.txt", self.st)
         self.compiled = {}
@@ -221,7 +225,8 @@ class Harness:
             deps = [header]
         obj = compile_object(self.src / f"{P}.c", CFLAGS + hook, P + tag, deps=[self.src / f"{P}.h", *deps])
         self.compiled[trig] = obj
-        feats = (["-DHAVE_FD_LDLT"] if self.has_ldlt else []) + (["-DHAVE_ID"] if self.has_id else [])
+        feats = (["-DHAVE_FD_LDLT"] if self.has_ldlt else []) + (["-DHAVE_ID"] if self.has_id else []) + \
+            (["-DHAVE_KIN"] if self.has_kin else [])
         drv = compile_object(BENCH_C / "bench_rp.c", CFLAGS + [f"-DP={P}", f'-DHEADER="{P}.h"', f"-I{self.src}",
                                                                 f"-I{BENCH_C}", *feats, *driver_hook],
                              f"bench_rp-{P}{tag}", deps=[self.src / f"{P}.h", BENCH_C / "timing.h", *deps])
@@ -230,8 +235,8 @@ class Harness:
     def ours(self, trig: str = "libm") -> dict:
         return run_driver([self._ours_exe(trig), self.states_path, self.runs, self.target_ms])
 
-    def check_ours(self, trig: str = "libm") -> dict:
-        return run_check([self._ours_exe(trig), self.states_path])
+    def check_ours(self, trig: str = "libm", state: int = 0) -> dict:
+        return run_check([self._ours_exe(trig), self.states_path], state)
 
     # CasADi -----------------------------------------------------------------------------
     def _casadi_exe(self) -> Path:
@@ -252,9 +257,9 @@ class Harness:
         exe = self._casadi_exe()
         return run_driver([exe, self.cas_states, self.runs, self.target_ms])
 
-    def check_casadi(self) -> dict:
+    def check_casadi(self, state: int = 0) -> dict:
         exe = self._casadi_exe()
-        return run_check([exe, self.cas_states])
+        return run_check([exe, self.cas_states], state)
 
     # Pinocchio --------------------------------------------------------------------------
     def _pin_inputs(self):
@@ -271,6 +276,9 @@ class Harness:
             nums = [*M.rotation.ravel(), *M.translation, I.mass, *I.lever, *I.inertia.ravel()]
             lines.append(f"{kind} {model.parents[j]} " + " ".join(f"{x:.17g}" for x in nums))
         lines.append(" ".join(f"{x:.17g}" for x in model.gravity.linear))
+        tip = model.frames[model.getFrameId("tip")]   # O_{n+1}, oriented as frame n
+        nums = [*tip.placement.rotation.ravel(), *tip.placement.translation]
+        lines.append(f"{tip.parentJoint} " + " ".join(f"{x:.17g}" for x in nums))
         model_path = self.dir / "pin_model.txt"
         model_path.write_text("\n".join(lines) + "\n")
         return model_path, write_states(self.dir / "states_pin.txt", self.st, perm=perm), k
@@ -279,12 +287,22 @@ class Harness:
         model, st, _ = self._pin_inputs()
         return run_driver([exe, model, st, self.runs, self.target_ms])
 
-    def check_pinocchio(self, exe: Path) -> dict:
+    def check_pinocchio(self, exe: Path, state: int = 0) -> dict:
         model, st, k = self._pin_inputs()
-        res = run_check([exe, model, st])
+        res = run_check([exe, model, st], state)
         N = self.robot.ndof
         M = res["M"].reshape(N, N)[np.ix_(k, k)]
-        return dict(M=M.ravel(), **{key: res[key][k] for key in ("bias", "aba", "rnea")})
+        return dict(M=M.ravel(), **{key: res[key][k] for key in ("bias", "aba", "rnea", "gravity")},
+                    tip_position=res["tip_position"], tip_rotation=res["tip_rotation"],
+                    tip_jacobian=res["tip_jacobian"].reshape(6, N)[:, k].ravel())
+
+    def commands(self, pin_exe: Optional[Path] = None) -> dict:
+        """Each driver with its input files (the timing and check modes append theirs)."""
+        cmds = dict(ours=[self._ours_exe(), self.states_path], casadi=[self._casadi_exe(), self.cas_states])
+        if pin_exe:
+            model, st, _ = self._pin_inputs()
+            cmds["pinocchio"] = [pin_exe, model, st]
+        return cmds
 
 
 def pin_prefix() -> Path:

@@ -1,6 +1,7 @@
 """Smoke test of the benchmark (bench/): the C drivers build and print figures for n = 2,
-and CasADi's generated C computes what ours does, which is what makes the comparison fair.
-No timed assertion: the figures are only checked to parse and be positive."""
+and CasADi's generated C computes what ours does, which is what makes the comparison fair;
+the tip pose, Jacobian and gravity rows (issue 16) too, and bench.py writes its tables into
+a docs block.  No timed assertion: the figures are only checked to parse and be positive."""
 from __future__ import annotations
 
 import math
@@ -35,11 +36,107 @@ def test_our_driver_prints_every_function(h):
     expected = {"mass_matrix+rhs", "dynamics", "forward_dynamics", "sincos"}
     expected |= {"forward_dynamics_ldlt"} if h.has_ldlt else set()
     expected |= {"inverse_dynamics"} if h.has_id else set()
+    expected |= {"tip_pose+tip_jacobian", "gravity"} if h.has_kin else set()
     _positive(h.ours(), expected)
 
 
 def test_casadi_driver_prints_every_function(h):
-    _positive(h.casadi(), {"crba+rnea", "aba", "rnea"})
+    _positive(h.casadi(), {"crba+rnea", "aba", "rnea", "tip_pose+tip_jacobian", "gravity_rnea", "gravity_dV"})
+
+
+def test_the_generator_has_the_kinematic_functions(h):
+    assert h.has_kin
+
+
+def test_casadi_kinematics_agree_with_ours_on_every_state(h):
+    """Tip position, rotation, Jacobian and both of CasADi's gravity models against our C,
+    and our C against Pinocchio's Python (checks/pinocchio.py), on each bench state."""
+    from gen_rp.checks.pinocchio import kinematics
+
+    p = h.robot.params()
+    for state in range(harness.N_STATES):
+        ours, cas = h.check_ours(state=state), h.check_casadi(state)
+        for key in ("tip_position", "tip_rotation", "tip_jacobian"):
+            np.testing.assert_allclose(cas[key], ours[key], rtol=0, atol=1e-12)
+        for key in ("gravity_rnea", "gravity_dV"):
+            np.testing.assert_allclose(cas[key], ours["gravity"], rtol=0, atol=1e-10)
+        pin = kinematics(p, h.st["theta"][state], h.st["dtheta"][state])
+        np.testing.assert_allclose(ours["tip_position"], pin["position"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ours["tip_rotation"], pin["rotation"].ravel(), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ours["tip_jacobian"], pin["jacobian"].ravel(), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ours["gravity"], pin["gravity"], rtol=0, atol=1e-10)
+
+
+def test_agreement_covers_the_new_outputs(h):
+    import speed
+
+    got = speed.agreement(h, None)
+    keys = {"tip_position", "tip_rotation", "tip_jacobian", "gravity_rnea", "gravity_dV"}
+    assert keys <= set(got["casadi"])
+    assert max(got["casadi"].values()) < speed.TOLERANCE
+
+
+def test_agreement_sees_a_difference(h, monkeypatch):
+    """The check can fail: a Jacobian off by 1e-6 shows up."""
+    import speed
+
+    real = h.check_casadi
+
+    def off(state=0):
+        res = real(state)
+        res["tip_jacobian"] = res["tip_jacobian"] + 1e-6
+        return res
+
+    monkeypatch.setattr(h, "check_casadi", off)
+    assert speed.agreement(h, None)["casadi"]["tip_jacobian"] > speed.TOLERANCE
+
+
+def test_instruction_counts(h):
+    import instructions
+
+    if not instructions.available():
+        pytest.skip("no valgrind or <valgrind/callgrind.h>")
+    counts = {who: instructions.count(cmd, reps=32) for who, cmd in h.commands().items()}
+    assert {"tip_pose+tip_jacobian", "gravity", "sincos"} <= set(counts["ours"])
+    assert {"tip_pose+tip_jacobian", "gravity_rnea", "gravity_dV"} <= set(counts["casadi"])
+    for figures in counts.values():
+        for label, d in figures.items():
+            assert 0 < d["libm"] < d["ir"], (label, d)
+    # two sine-cosine pairs per angle in the pair of calls (each function evaluates its own)
+    pairs = counts["ours"]["tip_pose+tip_jacobian"]["libm"] / counts["ours"]["sincos"]["libm"]
+    assert round(pairs) == 2 * h.robot.n
+
+
+def test_bench_writes_its_tables_into_the_docs_block(h, tmp_path):
+    """bench.py --sizes 2 writes the speed and op-count tables, the new rows among them,
+    between the markers of a docs file and the plot beside it; the rest of the file stays."""
+    import bench
+    import report
+
+    doc = tmp_path / "benchmarks.md"
+    doc.write_text(f"# Title\n\nprose\n\n{report.BEGIN}\nold figures\n{report.END}\n\nafter\n")
+    argv = ["--sizes", "2", "--no-pin", "--rounds", "1", "--runs", "1", "--target-ms", "0.2",
+            "--only", "speed,ops", "--count-sizes", "2", "--docs", str(doc), "--out", str(tmp_path / "out")]
+    bench.main(argv)
+    text = doc.read_text()
+    assert text.startswith("# Title\n\nprose\n\n" + report.BEGIN) and text.endswith(report.END + "\n\nafter\n")
+    assert "old figures" not in text
+    block = text.split(report.BEGIN)[1].split(report.END)[0]
+    assert "python bench/bench.py --sizes 2" in block and harness.machine()["cpu"] in block
+    for needle in ("ours tip_pose+tip_jacobian", "CasADi tip_pose+tip_jacobian", "ours gravity",
+                   "CasADi gravity_rnea", "CasADi gravity_dV", "CasADi/tip_pose+tip_jacobian",
+                   "ours tip_jacobian", "Agreement before timing"):
+        assert needle in block, needle
+    assert (tmp_path / "bench.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_docs_block_needs_one_pair_of_markers():
+    import report
+
+    with pytest.raises(ValueError):
+        report.replace_block("no markers", "x")
+    with pytest.raises(ValueError):
+        report.replace_block(f"{report.END} {report.BEGIN}", "x")
 
 
 def test_casadi_agrees_with_ours(h):

@@ -1,6 +1,6 @@
 /* Times the CasADi-generated functions of bench/casadi_model.py (cas.c): ns per call,
  * best of several runs, the same loop and states as bench_rp.c.
- * Usage: bench_casadi STATES [RUNS TARGET_MS | check] */
+ * Usage: bench_casadi STATES [RUNS TARGET_MS | check [STATE]] */
 #ifndef _POSIX_C_SOURCE
 #define _POSIX_C_SOURCE 199309L  /* clock_gettime */
 #endif
@@ -31,6 +31,8 @@ static void cas_setup(cas_fn *f)
 #define CALL4(f, a0, a1, a2, a3) \
     ((f).arg[0] = (a0), (f).arg[1] = (a1), (f).arg[2] = (a2), (f).arg[3] = (a3), \
      (void)(f).eval((f).arg, (f).res, (f).iw, (f).w, 0))
+#define CALL2(f, a0, a1) \
+    ((f).arg[0] = (a0), (f).arg[1] = (a1), (void)(f).eval((f).arg, (f).res, (f).iw, (f).w, 0))
 
 int main(int argc, char **argv)
 {
@@ -39,25 +41,39 @@ int main(int argc, char **argv)
     cas_fn dyn = {cas_dynamics, cas_dynamics_work, 0, 0, 0, 0};
     cas_fn aba = {cas_aba, cas_aba_work, 0, 0, 0, 0};
     cas_fn rnea = {cas_rnea, cas_rnea_work, 0, 0, 0, 0};
-    double *M, *out;
+    cas_fn pose = {cas_tip_pose, cas_tip_pose_work, 0, 0, 0, 0};
+    cas_fn jac = {cas_tip_jacobian, cas_tip_jacobian_work, 0, 0, 0, 0};
+    cas_fn g_rnea = {cas_gravity_rnea, cas_gravity_rnea_work, 0, 0, 0, 0};
+    cas_fn g_dV = {cas_gravity_dV, cas_gravity_dV_work, 0, 0, 0, 0};
+    double *M, *out, position[3], rotation[9], *jacobian;
     int N;
     bench_args(argc, argv, &cfg, &st);
     N = st.N;
     M = bench_alloc(N * N);
     out = bench_alloc(N);
+    jacobian = bench_alloc(6 * N);
     cas_setup(&dyn);
     cas_setup(&aba);
     cas_setup(&rnea);
+    cas_setup(&pose);
+    cas_setup(&jac);
+    cas_setup(&g_rnea);
+    cas_setup(&g_dV);
     dyn.res[0] = M;
     dyn.res[1] = out;
     aba.res[0] = out;
     rnea.res[0] = out;
+    pose.res[0] = position;
+    pose.res[1] = rotation;
+    jac.res[0] = jacobian;
+    g_rnea.res[0] = out;
+    g_dV.res[0] = out;
 #define TH (st.theta + s_ * N)
 #define DTH (st.dtheta + s_ * N)
 #define U (st.u + s_ * N)
 #define DDTH (st.ddtheta + s_ * N)
     if (cfg.check) {
-        const int s_ = 0;
+        const int s_ = cfg.state;
         dyn.arg[0] = TH, dyn.arg[1] = DTH, dyn.arg[2] = st.params;
         dyn.eval(dyn.arg, dyn.res, dyn.iw, dyn.w, 0);
         bench_print("M", M, N * N);
@@ -66,6 +82,15 @@ int main(int argc, char **argv)
         bench_print("aba", out, N);
         CALL4(rnea, TH, DTH, DDTH, st.params);
         bench_print("rnea", out, N);
+        CALL2(pose, TH, st.params);
+        bench_print("tip_position", position, 3);
+        bench_print("tip_rotation", rotation, 9);
+        CALL2(jac, TH, st.params);
+        bench_print("tip_jacobian", jacobian, 6 * N);
+        CALL2(g_rnea, TH, st.params);
+        bench_print("gravity_rnea", out, N);
+        CALL2(g_dV, TH, st.params);
+        bench_print("gravity_dV", out, N);
         return 0;
     }
     BENCH_TIME(cfg, st, "crba+rnea",
@@ -73,5 +98,8 @@ int main(int argc, char **argv)
                 (void)dyn.eval(dyn.arg, dyn.res, dyn.iw, dyn.w, 0)));
     BENCH_TIME(cfg, st, "aba", CALL4(aba, TH, DTH, U, st.params));
     BENCH_TIME(cfg, st, "rnea", CALL4(rnea, TH, DTH, DDTH, st.params));
+    BENCH_TIME(cfg, st, "tip_pose+tip_jacobian", (CALL2(pose, TH, st.params), CALL2(jac, TH, st.params)));
+    BENCH_TIME(cfg, st, "gravity_rnea", CALL2(g_rnea, TH, st.params));
+    BENCH_TIME(cfg, st, "gravity_dV", CALL2(g_dV, TH, st.params));
     return 0;
 }

@@ -1,10 +1,12 @@
-// Pinocchio (C++) on any gen-rp robot: crba + nonLinearEffects, aba, rnea; ns per call,
+// Pinocchio (C++) on any gen-rp robot: crba + nonLinearEffects, aba, rnea,
+// framesForwardKinematics + computeFrameJacobian at the tip frame, computeGeneralizedGravity; ns per call,
 // best of several runs, the same loop and states as bench_rp.c (timing.h).
 // The robot comes from a text file that bench/harness.py writes from
 // gen_rp.pin_reference.build_model(p), so it is the model the tests check:
-//   K (joints), then per joint: RZ|PX parent R[9] p[3] mass lever[3] inertia[9], then gravity[3].
+//   K (joints), then per joint: RZ|PX parent R[9] p[3] mass lever[3] inertia[9], then gravity[3],
+//   then the tip frame (O_{n+1}): parent R[9] p[3].
 // The state file is in Pinocchio's coordinate order.
-// Usage: bench_pin MODEL STATES [RUNS TARGET_MS | check]
+// Usage: bench_pin MODEL STATES [RUNS TARGET_MS | check [STATE]]
 #include <cstdio>
 #include <string>
 
@@ -12,6 +14,7 @@
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
 
 #include "timing.h"
 
@@ -47,13 +50,22 @@ static pin::Model read_model(const char *path)
     Eigen::Vector3d g;
     if (std::fscanf(f, "%lf %lf %lf", &g[0], &g[1], &g[2]) != 3) bench_die("no gravity");
     model.gravity.linear(g);
+    int parent;
+    double v[12];
+    if (std::fscanf(f, "%d", &parent) != 1) bench_die("no tip frame");
+    for (double &x : v)
+        if (std::fscanf(f, "%lf", &x) != 1) bench_die("short tip frame line");
+    Eigen::Matrix3d R;
+    R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
+    model.addFrame(pin::Frame("tip", parent, pin::SE3(R, Eigen::Vector3d(v[9], v[10], v[11])),
+                              pin::FrameType::OP_FRAME));
     std::fclose(f);
     return model;
 }
 
 int main(int argc, char **argv)
 {
-    if (argc < 3) bench_die("usage: bench_pin MODEL STATES [RUNS TARGET_MS | check]");
+    if (argc < 3) bench_die("usage: bench_pin MODEL STATES [RUNS TARGET_MS | check [STATE]]");
     pin::Model model = read_model(argv[1]);
     bench_cfg cfg;
     bench_states st;
@@ -61,6 +73,9 @@ int main(int argc, char **argv)
     const int N = st.N;
     if (N != model.nv) bench_die("the state file is for another robot");
     pin::Data data(model);
+    const pin::FrameIndex tip = model.getFrameId("tip");
+    pin::Data::Matrix6x J(pin::Data::Matrix6x::Zero(6, N));
+    const pin::ReferenceFrame world = pin::LOCAL_WORLD_ALIGNED;
     std::vector<Eigen::VectorXd> q(st.S), v(st.S), tau(st.S), a(st.S);
     for (int s = 0; s < st.S; ++s) {
         q[s] = Eigen::Map<Eigen::VectorXd>(st.theta + s * N, N);
@@ -69,22 +84,37 @@ int main(int argc, char **argv)
         a[s] = Eigen::Map<Eigen::VectorXd>(st.ddtheta + s * N, N);
     }
     if (cfg.check) {
-        pin::crba(model, data, q[0]);
+        const int s_ = cfg.state;
+        pin::crba(model, data, q[s_]);
         Eigen::MatrixXd M = data.M;
         M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
         Eigen::MatrixXd Mr = M.transpose();  // row-major print
         bench_print("M", Mr.data(), N * N);
-        Eigen::VectorXd x = pin::nonLinearEffects(model, data, q[0], v[0]);
+        Eigen::VectorXd x = pin::nonLinearEffects(model, data, q[s_], v[s_]);
         bench_print("bias", x.data(), N);
-        x = pin::aba(model, data, q[0], v[0], tau[0]);
+        x = pin::aba(model, data, q[s_], v[s_], tau[s_]);
         bench_print("aba", x.data(), N);
-        x = pin::rnea(model, data, q[0], v[0], a[0]);
+        x = pin::rnea(model, data, q[s_], v[s_], a[s_]);
         bench_print("rnea", x.data(), N);
+        pin::framesForwardKinematics(model, data, q[s_]);
+        pin::computeFrameJacobian(model, data, q[s_], tip, world, J);
+        Eigen::Vector3d position = data.oMf[tip].translation();
+        Eigen::Matrix3d Rt = data.oMf[tip].rotation().transpose();  // row-major print
+        bench_print("tip_position", position.data(), 3);
+        bench_print("tip_rotation", Rt.data(), 9);
+        Eigen::MatrixXd Jt = J.transpose();
+        bench_print("tip_jacobian", Jt.data(), 6 * N);
+        x = pin::computeGeneralizedGravity(model, data, q[s_]);
+        bench_print("gravity", x.data(), N);
         return 0;
     }
     BENCH_TIME(cfg, st, "crba+nonLinearEffects",
                (pin::crba(model, data, q[s_]), pin::nonLinearEffects(model, data, q[s_], v[s_])));
     BENCH_TIME(cfg, st, "aba", pin::aba(model, data, q[s_], v[s_], tau[s_]));
     BENCH_TIME(cfg, st, "rnea", pin::rnea(model, data, q[s_], v[s_], a[s_]));
+    BENCH_TIME(cfg, st, "framesForwardKinematics+computeFrameJacobian",
+               (pin::framesForwardKinematics(model, data, q[s_]),
+                pin::computeFrameJacobian(model, data, q[s_], tip, world, J)));
+    BENCH_TIME(cfg, st, "computeGeneralizedGravity", pin::computeGeneralizedGravity(model, data, q[s_]));
     return 0;
 }

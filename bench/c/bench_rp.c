@@ -1,11 +1,11 @@
 /* Times the generated functions of any gen-rp robot: ns per call, best of several runs.
  *
  * Built by bench/harness.py with -DP=<prefix> -DHEADER='"<prefix>.h"' and, where the
- * header declares them, -DHAVE_FD_LDLT (P_forward_dynamics_ldlt) and -DHAVE_ID
- * (P_inverse_dynamics).  BENCH_SINCOS is the sine/cosine pair timed alone, the same
+ * header declares them, -DHAVE_FD_LDLT (P_forward_dynamics_ldlt), -DHAVE_ID
+ * (P_inverse_dynamics) and -DHAVE_KIN (P_tip_pose, P_tip_jacobian, P_gravity).  BENCH_SINCOS is the sine/cosine pair timed alone, the same
  * binding as the P_SINCOS of the build (libm's by default); with -DBENCH_TRIG_TABLE the
  * driver owns the lookup table of trig_table.h and fills it before timing.
- * Usage: bench_rp STATES [RUNS TARGET_MS | check] */
+ * Usage: bench_rp STATES [RUNS TARGET_MS | check [STATE]] */
 #ifndef _POSIX_C_SOURCE
 #define _POSIX_C_SOURCE 199309L  /* clock_gettime */
 #endif
@@ -34,12 +34,18 @@ int main(int argc, char **argv)
     bench_states st;
     F(params) p;
     double *inertia, *out;
+#ifdef HAVE_KIN
+    double position[3], rotation[9], *jacobian;
+#endif
     int N, status = 0;
     bench_args(argc, argv, &cfg, &st);
     N = st.N;
     if (N != F(NDOF)) bench_die("the state file is for another robot");
     inertia = bench_alloc(N * N);
     out = bench_alloc(N);
+#ifdef HAVE_KIN
+    jacobian = bench_alloc(6 * N);
+#endif
     F(default_params)(&p);
 #ifdef BENCH_TRIG_TABLE
     {
@@ -53,7 +59,7 @@ int main(int argc, char **argv)
 #define U (st.u + s_ * N)
 #define DDTH (st.ddtheta + s_ * N)
     if (cfg.check) {
-        const int s_ = 0;
+        const int s_ = cfg.state;
         F(mass_matrix)(&p, TH, inertia);
         bench_print("mass_matrix", inertia, N * N);
         F(rhs)(&p, TH, DTH, U, out);
@@ -71,6 +77,15 @@ int main(int argc, char **argv)
         status |= F(inverse_dynamics)(&p, TH, DTH, DDTH, out);
         bench_print("inverse_dynamics", out, N);
 #endif
+#ifdef HAVE_KIN
+        status |= F(tip_pose)(&p, TH, position, rotation);
+        bench_print("tip_position", position, 3);
+        bench_print("tip_rotation", rotation, 9);
+        status |= F(tip_jacobian)(&p, TH, jacobian);
+        bench_print("tip_jacobian", jacobian, 6 * N);
+        status |= F(gravity)(&p, TH, out);
+        bench_print("gravity", out, N);
+#endif
         printf("status %d\n", status);
         return 0;
     }
@@ -85,6 +100,11 @@ int main(int argc, char **argv)
 #ifdef HAVE_ID
             status |= F(inverse_dynamics)(&p, TH, DTH, DDTH, out);
 #endif
+#ifdef HAVE_KIN
+            status |= F(tip_pose)(&p, TH, position, rotation);
+            status |= F(tip_jacobian)(&p, TH, jacobian);
+            status |= F(gravity)(&p, TH, out);
+#endif
         }
         if (status) bench_die("a function failed at a benchmark state");
     }
@@ -97,6 +117,11 @@ int main(int argc, char **argv)
 #endif
 #ifdef HAVE_ID
     BENCH_TIME(cfg, st, "inverse_dynamics", (void)F(inverse_dynamics)(&p, TH, DTH, DDTH, out));
+#endif
+#ifdef HAVE_KIN
+    BENCH_TIME(cfg, st, "tip_pose+tip_jacobian",
+               ((void)F(tip_pose)(&p, TH, position, rotation), (void)F(tip_jacobian)(&p, TH, jacobian)));
+    BENCH_TIME(cfg, st, "gravity", (void)F(gravity)(&p, TH, out));
 #endif
     {
         double acc = 0;

@@ -6,6 +6,11 @@
  * Each timed call takes the next of the S states (S a power of two), so that no call
  * repeats its predecessor's input and nothing can be hoisted out of the loop.
  *
+ * "check [STATE]" prints the outputs at that state (0 by default) instead of timing;
+ * "count REPS" runs each call REPS times with callgrind's instrumentation on and dumps a
+ * profile per label (run under valgrind --tool=callgrind --instr-atstart=no: instructions
+ * per call, bench/instructions.py), where <valgrind/callgrind.h> is present.
+ *
  * BENCH_TIME(cfg, st, label, call...): doubles the repetitions until one run lasts cfg.target_s,
  * then prints "label <ns per call>", the best of cfg.runs runs. */
 #ifndef BENCH_TIMING_H
@@ -16,6 +21,19 @@
 #include <string.h>
 #include <time.h>
 
+#if defined(__has_include)
+#if __has_include(<valgrind/callgrind.h>)
+#include <valgrind/callgrind.h>
+#define BENCH_HAVE_CALLGRIND 1
+#endif
+#endif
+#ifndef BENCH_HAVE_CALLGRIND
+#define CALLGRIND_ZERO_STATS
+#define CALLGRIND_START_INSTRUMENTATION
+#define CALLGRIND_STOP_INSTRUMENTATION
+#define CALLGRIND_DUMP_STATS_AT(label) ((void)(label))
+#endif
+
 typedef struct bench_states {
     int S, N, K;
     double *theta, *dtheta, *u, *ddtheta, *params;   /* S x N each; K params */
@@ -24,7 +42,9 @@ typedef struct bench_states {
 typedef struct bench_cfg {
     int runs;
     double target_s;
-    int check;          /* print the outputs at state 0 instead of timing */
+    int check;          /* print the outputs at state `state` instead of timing */
+    int state;
+    long count;         /* > 0: the callgrind mode, this many calls per label */
 } bench_cfg;
 
 static double bench_now(void)
@@ -73,14 +93,25 @@ static void bench_read_states(const char *path, bench_states *st)
     fclose(f);
 }
 
-/* argv: state-file [runs target_ms | check] */
+/* argv: state-file [runs target_ms | check [state] | count reps] */
 static void bench_args(int argc, char **argv, bench_cfg *cfg, bench_states *st)
 {
-    if (argc < 2) bench_die("usage: bench STATES [RUNS TARGET_MS | check]");
+    if (argc < 2) bench_die("usage: bench STATES [RUNS TARGET_MS | check [STATE] | count REPS]");
     bench_read_states(argv[1], st);
     cfg->runs = 7;
     cfg->target_s = 0.02;
     cfg->check = argc > 2 && strcmp(argv[2], "check") == 0;
+    cfg->state = cfg->check && argc > 3 ? atoi(argv[3]) : 0;
+    if (cfg->state < 0 || cfg->state >= st->S) bench_die("no such state");
+    cfg->count = 0;
+    if (argc > 2 && strcmp(argv[2], "count") == 0) {
+#ifndef BENCH_HAVE_CALLGRIND
+        bench_die("built without <valgrind/callgrind.h>: no count mode");
+#endif
+        cfg->count = argc > 3 ? atol(argv[3]) : 256;
+        if (cfg->count < 1) bench_die("bad count");
+        return;
+    }
     if (!cfg->check && argc > 2) cfg->runs = atoi(argv[2]);
     if (!cfg->check && argc > 3) cfg->target_s = 1e-3 * atof(argv[3]);
     if (cfg->runs < 1 || cfg->target_s <= 0) bench_die("bad runs or target");
@@ -101,6 +132,21 @@ static void bench_print(const char *label, const double *x, int count)
         double best_ = 1e30;                                                         \
         int r_;                                                                      \
         const int mask_ = (st).S - 1;                                                \
+        if ((cfg).count) {                                                           \
+            for (k_ = 0; k_ < (st).S; ++k_) { /* warm: first calls resolve symbols */ \
+                const int s_ = (int)k_;                                              \
+                __VA_ARGS__;                                                         \
+            }                                                                        \
+            CALLGRIND_ZERO_STATS;                                                    \
+            CALLGRIND_START_INSTRUMENTATION;                                         \
+            for (k_ = 0; k_ < (cfg).count; ++k_) {                                   \
+                const int s_ = (int)(k_ & mask_);                                    \
+                __VA_ARGS__;                                                         \
+            }                                                                        \
+            CALLGRIND_STOP_INSTRUMENTATION;                                          \
+            CALLGRIND_DUMP_STATS_AT(label);                                          \
+            break;                                                                   \
+        }                                                                            \
         for (;;) {                                                                   \
             double t0_ = bench_now();                                                \
             for (k_ = 0; k_ < reps_; ++k_) {                                         \

@@ -1,0 +1,215 @@
+"""The tables of the benchmark as markdown: printed, and the same text written between the
+<!-- bench:begin --> and <!-- bench:end --> markers of docs/benchmarks.md (issue 15: tables of
+measured figures are written by the command that measures them).
+
+Every ratio is theirs / ours from one run (above 1: gen-rp faster).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
+
+# Our function(s) -> Pinocchio's counterpart and CasADi's (one or more SX models of the same).
+GROUPS = [
+    dict(title="I and Re at one state", ours=["mass_matrix+rhs", "dynamics"], pin="crba+nonLinearEffects",
+         cas=["crba+rnea"]),
+    dict(title="Forward dynamics (ours: the O(n) recursion and the LDL^T route)",
+         ours=["forward_dynamics", "forward_dynamics_ldlt"], pin="aba", cas=["aba"]),
+    dict(title="Inverse dynamics", ours=["inverse_dynamics"], pin="rnea", cas=["rnea"]),
+    dict(title="Tip pose and Jacobian (ours: P_tip_pose then P_tip_jacobian; Pinocchio at the tip frame, "
+               "LOCAL_WORLD_ALIGNED; CasADi: its tip_pose then its tip_jacobian)",
+         ours=["tip_pose+tip_jacobian"], pin="framesForwardKinematics+computeFrameJacobian",
+         cas=["tip_pose+tip_jacobian"]),
+    dict(title="Gravity (CasADi two ways: the RNEA at zero velocity and acceleration, and casadi.gradient of V)",
+         ours=["gravity"], pin="computeGeneralizedGravity", cas=["gravity_rnea", "gravity_dV"]),
+]
+DYNAMICS = ["mass_matrix+rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt", "inverse_dynamics"]
+KINEMATICS = ["tip_pose+tip_jacobian", "gravity"]
+PIN_OF = {f: g["pin"] for g in GROUPS for f in g["ours"]}
+CAS_OF = {f: g["cas"] for g in GROUPS for f in g["ours"]}
+
+# issue -> n -> our function -> Pinocchio's ns / ours at least; CasADi's at least CASADI_GOAL
+PIN_GOALS = {8: {3: dict(dynamics=20, forward_dynamics=20, inverse_dynamics=20),
+                 10: dict(dynamics=10, forward_dynamics=10, inverse_dynamics=10),
+                 20: dict(dynamics=8, forward_dynamics=10, inverse_dynamics=8)},
+             16: {3: {"tip_pose+tip_jacobian": 10, "gravity": 10},
+                  20: {"tip_pose+tip_jacobian": 5, "gravity": 5}}}
+CASADI_GOAL = 1.5
+CASADI_FNS = {8: ["dynamics", "forward_dynamics", "inverse_dynamics"], 16: KINEMATICS}
+
+
+def pin_goal(n: int, fn: str):
+    if fn == "mass_matrix+rhs":
+        return None
+    fn = fn.replace("_ldlt", "")
+    return next((g[n][fn] for g in PIN_GOALS.values() if fn in g.get(n, {})), None)
+
+
+def table(header: list, rows: list) -> str:
+    widths = [max(len(str(h)), *(len(str(r[k])) for r in rows)) for k, h in enumerate(header)]
+    line = lambda cells: "| " + " | ".join(str(c).rjust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
+    return "\n".join([line(header), "|" + "|".join("-" * (w + 2) for w in widths) + "|"] +
+                     [line(r) for r in rows])
+
+
+def ns(x) -> str:
+    return "-" if x is None else (f"{x:.0f}" if x >= 100 else f"{x:.1f}")
+
+
+def ratio(theirs, ours, goal=None) -> str:
+    if theirs is None or ours is None:
+        return "-"
+    r = theirs / ours
+    return f"{r:.2f}x" + ("" if goal is None or r >= goal else " (<goal)")
+
+
+def present(results: dict, names: list) -> list:
+    """Our functions timed at every n, in table order."""
+    return [f for f in names if results and all(f in r["ours"] for r in results.values())]
+
+
+def best_casadi(r: dict, fn: str):
+    """CasADi's fastest model of our function fn at one n: (name, ns)."""
+    got = [(c, r["casadi"][c]) for c in CAS_OF[fn] if c in r["casadi"]]
+    return min(got, key=lambda x: x[1]) if got else (None, None)
+
+
+# --- speed ------------------------------------------------------------------------------------
+def speed_tables(results: dict, with_pin: bool) -> str:
+    fns = present(results, DYNAMICS + KINEMATICS)
+    out = ["### C speed, ns per call (same robot, same states, same run)",
+           f"Ratios are their ns / ours: above 1 gen-rp is faster; `(<goal)` marks a ratio under its "
+           f"goal (issue 8 for the dynamics, issue 16 for pose, Jacobian and gravity; CasADi >= "
+           f"{CASADI_GOAL}x).\n"]
+    for g in GROUPS:
+        mine = [f for f in g["ours"] if f in fns]
+        if not mine:
+            continue
+        header = ["n"] + [f"ours {f}" for f in mine] + ([f"Pinocchio {g['pin']}"] if with_pin else []) + \
+            [f"CasADi {c}" for c in g["cas"]]
+        for f in mine:
+            header += ([f"Pin/{f}"] if with_pin else []) + [f"CasADi {c}/{f}" if len(g["cas"]) > 1 else
+                                                              f"CasADi/{f}" for c in g["cas"]]
+        rows = []
+        for n, r in results.items():
+            pin = r.get("pinocchio", {}).get(g["pin"])
+            cas = [r["casadi"].get(c) for c in g["cas"]]
+            row = [n] + [ns(r["ours"][f]) for f in mine] + ([ns(pin)] if with_pin else []) + [ns(c) for c in cas]
+            for f in mine:
+                row += ([ratio(pin, r["ours"][f], pin_goal(n, f))] if with_pin else []) + \
+                    [ratio(c, r["ours"][f], CASADI_GOAL) for c in cas]
+            rows.append(row)
+        out.append(f"#### {g['title']}\n\n" + table(header, rows) + "\n")
+    return "\n".join(out)
+
+
+def floor_tables(results: dict, floors: list) -> str:
+    has_sleef = "sleef" in floors
+    cols = "libm / SLEEF / lookup" if has_sleef else "libm / lookup"
+    out = ["### The trigonometry floor: the P_SINCOS hook bound to other sine/cosine pairs",
+           "libm: the default (gcc fuses sin+cos into one glibc sincos call); SLEEF: Sleef_sincos_u10, "
+           "one scalar call per angle; lookup: values computed before timing, looked up per angle "
+           "(about a hash and a load), so 'lookup' is the figure with trigonometry nearly free.  "
+           f"'sincos' is one pair timed alone.  Each cell: {cols} ns (trig share = 1 - lookup / libm).\n"]
+    for names in (DYNAMICS, KINEMATICS):
+        fns = present(results, names)
+        if not fns:
+            continue
+        rows = []
+        for n, r in results.items():
+            def cell(f, share=True):
+                vals = [r["ours"][f]] + ([r["ours_sleef"][f]] if has_sleef else []) + [r["ours_table"][f]]
+                text = " / ".join(ns(v) for v in vals)
+                return text + (f" ({max(0.0, 1 - vals[-1] / vals[0]):.0%})" if share else "")
+            rows.append([n, cell("sincos", share=False)] + [cell(f) for f in fns])
+        out.append(table(["n", "sincos"] + fns, rows) + "\n")
+    return "\n".join(out)
+
+
+def instruction_table(results: dict) -> str:
+    counted = {n: r["instructions"] for n, r in results.items() if r.get("instructions")}
+    if not counted:
+        return ""
+    cell = lambda d: "-" if d is None else f"{d['ir']:.0f} / {d['libm']:.0f}"  # noqa: E731
+    rows = []
+    for n, ir in counted.items():
+        for f in present(results, DYNAMICS + KINEMATICS):
+            cas = "; ".join(f"{c} {cell(ir['casadi'].get(c))}" if len(CAS_OF[f]) > 1 else cell(ir["casadi"].get(c))
+                            for c in CAS_OF[f])
+            rows.append([n, f, cell(ir["ours"].get(f)), cell(ir.get("pinocchio", {}).get(PIN_OF[f])), cas])
+        rows.append([n, "sincos (one pair)", cell(ir["ours"].get("sincos")), "-", "-"])
+    return ("### Instructions per call (callgrind, the same drivers and states)\n"
+            "Each cell: instructions per call / of which in libm (sine and cosine), the mean over "
+            "calls cycling through the 16 states; a count the load on the machine does not move.\n\n" +
+            table(["n", "ours", "gen-rp", "Pinocchio", "CasADi"], rows) + "\n")
+
+
+# --- goals ------------------------------------------------------------------------------------
+def _why(r: dict, fn: str, who: str, theirs: str, goal: float) -> str:
+    """The measured bound of a missed goal: the ratio with trig nearly free, and callgrind's
+    instructions per call with their share in libm's sine and cosine."""
+    parts = []
+    table_ns, their_ns = r.get("ours_table", {}).get(fn), r[who][theirs]
+    if table_ns:
+        parts.append(f"with the lookup sine/cosine ours takes {ns(table_ns)} ns, {their_ns / table_ns:.1f}x")
+    ir = r.get("instructions") or {}
+    mine, other = ir.get("ours", {}).get(fn), ir.get(who, {}).get(theirs)
+    if mine and other:
+        pair = ir["ours"].get("sincos", {}).get("libm")
+        pairs = f", {mine['libm'] / pair:.1f} sincos pairs" if pair else ""
+        parts.append(f"callgrind: ours {mine['ir']:.0f} instructions per call, {mine['libm']:.0f} "
+                     f"({mine['libm'] / mine['ir']:.0%}) in libm's sine and cosine{pairs}; theirs "
+                     f"{other['ir']:.0f} ({other['libm']:.0f} in libm): {other['ir'] / mine['ir']:.1f}x; "
+                     f"theirs over our libm instructions alone: {other['ir'] / max(mine['libm'], 1):.1f}x")
+    return (". Measured: " + "; ".join(parts)) if parts else ""
+
+
+def goals(results: dict) -> str:
+    lines = []
+    for issue, by_n in PIN_GOALS.items():
+        lines.append(f"#### Issue {issue}\n")
+        for n, fns in by_n.items():
+            r = results.get(n)
+            for fn, goal in fns.items():
+                pfn = PIN_OF[fn]
+                if not r or "pinocchio" not in r or fn not in r["ours"]:
+                    lines.append(f"- n = {n}: {fn} against Pinocchio {pfn} >= {goal}x: not measured in this run")
+                    continue
+                got = r["pinocchio"][pfn] / r["ours"][fn]
+                verdict = "met" if got >= goal else f"NOT met (short by {goal / got:.2f}x" + \
+                    _why(r, fn, "pinocchio", pfn, goal) + ")"
+                lines.append(f"- n = {n}: {fn} against Pinocchio {pfn} >= {goal}x: {got:.1f}x, {verdict}")
+        fns = [f for f in CASADI_FNS[issue] if f in present(results, CASADI_FNS[issue])]
+        misses = []
+        for n, r in results.items():
+            for fn in fns:
+                c, cns = best_casadi(r, fn)
+                if cns is not None and cns / r["ours"][fn] < CASADI_GOAL:
+                    misses.append(f"n = {n} {fn} ({cns / r['ours'][fn]:.2f}x against {c}"
+                                  + _why(r, fn, "casadi", c, CASADI_GOAL) + ")")
+        lines.append(f"- against CasADi's fastest model >= {CASADI_GOAL}x for {', '.join(fns)} at every n: " +
+                     ("met" if not misses else "NOT met at\n" + "\n".join(f"  - {m}" for m in misses)))
+        lines.append("")
+    return "### The goals on this run\n\n" + "\n".join(lines)
+
+
+# --- the docs block ---------------------------------------------------------------------------
+def replace_block(doc: str, block: str) -> str:
+    """doc with the text between the markers replaced; refuses a doc without exactly one pair."""
+    if doc.count(BEGIN) != 1 or doc.count(END) != 1 or doc.index(BEGIN) > doc.index(END):
+        raise ValueError(f"expected one {BEGIN} ... {END} pair")
+    head, rest = doc.split(BEGIN)
+    _, tail = rest.split(END)
+    return f"{head}{BEGIN}\n{block.strip()}\n{END}{tail}"
+
+
+def write_docs(path: Path, block: str, png: bytes = None, png_name: str = "bench.png"):
+    """The block into path between the markers and the plot beside it, both or neither."""
+    from gen_rp.files import write_files
+
+    path = Path(path)
+    files = {path.name: replace_block(path.read_text(), block)}
+    if png is not None:
+        files[png_name] = png
+    return write_files(files, path.parent)
