@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shlex
 import subprocess
 import sysconfig
@@ -209,12 +210,25 @@ class Harness:
         self.compiled = {}
 
     # gen-rp -----------------------------------------------------------------------------
+    def _unchecked_source(self) -> Path:
+        """A copy of our C without its NaN/inf checks (each one line: `if ((P_expbits(..) | ..)
+        >> 63) return P_ERR_NONFINITE;`), to measure what they cost; the same outputs otherwise."""
+        P, out = self.P, self.dir / "unchecked"
+        text = self.generated.files[f"{P}.c"]
+        stripped = re.sub(rf"^[ \t]*if \(\({P}_expbits\(.*>> 63\) return {P}_ERR_NONFINITE;\n", "", text, flags=re.M)
+        if stripped.count(f"{P}_expbits(") != 1:   # only its definition may be left
+            raise RuntimeError(f"{P}.c: a NaN/inf check of another shape; the unchecked copy would be wrong")
+        _write_if_changed({f"{P}.c": stripped, f"{P}.h": self.generated.files[f"{P}.h"]}, out)
+        return out / f"{P}.c"
+
     def _ours_exe(self, trig: str = "libm") -> Path:
-        """trig: "libm" (the default hook), "sleef" (SLEEF's sincos) or "table" (values
-        looked up: the floor with trigonometry nearly free)."""
+        """trig: "libm" (the default hook), "sleef" (SLEEF's sincos), "table" (values
+        looked up: the floor with trigonometry nearly free) or "unchecked" (libm, the C
+        without its NaN/inf checks)."""
         P, tag = self.P, "" if trig == "libm" else f"-{trig}"
         hook, driver_hook, libs, deps = [], [], ["-lm"], []
-        if trig != "libm":
+        source = self._unchecked_source() if trig == "unchecked" else self.src / f"{P}.c"
+        if trig in ("sleef", "table"):
             header = BENCH_C / ("sleef_sincos.h" if trig == "sleef" else "trig_table.h")
             binding = "bench_sleef_sincos((x),&(s),&(c))" if trig == "sleef" else "bench_trig_lookup((x),&(s),&(c))"
             include = ["-include", str(header)]
@@ -223,7 +237,7 @@ class Harness:
             driver_hook += ["-DBENCH_TRIG_TABLE"] if trig == "table" else []
             libs = ["-lsleef", "-lm"] if trig == "sleef" else libs
             deps = [header]
-        obj = compile_object(self.src / f"{P}.c", CFLAGS + hook, P + tag, deps=[self.src / f"{P}.h", *deps])
+        obj = compile_object(source, CFLAGS + hook, P + tag, deps=[self.src / f"{P}.h", *deps])
         self.compiled[trig] = obj
         feats = (["-DHAVE_FD_LDLT"] if self.has_ldlt else []) + (["-DHAVE_ID"] if self.has_id else []) + \
             (["-DHAVE_KIN"] if self.has_kin else [])
@@ -298,7 +312,8 @@ class Harness:
 
     def commands(self, pin_exe: Optional[Path] = None) -> dict:
         """Each driver with its input files (the timing and check modes append theirs)."""
-        cmds = dict(ours=[self._ours_exe(), self.states_path], casadi=[self._casadi_exe(), self.cas_states])
+        cmds = dict(ours=[self._ours_exe(), self.states_path], casadi=[self._casadi_exe(), self.cas_states],
+                    ours_unchecked=[self._ours_exe("unchecked"), self.states_path])
         if pin_exe:
             model, st, _ = self._pin_inputs()
             cmds["pinocchio"] = [pin_exe, model, st]

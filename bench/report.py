@@ -107,7 +107,7 @@ def speed_tables(results: dict, with_pin: bool) -> str:
 def floor_tables(results: dict, floors: list) -> str:
     has_sleef = "sleef" in floors
     cols = "libm / SLEEF / lookup" if has_sleef else "libm / lookup"
-    out = ["### The trigonometry floor: the P_SINCOS hook bound to other sine/cosine pairs",
+    out = ["### The floors: the P_SINCOS hook bound to other sine/cosine pairs, and the C without its checks",
            "libm: the default (gcc fuses sin+cos into one glibc sincos call); SLEEF: Sleef_sincos_u10, "
            "one scalar call per angle; lookup: values computed before timing, looked up per angle "
            "(about a hash and a load), so 'lookup' is the figure with trigonometry nearly free.  "
@@ -124,74 +124,106 @@ def floor_tables(results: dict, floors: list) -> str:
                 return text + (f" ({max(0.0, 1 - vals[-1] / vals[0]):.0%})" if share else "")
             rows.append([n, cell("sincos", share=False)] + [cell(f) for f in fns])
         out.append(table(["n", "sincos"] + fns, rows) + "\n")
+    fns = [f for f in present(results, DYNAMICS + KINEMATICS) if all(f in r.get("ours_unchecked", {})
+                                                                      for r in results.values())]
+    if fns:
+        rows = [[n] + [f"{ns(r['ours'][f])} / {ns(r['ours_unchecked'][f])} "
+                       f"({max(0.0, 1 - r['ours_unchecked'][f] / r['ours'][f]):.0%})" for f in fns]
+                for n, r in results.items()]
+        out.append("The NaN/inf checks (every input read and every output, before anything is written): "
+                   "ns with them / without them (a copy of our C with the check lines stripped; the "
+                   "same outputs on every bench state), and their share.\n\n" + table(["n"] + fns, rows) + "\n")
     return "\n".join(out)
 
 
+def _ir(d) -> tuple:
+    return ("-", "-") if d is None else (f"{d['ir']:.0f}", f"{d['libm']:.0f}")
+
+
 def instruction_table(results: dict) -> str:
-    counted = {n: r["instructions"] for n, r in results.items() if r.get("instructions")}
+    counted = {n: r for n, r in results.items() if r.get("instructions")}
     if not counted:
         return ""
-    cell = lambda d: "-" if d is None else f"{d['ir']:.0f} / {d['libm']:.0f}"  # noqa: E731
     rows = []
-    for n, ir in counted.items():
+    for n, r in counted.items():
+        ir, ops = r["instructions"], r.get("ops", {})
         for f in present(results, DYNAMICS + KINEMATICS):
-            cas = "; ".join(f"{c} {cell(ir['casadi'].get(c))}" if len(CAS_OF[f]) > 1 else cell(ir["casadi"].get(c))
-                            for c in CAS_OF[f])
-            rows.append([n, f, cell(ir["ours"].get(f)), cell(ir.get("pinocchio", {}).get(PIN_OF[f])), cas])
-        rows.append([n, "sincos (one pair)", cell(ir["ours"].get("sincos")), "-", "-"])
+            for c in CAS_OF[f]:
+                rows.append([n, f, *_ir(ir["ours"].get(f)), _ir(ir.get("ours_unchecked", {}).get(f))[0],
+                             ops.get("ours", {}).get(f, "-"),
+                             *_ir(ir.get("pinocchio", {}).get(PIN_OF[f])), c, *_ir(ir["casadi"].get(c)),
+                             ops.get("casadi", {}).get(c, "-")])
+        rows.append([n, "sincos (one pair)", *_ir(ir["ours"].get("sincos"))] + ["-"] * 8)
     return ("### Instructions per call (callgrind, the same drivers and states)\n"
-            "Each cell: instructions per call / of which in libm (sine and cosine), the mean over "
-            "calls cycling through the 16 states; a count the load on the machine does not move.\n\n" +
-            table(["n", "ours", "gen-rp", "Pinocchio", "CasADi"], rows) + "\n")
+            "Ir: instructions per call, the mean over calls cycling through the 16 states (a count the "
+            "load on the machine does not move); libm: those of them inside libm (sine and cosine); "
+            "unchecked: ours without the NaN/inf checks; "
+            "ops: the arithmetic of the C (adds, muls, divs; section Operations).\n\n" +
+            table(["n", "ours", "gen-rp Ir", "libm", "unchecked", "ops", "Pinocchio Ir", "libm", "CasADi model", "Ir", "libm",
+                   "ops"], rows) + "\n")
 
 
 # --- goals ------------------------------------------------------------------------------------
-def _why(r: dict, fn: str, who: str, theirs: str, goal: float) -> str:
-    """The measured bound of a missed goal: the ratio with trig nearly free, and callgrind's
-    instructions per call with their share in libm's sine and cosine."""
-    parts = []
-    table_ns, their_ns = r.get("ours_table", {}).get(fn), r[who][theirs]
-    if table_ns:
-        parts.append(f"with the lookup sine/cosine ours takes {ns(table_ns)} ns, {their_ns / table_ns:.1f}x")
+def _bounds(r: dict, fn: str, who: str, theirs: str) -> list:
+    """The measured bound of a ratio: theirs over ours with our trig nearly free (the lookup
+    hook), and callgrind's counts: instruction ratio, theirs over our libm instructions alone."""
+    out = [f"{r[who][theirs] / r[v][fn]:.1f}x" if r.get(v, {}).get(fn) else "-" for v in ("ours_table", "ours_unchecked")]
     ir = r.get("instructions") or {}
     mine, other = ir.get("ours", {}).get(fn), ir.get(who, {}).get(theirs)
     if mine and other:
         pair = ir["ours"].get("sincos", {}).get("libm")
-        pairs = f", {mine['libm'] / pair:.1f} sincos pairs" if pair else ""
-        parts.append(f"callgrind: ours {mine['ir']:.0f} instructions per call, {mine['libm']:.0f} "
-                     f"({mine['libm'] / mine['ir']:.0%}) in libm's sine and cosine{pairs}; theirs "
-                     f"{other['ir']:.0f} ({other['libm']:.0f} in libm): {other['ir'] / mine['ir']:.1f}x; "
-                     f"theirs over our libm instructions alone: {other['ir'] / max(mine['libm'], 1):.1f}x")
-    return (". Measured: " + "; ".join(parts)) if parts else ""
+        pairs = f" = {mine['libm'] / pair:.0f} pairs" if pair else ""
+        out += [f"{mine['ir']:.0f} ({mine['libm']:.0f} libm{pairs})", f"{other['ir']:.0f} ({other['libm']:.0f} libm)",
+                f"{other['ir'] / mine['ir']:.1f}x", f"{other['ir'] / max(mine['libm'], 1):.1f}x"]
+    else:
+        out += ["-"] * 4
+    return out
+
+
+BOUND_HEAD = ["with our trig free", "with no checks", "our Ir", "their Ir", "Ir ratio", "their Ir / our libm Ir"]
+BOUND_NOTE = ("'with our trig free': their ns over ours with the P_SINCOS hook bound to the lookup; "
+              "'with no checks': over our C with its NaN/inf checks stripped (a copy, the same outputs); "
+              "'Ir': callgrind's instructions per call (n = 3 and 20), with those in libm's sine and cosine "
+              "(and how many sincos pairs that is); 'their Ir / our libm Ir': the instruction ratio if "
+              "nothing but our libm calls were left.")
 
 
 def goals(results: dict) -> str:
-    lines = []
+    rows = []
     for issue, by_n in PIN_GOALS.items():
-        lines.append(f"#### Issue {issue}\n")
         for n, fns in by_n.items():
             r = results.get(n)
             for fn, goal in fns.items():
                 pfn = PIN_OF[fn]
                 if not r or "pinocchio" not in r or fn not in r["ours"]:
-                    lines.append(f"- n = {n}: {fn} against Pinocchio {pfn} >= {goal}x: not measured in this run")
+                    rows.append([issue, n, fn, pfn, f">= {goal}x", "not in this run", "-"] + ["-"] * len(BOUND_HEAD))
                     continue
                 got = r["pinocchio"][pfn] / r["ours"][fn]
-                verdict = "met" if got >= goal else f"NOT met (short by {goal / got:.2f}x" + \
-                    _why(r, fn, "pinocchio", pfn, goal) + ")"
-                lines.append(f"- n = {n}: {fn} against Pinocchio {pfn} >= {goal}x: {got:.1f}x, {verdict}")
-        fns = [f for f in CASADI_FNS[issue] if f in present(results, CASADI_FNS[issue])]
-        misses = []
-        for n, r in results.items():
-            for fn in fns:
-                c, cns = best_casadi(r, fn)
-                if cns is not None and cns / r["ours"][fn] < CASADI_GOAL:
-                    misses.append(f"n = {n} {fn} ({cns / r['ours'][fn]:.2f}x against {c}"
-                                  + _why(r, fn, "casadi", c, CASADI_GOAL) + ")")
-        lines.append(f"- against CasADi's fastest model >= {CASADI_GOAL}x for {', '.join(fns)} at every n: " +
-                     ("met" if not misses else "NOT met at\n" + "\n".join(f"  - {m}" for m in misses)))
-        lines.append("")
-    return "### The goals on this run\n\n" + "\n".join(lines)
+                verdict = "met" if got >= goal else f"NOT met, short by {goal / got:.2f}x"
+                rows.append([issue, n, fn, pfn, f">= {goal}x", f"{got:.1f}x", verdict] + _bounds(r, fn, "pinocchio", pfn))
+    out = ["### The goals on this run\n", "#### Against Pinocchio\n",
+           table(["issue", "n", "ours", "Pinocchio", "goal", "ratio", "verdict"] + BOUND_HEAD, rows) + "\n",
+           f"#### Against CasADi's fastest model of each function, goal >= {CASADI_GOAL}x at every n\n"]
+    summary, rows = [], []
+    for issue, names in CASADI_FNS.items():
+        for fn in present(results, names):
+            got = {n: best_casadi(r, fn) for n, r in results.items()}
+            ratios = {n: c[1] / results[n]["ours"][fn] for n, c in got.items() if c[1] is not None}
+            missed = [n for n, x in ratios.items() if x < CASADI_GOAL]
+            summary.append(f"- issue {issue}, {fn}: " + (
+                "met at every n" if not missed else
+                f"NOT met at n = {', '.join(map(str, missed))} ({min(ratios.values()):.2f}x to "
+                f"{max(ratios.values()):.2f}x over all n)"))
+            for n in missed:
+                if results[n].get("instructions"):
+                    c = got[n][0]
+                    rows.append([n, fn, c, f"{ratios[n]:.2f}x"] + _bounds(results[n], fn, "casadi", c))
+    out.append("\n".join(summary) + "\n")
+    if rows:
+        out.append("Where it is missed at the n counted by callgrind:\n\n" +
+                   table(["n", "ours", "CasADi", "ratio"] + BOUND_HEAD, rows) + "\n")
+    out.append(BOUND_NOTE + "\n")
+    return "\n".join(out)
 
 
 # --- the docs block ---------------------------------------------------------------------------

@@ -3,7 +3,10 @@ implementations compute the same thing on every bench state, then time them in r
 every n (keeping each figure's best), and count instructions per call under callgrind.
 
     results[n] = dict(agreement=..., ours={label: ns}, casadi=..., pinocchio=...,
-                      ours_table=..., ours_sleef=..., instructions={who: {label: dict(ir, libm)}})
+                      ours_table=..., ours_sleef=..., ours_unchecked=...,
+                      instructions={who: {label: dict(ir, libm)}}, ops={"ours"|"casadi": {label: n}})
+ours_table and ours_sleef bind the sine/cosine hook to a lookup and to SLEEF; ours_unchecked is
+our C without its NaN/inf checks (what they cost).
 """
 from __future__ import annotations
 
@@ -50,6 +53,8 @@ def agreement(h: Harness, pin_exe) -> dict:
             found["pinocchio"] = _compare(h, ours, h.check_pinocchio(pin_exe, state), state, ["gravity"])
         found["ours (mass_matrix, rhs vs dynamics)"] = {"mass_matrix": _rel(ours["mass_matrix"], ours["dynamics_M"]),
                                                         "rhs": _rel(ours["rhs"], ours["dynamics_Re"])}
+        unchecked = h.check_ours("unchecked", state)   # the copy without NaN/inf checks: the same numbers
+        found["ours unchecked"] = {k: _rel(unchecked[k], v) for k, v in ours.items() if k != "status"}
         for who, d in found.items():
             for key, v in d.items():
                 out.setdefault(who, {})[key] = max(v, out.get(who, {}).get(key, 0.0))
@@ -66,6 +71,7 @@ def measure(sizes, args, generated: dict, log=print) -> tuple:
         except Exception as exc:  # noqa: BLE001 - say why and go on without it
             log(f"Pinocchio's C++ could not be built, no Pinocchio columns: {exc}")
     floors = ["table"] + (["sleef"] if sleef_available() else [])
+    variants = floors + ["unchecked"]
     if "sleef" not in floors:
         log("(no sleef.h: `make bench` installs libsleef-dev; the SLEEF column is left out)")
     harnesses, results = {}, {}
@@ -74,14 +80,14 @@ def measure(sizes, args, generated: dict, log=print) -> tuple:
         h = harnesses[n] = Harness(Robot(n), generated.get(n), runs=args.runs, target_ms=args.target_ms)
         results[n] = dict(agreement=agreement(h, pin_exe),
                           functions=dict(ldlt=h.has_ldlt, inverse_dynamics=h.has_id, kinematics=h.has_kin))
-        for trig in floors:
-            h.check_ours(trig)   # builds the floor variants before any timing starts
+        for trig in variants:
+            h.check_ours(trig)   # builds the variants before any timing starts
     # Rounds over every n and every implementation, keeping each figure's best: a burst of
     # load from elsewhere then spoils one sample, not one implementation's column.
     for rnd in range(args.rounds):
         log(f"(timing, round {rnd + 1} of {args.rounds})")
         for n, h in harnesses.items():
-            figures = dict(ours=h.ours, casadi=h.casadi, **{f"ours_{t}": (lambda t=t, h=h: h.ours(t)) for t in floors})
+            figures = dict(ours=h.ours, casadi=h.casadi, **{f"ours_{t}": (lambda t=t, h=h: h.ours(t)) for t in variants})
             if pin_exe:
                 figures["pinocchio"] = lambda h=h: h.pinocchio(pin_exe)
             for who, timed in figures.items():
@@ -96,7 +102,22 @@ def measure(sizes, args, generated: dict, log=print) -> tuple:
         log(f"(n = {n}: counting instructions under callgrind)")
         results[n]["instructions"] = {who: instructions.count(cmd)
                                       for who, cmd in harnesses[n].commands(pin_exe).items()}
+        results[n]["ops"] = arithmetic(harnesses[n])
     return results, pin_exe is not None, floors
+
+
+def arithmetic(h: Harness) -> dict:
+    """Adds + muls + divs of each timed label: ours from the generator's count, CasADi's SX."""
+    from casadi_model import op_count
+
+    P = h.P
+    ours = {k[len(P) + 1:]: v.arithmetic for k, v in h.generated.ops.items()}
+    cas = {k: sum(op_count(f)[x] for x in ("adds", "muls", "divs")) for k, f in h.casadi_functions.items()}
+    for d, a, b in ((ours, "mass_matrix", "rhs"), (ours, "tip_pose", "tip_jacobian"), (cas, "tip_pose", "tip_jacobian")):
+        if a in d and b in d:
+            d[f"{a}+{b}"] = d[a] + d[b]
+    cas["crba+rnea"] = cas.get("dynamics")
+    return dict(ours=ours, casadi=cas)
 
 
 def agreement_line(results: dict) -> str:

@@ -124,6 +124,7 @@ def test_bench_writes_its_tables_into_the_docs_block(h, tmp_path):
     block = text.split(report.BEGIN)[1].split(report.END)[0]
     assert "python bench/bench.py --sizes 2" in block and harness.machine()["cpu"] in block
     for needle in ("ours tip_pose+tip_jacobian", "CasADi tip_pose+tip_jacobian", "ours gravity",
+                   "The NaN/inf checks", "with no checks",
                    "CasADi gravity_rnea", "CasADi gravity_dV", "CasADi/tip_pose+tip_jacobian",
                    "ours tip_jacobian", "Agreement before timing"):
         assert needle in block, needle
@@ -162,6 +163,16 @@ def test_floor_build_computes_the_same(h):
     base, table = h.check_ours(), h.check_ours("table")
     for key in base:
         np.testing.assert_array_equal(table[key], base[key])
+
+
+def test_unchecked_copy_computes_the_same(h):
+    """The copy without NaN/inf checks (what they cost) has none left and the same outputs."""
+    text = h._unchecked_source().read_text()
+    assert f"{h.P}_ERR_NONFINITE" not in text and text.count(f"{h.P}_expbits(") == 1
+    assert h.generated.files[f"{h.P}.c"].count(f"return {h.P}_ERR_NONFINITE;") > 10
+    base, bare = h.check_ours(state=5), h.check_ours("unchecked", 5)
+    for key in base:
+        np.testing.assert_array_equal(bare[key], base[key])
 
 
 def test_driver_refuses_another_robots_states(h, tmp_path):
