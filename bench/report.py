@@ -171,8 +171,8 @@ def _bounds(r: dict, fn: str, who: str, theirs: str) -> list:
     ir = r.get("instructions") or {}
     mine, other = ir.get("ours", {}).get(fn), ir.get(who, {}).get(theirs)
     if mine and other:
-        pair = ir["ours"].get("sincos", {}).get("libm")
-        pairs = f" = {mine['libm'] / pair:.0f} pairs" if pair else ""
+        count = r.get("ops", {}).get("ours_sincos_pairs", {}).get(fn)
+        pairs = f", {count} sincos" if count is not None else ""
         out += [f"{mine['ir']:.0f} ({mine['libm']:.0f} libm{pairs})", f"{other['ir']:.0f} ({other['libm']:.0f} libm)",
                 f"{other['ir'] / mine['ir']:.1f}x", f"{other['ir'] / max(mine['libm'], 1):.1f}x"]
     else:
@@ -180,11 +180,11 @@ def _bounds(r: dict, fn: str, who: str, theirs: str) -> list:
     return out
 
 
-BOUND_HEAD = ["with our trig free", "with no checks", "our Ir", "their Ir", "Ir ratio", "their Ir / our libm Ir"]
-BOUND_NOTE = ("'with our trig free': their ns over ours with the P_SINCOS hook bound to the lookup; "
+BOUND_HEAD = ["with lookup sin/cos", "with no checks", "our Ir", "their Ir", "Ir ratio", "their Ir / our libm Ir"]
+BOUND_NOTE = ("'with lookup sin/cos': their ns over ours with the P_SINCOS hook bound to the lookup; "
               "'with no checks': over our C with its NaN/inf checks stripped (a copy, the same outputs); "
-              "'Ir': callgrind's instructions per call (n = 3 and 20), with those in libm's sine and cosine "
-              "(and how many sincos pairs that is); 'their Ir / our libm Ir': the instruction ratio if "
+              "'Ir': callgrind's instructions per call (at the n it counts), with those in libm's sine and cosine "
+              "and the sine-cosine pairs our C evaluates; 'their Ir / our libm Ir': the instruction ratio if "
               "nothing but our libm calls were left.")
 
 
@@ -199,7 +199,7 @@ def goals(results: dict) -> str:
                     rows.append([issue, n, fn, pfn, f">= {goal}x", "not in this run", "-"] + ["-"] * len(BOUND_HEAD))
                     continue
                 got = r["pinocchio"][pfn] / r["ours"][fn]
-                verdict = "met" if got >= goal else f"NOT met, short by {goal / got:.2f}x"
+                verdict = "met" if got >= goal else f"NOT met ({got / goal:.0%} of it)"
                 rows.append([issue, n, fn, pfn, f">= {goal}x", f"{got:.1f}x", verdict] + _bounds(r, fn, "pinocchio", pfn))
     out = ["### The goals on this run\n", "#### Against Pinocchio\n",
            table(["issue", "n", "ours", "Pinocchio", "goal", "ratio", "verdict"] + BOUND_HEAD, rows) + "\n",

@@ -117,7 +117,10 @@ def arithmetic(h: Harness) -> dict:
         if a in d and b in d:
             d[f"{a}+{b}"] = d[a] + d[b]
     cas["crba+rnea"] = cas.get("dynamics")
-    return dict(ours=ours, casadi=cas)
+    pairs = {k[len(P) + 1:]: v.calls // 2 for k, v in h.generated.ops.items()}  # sin and cos count 2 calls
+    for a, b in (("mass_matrix", "rhs"), ("tip_pose", "tip_jacobian")):
+        pairs[f"{a}+{b}"] = pairs[a] + pairs[b]
+    return dict(ours=ours, casadi=cas, ours_sincos_pairs=pairs)
 
 
 def agreement_line(results: dict) -> str:
