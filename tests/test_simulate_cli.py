@@ -131,7 +131,9 @@ def test_adaptive_writes_the_same_grid(tmp_path):
                "--no-plot")
     assert res.returncode == 0, res.stderr
     X = np.loadtxt(tmp_path / "s.csv", delimiter=",", skiprows=1)
-    assert X.shape == (51, 13)
+    assert X.shape == (51, 13 + 7)  # t, Theta, Theta', then tip_x..W (issue 16)
+    header = (tmp_path / "s.csv").read_text().splitlines()[0].split(",")
+    assert header[:13] == ["t", "q1", "q2", "q3", "l1", "l2", "l3", "dq1", "dq2", "dq3", "dl1", "dl2", "dl3"]
 
 
 # --- stops and numbers: one rule for robot files, options and the Python API (issue 18) ------
@@ -217,13 +219,21 @@ def test_streamed_csv_is_the_text_of_savetxt(tmp_path, monkeypatch):
     from gen_rp.description import Robot
     from gen_rp.simulate import engine
 
+    from gen_rp.ffi import load
+    from gen_rp.options import Options
+
     monkeypatch.setattr(engine, "BLOCK_ROWS", 7)
     csv = tmp_path / "s.csv"
     simulate.main(["--duration", "0.1005", "--csv", str(csv), "--no-plot", "-q"])
     t, X, _, _ = simulate.run(Robot(3), np.r_[0, 0, np.pi / 2, 0.4, 0.25, 0.25, np.zeros(6)], 1.0,
                               1e-3, 0.1005)
+    # the columns of issue 16 from the Model's own batched calls: tip, T, V, T + V, W = u.(Theta - Theta_0)
+    model = load(Robot(3), Options(sim=True))
+    tip, _ = model.tip_pose(X[:, :6])
+    T, V = model.energy(X[:, :6], X[:, 6:])
+    W = (X[:, :6] - X[0, :6]) @ np.ones(6)
     whole = io.StringIO()
-    np.savetxt(whole, np.column_stack([t, X]), delimiter=",", fmt="%.12g",
+    np.savetxt(whole, np.column_stack([t, X, tip, T, V, T + V, W]), delimiter=",", fmt="%.12g",
                header=",".join(simulate.columns(Robot(3))), comments="")
     assert csv.read_text() == whole.getvalue() and len(t) == 102
 

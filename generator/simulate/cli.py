@@ -5,7 +5,7 @@
 The options make a Robot (its numbers through the description's own rule, its stops
 through stops.check_stops), the engine runs it block by block, and the CSV is streamed
 to its file as the run goes (the plot from a bounded summary), both through
-files.write_files: every file or none.
+files.write_paths: every file or none (--animate too).
 
 Exit status: 0 done (CSV, and PNG unless --no-plot, both replaced); 2 bad input that the
 command line can fix (an option, a robot file, a stop, an output path that cannot name a
@@ -28,10 +28,10 @@ import numpy as np
 
 from ..console import NEGATIVE_VALUES, Parser, out_file
 from ..description import MAX_LINKS, PARAMETERS, DescriptionError, Robot
-from ..files import FileError, check_output, write_files
+from ..files import FileError, write_paths
 from ..params import check_numbers, check_params
 from ..stops import SimError, check_stops
-from . import engine, plots, trace
+from . import animate, derived, engine, outputs, plots, trace
 
 SEED_MATLAB_SECONDS = 38.23  # seed section 7: 1.5 s simulated on a Core 2 Duo E7500
 EPILOG = (NEGATIVE_VALUES + ". Exit status: 0 done; 2 bad input that the command line can fix "
@@ -80,9 +80,16 @@ def _parser():
                    help="rk4: fixed step in C (default); adaptive: scipy DOP853 over the C "
                    "dynamics with the stops as located events, output every dt")
     p.add_argument("--real", choices=("double", "float"), default="double")
-    p.add_argument("--csv", type=out_file, help="CSV of t, Theta, Theta' (default out/sim_<name>.csv)")
-    p.add_argument("--png", type=out_file, help="plot of the four panels (default out/sim_<name>.png)")
+    p.add_argument("--csv", type=out_file, help="CSV of t, Theta, Theta', the tip, T, V, T+V, W "
+                   "(default out/sim_<name>.csv)")
+    p.add_argument("--png", type=out_file, help="plot of the six panels (default out/sim_<name>.png)")
     p.add_argument("--no-plot", action="store_true", help="write no PNG")
+    p.add_argument("--animate", type=out_file, metavar="FILE", help="also draw the arm moving: "
+                   "FILE.gif, or FILE.mp4 where ffmpeg is on PATH")
+    p.add_argument("--fps", type=float, default=animate.FPS, help=f"--animate: frames per second "
+                   f"of video (default {animate.FPS:g}; a frame every --speed / --fps s of the run)")
+    p.add_argument("--speed", type=float, default=1.0, help="--animate: simulated seconds per "
+                   "second of video (default 1)")
     p.add_argument("--quiet", "-q", action="store_true")
     return p
 
@@ -210,49 +217,11 @@ def default_state(robot: Robot, lower, upper, seed=None):
     return out
 
 
-def _under_a_file(path: Path) -> bool:
-    """Some existing parent of path is not a directory."""
-    parent = path.parent
-    while not parent.exists():
-        parent = parent.parent
-    return not parent.is_dir()
-
-
-def _writable(path: Path) -> bool:
-    """path could be created or replaced: not a directory, nearest existing parent writable."""
-    if path.is_dir():
-        return False
-    parent = path.parent.resolve()
-    while not parent.exists():
-        parent = parent.parent
-    return parent.is_dir() and os.access(parent, os.W_OK | os.X_OK)
-
-
-def _outputs(args, parser, robot):
-    csv = args.csv or Path("out") / f"sim_{robot.name}.csv"
-    png = None if args.no_plot else (args.png or Path("out") / f"sim_{robot.name}.png")
-    if png is not None and csv.resolve() == png.resolve():
-        parser.error(f"--csv and --png name the same file {csv}")
-    for opt, path in (("--csv", csv), ("--png", png)):
-        if path is None:
-            continue
-        if not path.exists() and _under_a_file(path):  # a path that cannot name a file: the command line's, 2
-            parser.error(f"{opt} {path}: cannot write there (a parent is a file)")
-        try:  # a FIFO, socket or folder is refused (2), a device written in place
-            check_output(path)
-        except FileError as exc:
-            parser.exit(exc.status, f"gen-rp simulate: error: {opt} {exc}\n")
-        if not (_writable(path) or path.exists()):
-            # a folder that may not be written: the environment's, 1 (as gen-rp --out)
-            parser.exit(1, f"gen-rp simulate: error: {opt} {path}: cannot write there (permission denied)\n")
-    return csv, png
-
-
 def main(argv=None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     robot, x0, u, lower, upper, seed = setup(args, parser)
-    csv, png = _outputs(args, parser, robot)
+    csv, png, anim = outputs.paths(args, parser, robot)
     t_start, shown = time.perf_counter(), [0.0]
 
     def progress(t, total):  # at most once a second, from a second on
@@ -265,25 +234,34 @@ def main(argv=None) -> int:
     stats = engine.new_stats()
     run = engine.adaptive if args.method == "adaptive" else engine.rk4
     steps, last = engine.plan(args.dt, args.duration)
-    summary = trace.Decimated(steps + 1 + (last > 0)) if png is not None else None
     # the model is built here, before any file is opened; the run goes as the CSV is written
+    model = engine.model_for(robot, args.real, args.method)
     blocks = run(robot, x0, u, args.dt, args.duration, args.real, lower=lower, upper=upper,
-                 progress=progress, stats=stats)
+                 progress=progress, stats=stats, model=model)
+    more = derived.Derived(model, robot, x0, u, lower, upper, steps + 1 + (last > 0),
+                           plot=png is not None, frame_stride=outputs.frame_stride(args))
     ends = []
 
     def noted():
-        for t, X in blocks:
-            ends[:] = [t[-1]]
-            yield t, X
+        for block in blocks:
+            ends[:] = [block[0][-1]]
+            yield block
+            del block  # not held while the next block is made
 
-    def drawn():  # write_files takes the files in order: the CSV, so the run, is whole by now
-        yield plots.png(summary, robot, args.dt)
+    def drawn():  # write_paths takes the files in order: the CSV, so the run, is whole by now
+        yield plots.png(more, robot, args.dt)
 
-    files = {str(csv): trace.csv_text(robot, noted(), summary)}
+    def moving(fh):
+        fps = args.speed / (more.frames.stride * args.dt)  # frames are whole rows apart
+        animate.render(fh, anim, model, robot, more.frames.rows(), fps, args.speed, args.quiet)
+
+    files = {csv: trace.csv_text(robot, noted(), more, more.columns)}
     if png is not None:
-        files[str(png)] = drawn()
+        files[png] = drawn()
+    if anim is not None:
+        files[anim] = moving
     try:
-        write_files(files, Path("."))
+        write_paths(files)
     except SimError as exc:
         parser.exit(1, f"gen-rp simulate: error: {exc}\n")
     except FileError as exc:  # a refused kind of output (2) or a failed write (1)
@@ -291,11 +269,11 @@ def main(argv=None) -> int:
     except OSError as exc:
         parser.exit(1, f"gen-rp simulate: error: cannot write {exc.filename or csv}: {exc.strerror}\n")
     if not args.quiet:
-        _report(args, robot, seed, stats, ends[0], csv, png)
+        _report(args, robot, seed, stats, ends[0], more, (csv, png, anim))
     return 0
 
 
-def _report(args, robot, seed, stats, t_end, csv, png):
+def _report(args, robot, seed, stats, t_end, more, files):
     steps, last = engine.plan(args.dt, args.duration)
     how = (f"{steps + (last > 0)} RK4 steps of {args.dt:g} s" if args.method == "rk4"
            else f"DOP853 ({stats['substeps']} evaluations), output every {args.dt:g} s")
@@ -308,4 +286,13 @@ def _report(args, robot, seed, stats, t_end, csv, png):
     if seed:
         print(f"  the seed's MATLAB took {SEED_MATLAB_SECONDS} s for 1.5 s: "
               f"{SEED_MATLAB_SECONDS * (t_end / 1.5) / spent:.3g}x faster here")
-    print(f"wrote {csv}" + ("" if png is None else f"\nwrote {png}"))
+    print("  " + more.report(stats["contacts"]))
+    for path in files:
+        if path is not None:
+            print(f"wrote {path}" + (_frames(more, args) if path == files[2] else ""))
+
+
+def _frames(more, args) -> str:
+    count = len(more.frames.rows())
+    fps = args.speed / (more.frames.stride * args.dt)
+    return f" ({count} frames at {fps:.3g} fps, {os.path.getsize(args.animate) / 1024:.0f} KiB)"

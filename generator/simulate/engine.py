@@ -2,7 +2,7 @@
 blocks of steps), and scipy's DOP853 over the compiled dynamics with the same stop rules.
 
 Both take the Robot (its numbers, joints and stops) and yield the trace in blocks
-(t (k,), X (k, 2N)) so that a caller can stream it: the memory of a run is a few blocks
+(t (k,), X (k, 2N); contacts.Block, whose .contacts counts the contacts per row) so that a caller can stream it: the memory of a run is a few blocks
 (BLOCK_BYTES of trace each), whatever its length.  run() and run_adaptive() gather the
 blocks for the Python API, up to MAX_STEPS steps.
 """
@@ -19,6 +19,8 @@ from ..options import Options
 from ..params import check_numbers
 from ..stops import (HELD_FOR_STEP, MAX_EVENTS_BASE, MAX_EVENTS_PER_N, SimError, check_stops,
                      inelastic_catch, reduced_accel, settle)
+from . import contacts
+from .contacts import Block
 
 BLOCK_ROWS = 20000           # steps per C call at most; progress is shown between calls
 BLOCK_BYTES = 4 << 20        # and at most this much trace per call (2N reals a row)
@@ -76,17 +78,24 @@ def new_stats() -> dict:
     return dict(contacts=0, releases=0, substeps=0, min_substep=0.0, seconds=0.0)
 
 
+def model_for(robot: Robot, real: str, method: str):
+    """The loaded model that `method` ("rk4" or "adaptive") runs: a caller that also wants
+    the kinematic functions (they are in both) loads it once and passes it as model=."""
+    return _model(robot, real, method == "rk4")
+
+
 def rk4(robot: Robot, x0, u, dt: float, duration: float, real="double", lower=None, upper=None,
-        progress=None, stats=None):
+        progress=None, stats=None, model=None):
     """RK4 in C: an iterator of trace blocks (t, X), the first row t = 0 and x0.
 
-    Builds (or finds) the C first, so that BuildError comes before the first block.  stats
-    (new_stats()) is added to as the run goes.  Raises SimError (code, t) from the block
+    Builds (or finds) the C first, so that BuildError comes before the first block; or
+    runs model (model_for(robot, real, "rk4")).  stats (new_stats()) is added to as the
+    run goes.  Raises SimError (code, t) from the block
     where P_simulate fails; progress(t, duration) after each block."""
     check_numbers(robot, real)  # params.py: the one validation, for the real type of the run
     lower, upper = check_stops(robot, lower, upper)
     steps, last = plan(dt, duration)
-    model = _model(robot, real, True)
+    model = _model(robot, real, True) if model is None else model
     x0 = np.array(x0, float)
     rows = max(1, min(BLOCK_ROWS, BLOCK_BYTES // max(1, x0.size * model.dtype.itemsize)))
     stats = new_stats() if stats is None else stats
@@ -94,12 +103,13 @@ def rk4(robot: Robot, x0, u, dt: float, duration: float, real="double", lower=No
 
 
 def _rk4_blocks(model, x, u, dt, duration, steps, last, rows, lower, upper, progress, totals):
-    yield np.zeros(1), x[None, :].copy()
+    yield Block(np.zeros(1), x[None, :].copy(), np.zeros(1, int))
     calls = itertools.chain(((dt, min(rows, steps - k)) for k in range(0, steps, rows)),
                             [(last, 1)] if last else [])  # made as they are used: any length
     lock, done, t_done = None, 0, 0.0
     for h, k in calls:
         t0 = time.perf_counter()
+        start = (x, lock)
         status, trace, x, lock, stats = model.simulate(x, u, h, k, lock, lower=lower, upper=upper)
         totals["seconds"] += time.perf_counter() - t0
         for key in ("contacts", "releases", "substeps"):
@@ -116,13 +126,15 @@ def _rk4_blocks(model, x, u, dt, duration, steps, last, rows, lower, upper, prog
         else:
             t = np.array([duration])
         t_done += h * k
-        yield t, trace.astype(float)
+        hits = (contacts.per_step(model, *start, u, h, trace, stats["contacts"], lower, upper)
+                if stats["contacts"] else np.zeros(k, int))
+        yield Block(t, trace.astype(float), hits)
         if progress:
             progress(t_done, duration)
 
 
 def adaptive(robot: Robot, x0, u, dt: float, duration: float, real="double", rtol=1e-10, atol=1e-12,
-             lower=None, upper=None, progress=None, stats=None):
+             lower=None, upper=None, progress=None, stats=None, model=None):
     """The same model by scipy's DOP853 over the compiled P_dynamics, the contacts and
     releases as located events, and the same rule for which coordinates a stop holds
     (stops.settle: by the sign of the reaction): an iterator of blocks (t, X) on the grid
@@ -130,7 +142,7 @@ def adaptive(robot: Robot, x0, u, dt: float, duration: float, real="double", rto
     check_numbers(robot, real)  # params.py: the one validation, for the real type of the run
     lower, upper = check_stops(robot, lower, upper)
     steps, _ = plan(dt, duration)
-    model = _model(robot, real, False)
+    model = _model(robot, real, False) if model is None else model
     stats = new_stats() if stats is None else stats
     return _adaptive_blocks(model, np.array(x0, float), np.asarray(u, float), dt, duration, steps,
                             rtol, atol, lower, upper, progress, stats)
@@ -172,15 +184,23 @@ def _adaptive_blocks(model, x, u, dt, duration, steps, rtol, atol, lower, upper,
             fn.terminal = True
         return evs
 
-    def settle_here(y, mark=None):
+    pending = {}  # row of the grid -> contacts in the interval that ends there
+
+    def hit(t, count=1):  # at t: first seen in the row after t (a row at t is before it)
+        if count:
+            row = int(np.searchsorted(grid, t, side="right"))
+            pending[row] = pending.get(row, 0) + count
+            stats["contacts"] += count
+
+    def settle_here(y, t, mark=None):
         c, r = settle(y, lock, lower, upper, accel, mark)
-        stats["contacts"] += c
+        hit(t, c)
         stats["releases"] += r
 
     t = 0.0
-    yield np.zeros(1), x[None, :].copy()
+    yield Block(np.zeros(1), x[None, :].copy(), np.zeros(1, int))
     t0 = time.perf_counter()
-    settle_here(x)
+    settle_here(x, t)
     # progress after each segment; a segment's output is one block
     segment = min(max(dt, duration / 50), BLOCK_ROWS * dt)
     burst, burst_t = 0, -1.0  # events within one output interval
@@ -193,7 +213,8 @@ def _adaptive_blocks(model, x, u, dt, duration, steps, rtol, atol, lower, upper,
                         t_eval=later, events=[e for e, _, _ in evs] or None)
         Y = np.reshape(sol.y, (len(x), -1)).T  # at the output times reached (before an event)
         if len(Y):
-            yield later[:len(Y)].copy(), Y.copy()
+            rows = np.searchsorted(grid, later[:len(Y)])
+            yield Block(later[:len(Y)].copy(), Y.copy(), np.array([pending.pop(r, 0) for r in rows]))
         if sol.status < 0:
             raise SimError(1, t, failure(1, t, dt))
         if sol.status == 0:
@@ -212,14 +233,14 @@ def _adaptive_blocks(model, x, u, dt, duration, steps, rtol, atol, lower, upper,
             if side:  # a stop reached: inelastic catch (as in sim.c.jinja)
                 bound = lower[k] if side < 0 else upper[k]
                 inelastic_catch(model.mass_matrix(x[:N]), x, lock, k, side, bound)
-                stats["contacts"] += 1
-                settle_here(x)
+                hit(t)
+                settle_here(x, t)
             else:  # its reaction is zero here: let go, and do not hold it again at once
                 lock[k] = 0
                 stats["releases"] += 1
                 mark = np.zeros(N, int)
                 mark[k] = HELD_FOR_STEP  # settle leaves it as it is: free
-                settle_here(x, mark)
+                settle_here(x, t, mark)
         if not np.all(np.isfinite(x)) or np.abs(x).max() > 1e12:
             code = 1 if not np.all(np.isfinite(x)) else 12
             raise SimError(code, t, failure(code, t, dt))

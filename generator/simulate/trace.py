@@ -1,5 +1,6 @@
-"""The trace of a run, streamed: the CSV text block by block, and a bounded summary of it
-for the plot (Decimated), so that neither holds the whole run."""
+"""The trace of a run, streamed: the CSV text block by block, and bounded summaries of it
+for the plot and the animation (Decimated: the envelope of each column; Strided: every
+k-th row), so that none holds the whole run."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,24 +11,35 @@ PLOT_POINTS = 4000     # points per curve at most: min and max of each of 2000 b
 FORMAT_ROWS = 2000     # CSV rows formatted at a time (the text of one call is held at once)
 
 
+# after the state: the tip O_{n+1} (base frame, m), T, V, T + V and the work W of u (J)
+DERIVED = ("tip_x", "tip_y", "tip_z", "T", "V", "T+V", "W")
+
+
 def columns(robot: Robot) -> list:
-    """CSV columns: t, Theta, Theta' by the description's coordinate names."""
-    return ["t"] + [c.name for c in robot.coords] + [f"d{c.name}" for c in robot.coords]
+    """CSV columns: t, Theta, Theta' by the description's coordinate names, then DERIVED."""
+    return (["t"] + [c.name for c in robot.coords] + [f"d{c.name}" for c in robot.coords]
+            + list(DERIVED))
 
 
-def csv_text(robot: Robot, blocks, keep=None):
-    """The CSV of t, Theta, Theta' (the header, then one row per output time, "%.12g"
-    numbers: np.savetxt's text), as an iterator of text chunks over the blocks (t, X) of a
-    run.  keep, if given, is fed every block (a Decimated for the plot)."""
-    yield ",".join(columns(robot)) + "\n"
-    for t, X in blocks:
-        rows = np.column_stack([t, X])
+def csv_text(robot: Robot, blocks, keep=None, derived=None):
+    """The CSV (the header, then one row per output time, "%.12g" numbers: np.savetxt's
+    text), as an iterator of text chunks over the blocks (t, X) of a run.  derived(t, X,
+    contacts), if given, makes the DERIVED columns of a block (derived.Derived.columns;
+    contacts: the block's .contacts, engine.py); keep, if given, is fed every block's rows
+    (a Decimated for the plot)."""
+    yield ",".join(columns(robot) if derived else columns(robot)[:1 + 2 * robot.ndof]) + "\n"
+    for block in blocks:
+        t, X = block
+        more = [derived(t, X, getattr(block, "contacts", None))] if derived else []
+        rows = np.column_stack([t, X] + more)
+        del block, t, X, more  # one block at a time: none held while the next is made
         if keep is not None:
             keep.add(rows)
         row = ",".join(["%.12g"] * rows.shape[1]) + "\n"
         for k in range(0, len(rows), FORMAT_ROWS):
             part = rows[k:k + FORMAT_ROWS]
             yield (row * len(part)) % tuple(part.ravel().tolist())
+        del rows, part
 
 
 class Decimated:
@@ -76,3 +88,27 @@ class Decimated:
             return np.zeros(0), np.zeros(0)
         return (np.concatenate([t[:, column] for t in self._t]),
                 np.concatenate([v[:, column] for v in self._v]))
+
+
+class Strided:
+    """Every `stride`-th row of a run (rows 0, stride, 2 stride, ...) and its last row: a
+    path or the frames of an animation, sampled as the rows come."""
+
+    def __init__(self, stride: int):
+        self.stride = max(1, int(stride))
+        self._seen, self._kept, self._last = 0, [], None
+
+    def add(self, rows):
+        rows = np.asarray(rows, float)
+        first = -self._seen % self.stride  # the first row of this block on the stride
+        self._kept.append(rows[first::self.stride])
+        self._seen += len(rows)
+        if len(rows):
+            self._last = (self._seen - 1, rows[-1:])
+
+    def rows(self) -> np.ndarray:
+        """The kept rows in time order, the run's last row included."""
+        kept = [r for r in self._kept if len(r)]
+        if self._last is not None and self._last[0] % self.stride:
+            kept.append(self._last[1])
+        return np.vstack(kept) if kept else np.zeros((0, 0))
