@@ -235,6 +235,11 @@ SIMULATE = [
     (["--robot", str(ROOT / "examples" / "spatial.toml"), "--L", "0.3"], 2, "extension_stops"),  # l1 to 0.7 > L
     (["--links", "2", "--mu", "-1,2"], 2, "--mu: link 1"),
     (["--links", "2", "--L", "1,0"], 2, "--L: link 2"),
+    # issue 16: --animate
+    (["--animate", "a.avi"], 2, "--animate a.avi: the file must end in .gif or .mp4"),
+    (["--animate", "a.gif", "--fps", "0"], 2, "--fps must be"),
+    (["--animate", "s.png"], 2, "must end in .gif or .mp4"),
+    (["--animate", "a.gif", "--csv", "a.gif", "--png", "s.png"], 2, "--csv and --animate name the same file"),
 ]
 
 

@@ -282,3 +282,59 @@ def test_plot_of_a_million_steps_is_bounded_and_quiet():
         warnings.simplefilter("always")
         png = plots.png(summary, robot, 1e-3)
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and not seen, [str(w.message) for w in seen]
+
+
+# --- the tip, the energies and the balance (issue 16) ----------------------------------------
+
+def test_the_csvs_tip_and_energies_are_the_models(tmp_path):
+    """tip = O_{n+1} of P_frame_origins, T = 1/2 Theta'^T I Theta' (P_mass_matrix),
+    V = -sum m g.r by quadrature over the rods, W = u.(Theta - Theta_0)."""
+    from gen_rp.ffi import load
+
+    res = _sim("--duration", "0.6", "--csv", str(tmp_path / "s.csv"), "--no-plot", "-q")
+    assert res.returncode == 0, res.stderr
+    D = np.loadtxt(tmp_path / "s.csv", delimiter=",", skiprows=1)
+    theta, dtheta, tip, T, V, E, W = D[:, 1:7], D[:, 7:13], D[:, 13:16], D[:, 16], D[:, 17], D[:, 18], D[:, 19]
+    model = load(3)
+    O = model.frame_origins(theta)
+    np.testing.assert_allclose(tip, O[:, -1], atol=1e-11)
+    I = model.mass_matrix(theta)
+    np.testing.assert_allclose(T, 0.5 * np.einsum("bi,bij,bj->b", dtheta, I, dtheta), rtol=1e-10, atol=1e-11)
+    # each rod (mu = 2, L = 1) from O_i + (l_i - L) x_i to O_{i+1}: its centre is O_{i+1} - (L/2) x_i,
+    # x_i = (cos, sin) of q_1 + .. + q_i in the seed's plane; V = -m g.r with g = (0, -10, 0)
+    y_of_x = np.sin(np.cumsum(theta[:, :3], axis=1))
+    centre_y = O[:, 1:, 1] - 0.5 * y_of_x
+    np.testing.assert_allclose(V, 2.0 * 10.0 * centre_y.sum(axis=1), rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(E, T + V, atol=1e-11)
+    np.testing.assert_allclose(W, (theta - theta[0]) @ np.ones(6), atol=1e-11)
+
+
+def _drift(res):
+    line = next(s for s in res.stdout.splitlines() if s.strip().startswith("energy:"))
+    return float(line.split("at most ")[1].split(" J")[0]), line
+
+
+def test_the_power_balance_printout_is_fourth_order():
+    """docs/simulation.md's figure: the seed's arm swinging with its rods sliding, no
+    contact; the printed drift of T + V - W falls ~16x per halving of dt."""
+    free = ["--theta0", "-1.07,0.3,-0.3,0.5,0.5,0.5", "--u", "0,0,0,-60,-40,-20", "--no-plot",
+            "--csv", "/dev/null"]
+    drifts = []
+    for dt in ("0.00390625", "0.001953125", "0.0009765625"):
+        res = _sim(*free, "--dt", dt)
+        assert res.returncode == 0, res.stderr
+        value, line = _drift(res)
+        assert "no contacts" in line and "0 contacts with a stop" in res.stdout, res.stdout
+        drifts.append(value)
+    assert drifts[0] < 1e-7 and drifts[2] < 1e-9, drifts
+    assert drifts[0] / drifts[1] > 10 and drifts[1] / drifts[2] > 10, drifts
+
+
+def test_the_seeds_contacts_dissipate_the_same_by_either_method():
+    rk4, ada = _sim("--no-plot", "--csv", "/dev/null"), _sim("--no-plot", "--csv", "/dev/null", "--method", "adaptive")
+    assert rk4.returncode == ada.returncode == 0
+    (d1, l1), (d2, l2) = _drift(rk4), _drift(ada)
+    assert d1 < 1e-6 and d2 < 1e-7, (l1, l2)
+    lost = [float(s.split("dissipated ")[1].split(" J")[0]) for s in (l1, l2)]
+    assert "5 contacts dissipated" in l1 and "5 contacts dissipated" in l2
+    assert abs(lost[0] - lost[1]) < 1e-3 and lost[0] > 10, lost

@@ -29,8 +29,9 @@ FLASH = 0.2           # s of video that a contact's star stays
 SIZE, DPI = (6.4, 5.0), 80
 
 
-def problem(path: Path, fps: float, speed: float, frames: int):
-    """What is wrong with --animate path at these numbers (one line), or None."""
+def problem(path: Path, fps: float, speed: float, dt: float, rows: int):
+    """What is wrong with --animate path at these numbers (one line), or None; rows: the
+    trace's, one every dt."""
     kind = KINDS.get(path.suffix.lower())
     if kind is None:
         return f"--animate {path}: the file must end in .gif or .mp4"
@@ -43,6 +44,7 @@ def problem(path: Path, fps: float, speed: float, frames: int):
 
         if not FFMpegWriter.isAvailable():
             return f"--animate {path}: an .mp4 needs ffmpeg on PATH (not found); write a .gif"
+    frames = frame_count(rows, stride(dt, fps, speed))
     if frames > MAX_FRAMES:
         return (f"--animate: {frames} frames, more than {MAX_FRAMES}; raise --speed (simulated "
                 "seconds per second of video) or lower --fps")

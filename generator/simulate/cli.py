@@ -7,9 +7,10 @@ through stops.check_stops), the engine runs it block by block, and the CSV is st
 to its file as the run goes (the plot from a bounded summary), both through
 files.write_paths: every file or none (--animate too).
 
-Exit status: 0 done (CSV, and PNG unless --no-plot, both replaced); 2 bad input that the
-command line can fix (an option, a robot file, a stop, an output path that cannot name a
-file: empty, a folder, under a file, both outputs the same), nothing run or written;
+Exit status: 0 done (CSV, PNG unless --no-plot, the --animate file: all replaced); 2 bad
+input that the command line can fix (an option, a robot file, a stop, an output path that
+cannot name a file: empty, a folder, under a file, two outputs the same; an --animate
+file not .gif or .mp4, an .mp4 without ffmpeg), nothing run or written;
 1 the environment (no C compiler, an unwritable GEN_RP_CACHE, an output folder that may
 not be written, a write that fails) or the run (a line naming t and why), nothing
 replaced; 130 interrupted.

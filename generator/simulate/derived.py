@@ -35,7 +35,7 @@ class Derived:
                  frame_stride=None):
         self.model, self.robot, self.N = model, robot, robot.ndof
         self.theta0 = np.asarray(x0, float)[:self.N].copy()
-        self.u = np.asarray(u, float)
+        self.u = np.broadcast_to(np.asarray(u, float), (self.N,)).copy()  # or one for all
         self.lower, self.upper = bounds(lower, upper, model.dtype)
         span = self.upper - self.lower
         self._span = np.where(np.isfinite(span), span, 1.0)
@@ -125,7 +125,8 @@ class Derived:
 
     def report(self, contacts: int) -> str:
         """One line on the balance; contacts: the run's count (its stats)."""
-        rel = f" ({self.drift / self.scale:.2g} of max|T| + max|V| = {self.scale:.4g} J)" if self.scale else ""
+        rel = (f" ({self.drift / self.scale:.2g} of max|T| + max|V| = {self.scale:.4g} J)"
+               if self.scale else "")
         if not (contacts or self.seen):
             return f"energy: T + V - W drifts by at most {self.drift:.3g} J over the run{rel}, no contacts"
         seen = "" if self.seen == contacts else f" ({self.seen} of them found in the trace)"

@@ -2,8 +2,9 @@
 blocks of steps), and scipy's DOP853 over the compiled dynamics with the same stop rules.
 
 Both take the Robot (its numbers, joints and stops) and yield the trace in blocks
-(t (k,), X (k, 2N); contacts.Block, whose .contacts counts the contacts per row) so that a caller can stream it: the memory of a run is a few blocks
-(BLOCK_BYTES of trace each), whatever its length.  run() and run_adaptive() gather the
+(t (k,), X (k, 2N); a contacts.Block, whose .contacts counts the contacts per row) so
+that a caller can stream it: the memory of a run is a few blocks (BLOCK_BYTES of trace
+each), whatever its length.  run() and run_adaptive() gather the
 blocks for the Python API, up to MAX_STEPS steps.
 """
 from __future__ import annotations

@@ -42,8 +42,7 @@ def paths(args, parser, robot):
         parser.error("--fps and --speed are for --animate")
     if anim is not None:
         steps, last = engine.plan(args.dt, args.duration)
-        frames = animate.frame_count(steps + 1 + (last > 0), frame_stride(args))
-        bad = animate.problem(anim, args.fps, args.speed, frames)
+        bad = animate.problem(anim, args.fps, args.speed, args.dt, steps + 1 + (last > 0))
         if bad:
             parser.error(bad)
     named = [("--csv", csv), ("--png", png), ("--animate", anim)]

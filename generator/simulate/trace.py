@@ -57,13 +57,13 @@ class Decimated:
         rows = np.asarray(rows, float)
         if self.bucket == 1:
             self._t.append(np.repeat(rows[:, :1], rows.shape[1] - 1, axis=1))
-            self._v.append(rows[:, 1:])
+            self._v.append(rows[:, 1:].copy())
             return
         if self._pending is not None:
             rows = np.vstack([self._pending, rows])
         whole = len(rows) // self.bucket * self.bucket
         self._reduce(rows[:whole], self.bucket)
-        self._pending = rows[whole:] if whole < len(rows) else None
+        self._pending = rows[whole:].copy() if whole < len(rows) else None
 
     def _reduce(self, rows, bucket):
         if not len(rows):
@@ -101,10 +101,10 @@ class Strided:
     def add(self, rows):
         rows = np.asarray(rows, float)
         first = -self._seen % self.stride  # the first row of this block on the stride
-        self._kept.append(rows[first::self.stride])
+        self._kept.append(rows[first::self.stride].copy())  # not a view: the block goes
         self._seen += len(rows)
         if len(rows):
-            self._last = (self._seen - 1, rows[-1:])
+            self._last = (self._seen - 1, rows[-1:].copy())
 
     def rows(self) -> np.ndarray:
         """The kept rows in time order, the run's last row included."""
