@@ -2,10 +2,14 @@
 CasADi's generated C (bench/casadi_model.py) and Pinocchio's C++, on the same states.
 
     h = Harness(Robot(3))
-    h.ours()            -> {"mass_matrix+rhs": ns, "dynamics": ns, ..., "sincos": ns}
-    h.casadi()          -> {"crba+rnea": ns, "aba": ns, "rnea": ns}
-    h.pinocchio()       -> {"crba+nonLinearEffects": ns, "aba": ns, "rnea": ns}
-    h.check_*()         -> the outputs at state 0, in gen-rp's coordinate order
+    h.ours()            -> {"mass_matrix+rhs": ns, "dynamics": ns, ..., "tip_pose+tip_jacobian": ns,
+                            "gravity": ns, "sincos": ns}
+    h.casadi()          -> {"crba+rnea": ns, "aba": ns, "rnea": ns, "tip_pose+tip_jacobian": ns,
+                            "gravity_rnea": ns, "gravity_dV": ns}
+    h.pinocchio()       -> {"crba+nonLinearEffects": ns, "aba": ns, "rnea": ns,
+                            "framesForwardKinematics+computeFrameJacobian": ns,
+                            "computeGeneralizedGravity": ns}
+    h.check_*(state=0)  -> the outputs at one of the states, in gen-rp's coordinate order
 
 Objects are cached in build/bench by the hash of their source and flags; each records how
 long gcc took, its peak memory and the object's size (compile cost).
@@ -18,7 +22,6 @@ import os
 import re
 import shlex
 import subprocess
-import sys
 import sysconfig
 import time
 from dataclasses import dataclass
@@ -130,9 +133,10 @@ def run_driver(cmd: list) -> dict:
     return {label: float(v) for label, v in (line.rsplit(" ", 1) for line in out.splitlines())}
 
 
-def run_check(cmd: list) -> dict:
+def run_check(cmd: list, state: int = 0) -> dict:
     """'label v1 v2 ..' lines -> {label: array}."""
-    out = subprocess.run([str(c) for c in cmd] + ["check"], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run([str(c) for c in cmd] + ["check", str(state)], check=True, capture_output=True,
+                         text=True).stdout
     res = {}
     for line in out.splitlines():
         label, *vals = line.split()
@@ -200,17 +204,31 @@ class Harness:
         # the functions this generator emits, found in the header's text
         self.has_ldlt = f"{self.P}_forward_dynamics_ldlt(" in header
         self.has_id = f"{self.P}_inverse_dynamics(" in header
+        self.has_kin = all(f"{self.P}_{f}(" in header for f in ("tip_pose", "tip_jacobian", "gravity"))
         self.st = states(robot)
         self.states_path = write_states(self.dir / "states.txt", self.st)
         self.compiled = {}
 
     # gen-rp -----------------------------------------------------------------------------
+    def _unchecked_source(self) -> Path:
+        """A copy of our C without its NaN/inf checks (each one line: `if ((P_expbits(..) | ..)
+        >> 63) return P_ERR_NONFINITE;`), to measure what they cost; the same outputs otherwise."""
+        P, out = self.P, self.dir / "unchecked"
+        text = self.generated.files[f"{P}.c"]
+        stripped = re.sub(rf"^[ \t]*if \(\({P}_expbits\(.*>> 63\) return {P}_ERR_NONFINITE;\n", "", text, flags=re.M)
+        if stripped.count(f"{P}_expbits(") != 1:   # only its definition may be left
+            raise RuntimeError(f"{P}.c: a NaN/inf check of another shape; the unchecked copy would be wrong")
+        _write_if_changed({f"{P}.c": stripped, f"{P}.h": self.generated.files[f"{P}.h"]}, out)
+        return out / f"{P}.c"
+
     def _ours_exe(self, trig: str = "libm") -> Path:
-        """trig: "libm" (the default hook), "sleef" (SLEEF's sincos) or "table" (values
-        looked up: the floor with trigonometry nearly free)."""
+        """trig: "libm" (the default hook), "sleef" (SLEEF's sincos), "table" (values
+        looked up: the floor with trigonometry nearly free) or "unchecked" (libm, the C
+        without its NaN/inf checks)."""
         P, tag = self.P, "" if trig == "libm" else f"-{trig}"
         hook, driver_hook, libs, deps = [], [], ["-lm"], []
-        if trig != "libm":
+        source = self._unchecked_source() if trig == "unchecked" else self.src / f"{P}.c"
+        if trig in ("sleef", "table"):
             header = BENCH_C / ("sleef_sincos.h" if trig == "sleef" else "trig_table.h")
             binding = "bench_sleef_sincos((x),&(s),&(c))" if trig == "sleef" else "bench_trig_lookup((x),&(s),&(c))"
             include = ["-include", str(header)]
@@ -219,9 +237,10 @@ class Harness:
             driver_hook += ["-DBENCH_TRIG_TABLE"] if trig == "table" else []
             libs = ["-lsleef", "-lm"] if trig == "sleef" else libs
             deps = [header]
-        obj = compile_object(self.src / f"{P}.c", CFLAGS + hook, P + tag, deps=[self.src / f"{P}.h", *deps])
+        obj = compile_object(source, CFLAGS + hook, P + tag, deps=[self.src / f"{P}.h", *deps])
         self.compiled[trig] = obj
-        feats = (["-DHAVE_FD_LDLT"] if self.has_ldlt else []) + (["-DHAVE_ID"] if self.has_id else [])
+        feats = (["-DHAVE_FD_LDLT"] if self.has_ldlt else []) + (["-DHAVE_ID"] if self.has_id else []) + \
+            (["-DHAVE_KIN"] if self.has_kin else [])
         drv = compile_object(BENCH_C / "bench_rp.c", CFLAGS + [f"-DP={P}", f'-DHEADER="{P}.h"', f"-I{self.src}",
                                                                 f"-I{BENCH_C}", *feats, *driver_hook],
                              f"bench_rp-{P}{tag}", deps=[self.src / f"{P}.h", BENCH_C / "timing.h", *deps])
@@ -230,8 +249,8 @@ class Harness:
     def ours(self, trig: str = "libm") -> dict:
         return run_driver([self._ours_exe(trig), self.states_path, self.runs, self.target_ms])
 
-    def check_ours(self, trig: str = "libm") -> dict:
-        return run_check([self._ours_exe(trig), self.states_path])
+    def check_ours(self, trig: str = "libm", state: int = 0) -> dict:
+        return run_check([self._ours_exe(trig), self.states_path], state)
 
     # CasADi -----------------------------------------------------------------------------
     def _casadi_exe(self) -> Path:
@@ -252,9 +271,9 @@ class Harness:
         exe = self._casadi_exe()
         return run_driver([exe, self.cas_states, self.runs, self.target_ms])
 
-    def check_casadi(self) -> dict:
+    def check_casadi(self, state: int = 0) -> dict:
         exe = self._casadi_exe()
-        return run_check([exe, self.cas_states])
+        return run_check([exe, self.cas_states], state)
 
     # Pinocchio --------------------------------------------------------------------------
     def _pin_inputs(self):
@@ -271,6 +290,9 @@ class Harness:
             nums = [*M.rotation.ravel(), *M.translation, I.mass, *I.lever, *I.inertia.ravel()]
             lines.append(f"{kind} {model.parents[j]} " + " ".join(f"{x:.17g}" for x in nums))
         lines.append(" ".join(f"{x:.17g}" for x in model.gravity.linear))
+        tip = model.frames[model.getFrameId("tip")]   # O_{n+1}, oriented as frame n
+        nums = [*tip.placement.rotation.ravel(), *tip.placement.translation]
+        lines.append(f"{tip.parentJoint} " + " ".join(f"{x:.17g}" for x in nums))
         model_path = self.dir / "pin_model.txt"
         model_path.write_text("\n".join(lines) + "\n")
         return model_path, write_states(self.dir / "states_pin.txt", self.st, perm=perm), k
@@ -279,12 +301,23 @@ class Harness:
         model, st, _ = self._pin_inputs()
         return run_driver([exe, model, st, self.runs, self.target_ms])
 
-    def check_pinocchio(self, exe: Path) -> dict:
+    def check_pinocchio(self, exe: Path, state: int = 0) -> dict:
         model, st, k = self._pin_inputs()
-        res = run_check([exe, model, st])
+        res = run_check([exe, model, st], state)
         N = self.robot.ndof
         M = res["M"].reshape(N, N)[np.ix_(k, k)]
-        return dict(M=M.ravel(), **{key: res[key][k] for key in ("bias", "aba", "rnea")})
+        return dict(M=M.ravel(), **{key: res[key][k] for key in ("bias", "aba", "rnea", "gravity")},
+                    tip_position=res["tip_position"], tip_rotation=res["tip_rotation"],
+                    tip_jacobian=res["tip_jacobian"].reshape(6, N)[:, k].ravel())
+
+    def commands(self, pin_exe: Optional[Path] = None) -> dict:
+        """Each driver with its input files (the timing and check modes append theirs)."""
+        cmds = dict(ours=[self._ours_exe(), self.states_path], casadi=[self._casadi_exe(), self.cas_states],
+                    ours_unchecked=[self._ours_exe("unchecked"), self.states_path])
+        if pin_exe:
+            model, st, _ = self._pin_inputs()
+            cmds["pinocchio"] = [pin_exe, model, st]
+        return cmds
 
 
 def pin_prefix() -> Path:
