@@ -29,7 +29,7 @@ from gen_rp.options import Options  # noqa: E402
 
 TAU_MAX = 100.0  # N m, every revolute joint
 F_MAX = 100.0    # N, every prismatic joint
-IPOPT = {"ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-10,
+IPOPT = {"ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-8,
          "ipopt.max_iter": 3000, "ipopt.print_level": 0, "print_time": False}
 
 
@@ -71,13 +71,13 @@ def tip_position(chain: Chain, theta):
 
 def problem(robot: Robot):
     """Start, goal configuration (whose tip is the target) and bounds of u and Theta."""
-    N, n = robot.ndof, robot.n
+    N = robot.ndof
     start, goal = np.zeros(N), np.zeros(N)
     for i, link in enumerate(robot.links):
         if link.joint != "P":
             q = robot.coord("q", i).index
             start[q] = -np.pi / 2 if i == 0 else 0.0
-            goal[q] = [np.pi / 4, np.pi / 4, -np.pi / 4][i % 3] if n > 1 else np.pi / 4
+            goal[q] = [np.pi / 4, np.pi / 4, -np.pi / 4][i % 3]
         if link.joint != "R":
             l = robot.coord("l", i).index
             start[l], goal[l] = 0.5 * float(link.L), (0.7 - 0.1 * (i % 3)) * float(link.L)
@@ -86,8 +86,10 @@ def problem(robot: Robot):
     return start, goal, u_max, np.array(lower, float), np.array(upper, float)
 
 
-def solve(fns: dict, robot: Robot, intervals: int, horizon: float, target, planar: bool) -> dict:
-    """IPOPT over fns["rk4_step"] and fns["tip_pose"]: objective, iterations, seconds."""
+def solve(fns: dict, robot: Robot, intervals: int, horizon: float, target, planar: bool,
+          options: dict = IPOPT) -> dict:
+    """IPOPT over fns["rk4_step"] and fns["tip_pose"]: objective, iterations, seconds (the
+    whole opti.solve), dynamics_seconds (in the constraints and their Jacobian), X, U."""
     N = robot.ndof
     start, goal, u_max, lower, upper = problem(robot)
     dt = horizon / intervals
@@ -111,26 +113,33 @@ def solve(fns: dict, robot: Robot, intervals: int, horizon: float, target, plana
     opti.set_initial(X[:N, :], start[:, None] + (goal - start)[:, None] * s)
     opti.set_initial(X[N:, :], np.tile(((goal - start) / horizon)[:, None], intervals + 1))
     opti.set_initial(U, 0)
-    opti.solver("ipopt", IPOPT)
+    opti.solver("ipopt", options)
     t0 = time.perf_counter()
     sol = opti.solve()
     seconds = time.perf_counter() - t0
     stats = sol.stats()
     return dict(objective=float(sol.value(opti.f)), iterations=int(stats["iter_count"]), seconds=seconds,
                 status=stats["return_status"], X=np.array(sol.value(X)).reshape(2 * N, -1),
-                U=np.array(sol.value(U)).reshape(N, -1))
+                U=np.array(sol.value(U)).reshape(N, -1),
+                dynamics_seconds=stats["t_wall_nlp_g"] + stats["t_wall_nlp_jac_g"])
 
 
-def run(n: int = 3, intervals: int = 50, horizon: float = 1.5) -> dict:
-    """Both solutions of the seed's n-link arm: {"bridge": ..., "sx": ...} (solve's dicts)."""
+def run(n: int = 3, intervals: int = 50, horizon: float = 1.5, jit: bool = False) -> dict:
+    """Both solutions of the seed's n-link arm: {"bridge": ..., "sx": ...} (solve's dicts);
+    jit adds "sx-jit": the SX problem generated as C by CasADi and compiled (gcc -O2) by
+    IPOPT's setup, whose seconds include that compilation."""
     robot = Robot(n)
     sx = sx_model(robot)
     goal = problem(robot)[1]
     target = np.array(sx["tip_pose"](goal)).ravel()
     planar = all(float(a) == 0 for a in robot.alpha)
     bridge = load(robot, Options(functions=("rk4_step",), casadi=True))
-    return {"bridge": solve(bridge, robot, intervals, horizon, target, planar),
-            "sx": solve(sx, robot, intervals, horizon, target, planar)}
+    out = {"bridge": solve(bridge, robot, intervals, horizon, target, planar),
+           "sx": solve(sx, robot, intervals, horizon, target, planar)}
+    if jit:
+        out["sx-jit"] = solve(sx, robot, intervals, horizon, target, planar, dict(
+            IPOPT, jit=True, compiler="shell", jit_options={"flags": ["-O2"]}))
+    return out
 
 
 def main(argv=None) -> int:
@@ -138,14 +147,15 @@ def main(argv=None) -> int:
     ap.add_argument("--links", type=int, default=3)
     ap.add_argument("--intervals", type=int, default=50)
     ap.add_argument("--time", type=float, default=1.5, help="horizon, s")
+    ap.add_argument("--jit", action="store_true", help="also the SX problem compiled by CasADi's jit")
     args = ap.parse_args(argv)
-    out = run(args.links, args.intervals, args.time)
+    out = run(args.links, args.intervals, args.time, args.jit)
     for name, r in out.items():
         print(f"{name:6s}: objective {r['objective']:.12g}, {r['iterations']} IPOPT iterations, "
-              f"{r['seconds']:.3f} s ({r['status']})")
-    a, b = out["bridge"]["objective"], out["sx"]["objective"]
-    rel = abs(a - b) / abs(b)
-    print(f"relative difference of the objectives: {rel:.2e}")
+              f"{r['seconds']:.3f} s wall ({r['dynamics_seconds']:.3f} s in the dynamics and their "
+              f"Jacobian), {r['status']}")
+    rel = max(abs(r["objective"] - out["sx"]["objective"]) / abs(out["sx"]["objective"]) for r in out.values())
+    print(f"largest relative difference of the objectives: {rel:.2e}")
     return 0 if rel <= 1e-6 else 1
 
 

@@ -1,7 +1,7 @@
 """gen-rp: the command line.
 
     gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
-           [--alpha A,B,C] [--bake] [--sim] [--casadi]
+           [--alpha A,B,C] [--bake] [--sim] [--casadi] [--casadi-params]
     gen-rp simulate ...                (generator/simulate/cli.py)
     gen-rp compare --links 1..8 ...    (generator/compare/)
 
@@ -91,6 +91,9 @@ def _parser() -> argparse.ArgumentParser:
                    "external functions (forward and inverse dynamics, the RK4 step, the tip "
                    "position), each with its jac_ from the analytical derivatives (docs/casadi.md); "
                    "what they call is added to --functions")
+    p.add_argument("--casadi-params", action="store_true", help="with --casadi: the numbers of "
+                   "P_params as a last input p of each CasADi function (implies --casadi; not with "
+                   "--bake)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
     p.add_argument("--version", action="version", version=f"gen-rp {__version__}")
     return p
@@ -158,8 +161,12 @@ def _generate(argv) -> int:
                        + (["--method", args.method] if args.method != "gibbs-appell" else [])
                        + (["--functions", ",".join(args.functions)] if args.functions else [])
                        + (["--bake"] if args.bake else []) + (["--sim"] if args.sim else [])
-                       + (["--casadi"] if args.casadi else []))
-    options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim, casadi=args.casadi,
+                       + (["--casadi"] if args.casadi and not args.casadi_params else [])
+                       + (["--casadi-params"] if args.casadi_params else []))
+    if args.casadi_params and args.bake:
+        parser.error("--casadi-params passes P_params at run time, which --bake folds into the code")
+    options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim,
+                      casadi=args.casadi or args.casadi_params, casadi_params=args.casadi_params,
                       command=command,
                       **({"functions": args.functions} if args.functions else {}))
     derivation = None if args.method == "gibbs-appell" else derive_with(robot, args.method, progress)

@@ -75,6 +75,8 @@ class Options:
     sim:       also emit P_sim.h/.c, the RK4 loop with joint stops
     casadi:    also emit P_casadi.c, CasADi external functions with their jac_ (wrapper.py
                of backends/casadi)
+    casadi_params: with casadi, the numbers of P_params as a last input p of each function
+               (not with bake, which folds them away)
     command:   the command line recorded in the files' preamble
     """
 
@@ -84,6 +86,7 @@ class Options:
     bake: bool = False
     sim: bool = False
     casadi: bool = False
+    casadi_params: bool = False
     command: Optional[str] = None
 
     def __post_init__(self):
@@ -103,9 +106,13 @@ class Options:
         if not self.functions:
             raise ValueError(f"functions is empty; choose from {', '.join(FUNCTIONS)}")
         object.__setattr__(self, "functions", tuple(self.functions))
-        for name in ("bake", "sim", "casadi"):
+        for name in ("bake", "sim", "casadi", "casadi_params"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if self.casadi_params and not self.casadi:
+            raise ValueError("casadi_params is an input of the CasADi functions: it needs casadi")
+        if self.casadi_params and self.bake:
+            raise ValueError("casadi_params passes P_params at run time, which bake folds into the code")
         if self.command is not None and not isinstance(self.command, str):
             raise ValueError(f"command must be a string, got {self.command!r}")
 

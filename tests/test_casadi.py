@@ -114,6 +114,58 @@ def test_jacobians_against_the_model_and_differences(case):
                 assert rel_err(g, _central(fns[name], args, i)) <= 1e-6, (name, i)
 
 
+def _chain(robot):
+    sys.path.insert(0, str(ROOT / "bench"))
+    from casadi_model import Chain
+    return Chain(robot)
+
+
+def test_against_the_sx_model(case):
+    """An independent oracle: bench/casadi_model.py (Featherstone's spatial algebra in SX),
+    its ABA and RNEA and CasADi's own AD of them."""
+    robot, fns, model, states = case
+    chain = _chain(robot)
+    sx, p = chain.functions("ref"), chain.parameter_values()
+    for theta, dtheta, u in states:
+        for name, ref in (("forward_dynamics", sx["aba"]), ("inverse_dynamics", sx["rnea"])):
+            ours = _jacobians(fns[name], theta, dtheta, u)
+            x = [ca.SX.sym(k, robot.ndof) for k in ("a", "b", "c")]
+            theirs = ca.Function("J", x, [ca.jacobian(ref(*x, p), v) for v in x])(theta, dtheta, u)
+            assert rel_err(_value(fns[name], theta, dtheta, u), _value(ref, theta, dtheta, u, p)) <= 1e-10
+            for a, b in zip(ours, theirs):
+                assert rel_err(a, np.array(b)) <= 1e-9
+
+
+def test_parameters_as_an_input():
+    """--casadi-params: p last (Robot.entries() order, as the SX model's), not differentiable."""
+    robot = ROBOTS["mixed"]
+    options = Options(prefix="czp", functions=("rk4_step",), casadi=True, casadi_params=True)
+    fns = load(robot, options)
+    chain = _chain(robot)
+    sx, p0 = chain.functions("ref"), chain.parameter_values()
+    p1 = p0 * np.random.default_rng(4).uniform(0.7, 1.3, p0.size)
+    theta, dtheta, u = (a[0] for a in robot_states(np.random.default_rng(2), robot, 1))
+    fd = fns["forward_dynamics"]
+    assert fd.n_in() == 4 and not fd.is_diff_in(3) and fd.is_diff_in(0)
+    for p in (p0, p1):
+        assert rel_err(_value(fd, theta, dtheta, u, p), _value(sx["aba"], theta, dtheta, u, p)) <= 1e-10
+    assert rel_err(_value(fd, theta, dtheta, u, p1), _value(fd, theta, dtheta, u, p0)) > 1e-3
+    x = ca.MX.sym("x", robot.ndof)
+    pm = ca.MX.sym("p", p0.size)
+    J = ca.Function("J", [x, pm], [ca.jacobian(fd(x, dtheta, u, pm), x), ca.jacobian(fd(x, dtheta, u, pm), pm)])
+    dx, dp = J(theta, p1)
+    xs = ca.SX.sym("x", robot.ndof)
+    ref = ca.Function("R", [xs], [ca.jacobian(sx["aba"](xs, dtheta, u, p1), xs)])(theta)
+    assert rel_err(np.array(dx), np.array(ref)) <= 1e-9
+    assert dp.sparsity().nnz() == 0
+    rk4 = fns["rk4_step"]
+    assert rel_err(_value(rk4, np.r_[theta, dtheta], u, 0.01, p0),
+                   _value(load(robot, Options(prefix="czq", functions=("rk4_step",)))["rk4_step"],
+                          np.r_[theta, dtheta], u, 0.01)) <= 1e-14
+    with pytest.raises(RuntimeError, match="failed"):
+        fd(theta, dtheta, u, np.full(p0.size, np.nan))
+
+
 def test_one_block_asked_for(case):
     """CasADi passes NULL for the blocks it does not need: each alone is still right."""
     robot, fns, model, states = case
@@ -208,14 +260,37 @@ def test_command_line(tmp_path):
     assert "--casadi" in subprocess.run([sys.executable, "-m", "gen_rp.cli", "--help"], capture_output=True, text=True).stdout
 
 
-def test_options():
+def test_options(tmp_path):
     with pytest.raises(ValueError, match="casadi must be True or False"):
         Options(casadi="yes")
+    with pytest.raises(ValueError, match="casadi_params must be True or False"):
+        Options(casadi=True, casadi_params=1)
+    with pytest.raises(ValueError, match="needs casadi"):
+        Options(casadi_params=True)
+    with pytest.raises(ValueError, match="bake folds"):
+        Options(casadi=True, casadi_params=True, bake=True)
+    done = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--links", "2", "--casadi-params", "--bake",
+                           "-o", str(tmp_path / "out")], capture_output=True, text=True)
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+    assert "--bake" in done.stderr and not (tmp_path / "out").exists()
     assert set(CASADI_NEEDS) <= set(Options(functions=("rhs",), casadi=True).wanted())
     with pytest.raises(ValueError, match="the CasADi bridge calls"):
         generate_casadi(Robot(1), Options(functions=("rhs",)), "gen-rp")
     assert "rp1_casadi.c" not in generate(Robot(1), Options(functions=("rhs",))).files
     assert build(Robot(1), Options(functions=("rhs",))).is_file()  # casadi implied
+
+
+def test_no_compiler_is_a_build_error(tmp_path, monkeypatch):
+    from gen_rp.ffi_build import BuildError
+
+    monkeypatch.setenv("GEN_RP_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "false")
+    with pytest.raises(BuildError, match="cannot compile rp1_casadi.c with false"):
+        build(Robot(1), Options(functions=("rhs",)))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    with pytest.raises(BuildError, match="cannot run"):
+        build(Robot(1), Options(functions=("rhs",)))
+    assert not list((tmp_path / "cache" / "casadi").iterdir())  # nothing half-built left
 
 
 def _example():
@@ -229,11 +304,12 @@ def test_ocp_example_small():
     """The OCP of examples/ocp_reach.py, 2 links and 10 intervals: the same optimum over the
     bridge and over the SX model; the SX tip agrees with P_tip_pose."""
     ocp = _example()
-    robot = Robot(2)
-    sx = ocp.sx_model(robot)
-    model = load_model(robot, Options(prefix="czo", functions=("tip_pose",)))
-    for theta in robot_states(np.random.default_rng(3), robot, 4)[0]:
-        assert rel_err(np.array(sx["tip_pose"](theta)).ravel(), model.tip_pose(theta)[0]) <= 1e-12
+    others = [random_robot(np.random.default_rng(6), 2, joints=j) for j in (["P", "R"], ["R", "P"])]
+    for k, robot in enumerate([Robot(2), ROBOTS["mixed"]] + others):
+        sx = ocp.sx_model(robot)
+        model = load_model(robot, Options(prefix=f"czo{k}", functions=("tip_pose",)))
+        for theta in robot_states(np.random.default_rng(3), robot, 4)[0]:
+            assert rel_err(np.array(sx["tip_pose"](theta)).ravel(), model.tip_pose(theta)[0]) <= 1e-12
     out = ocp.run(n=2, intervals=10)
     a, b = out["bridge"], out["sx"]
     for r in (a, b):

@@ -62,10 +62,11 @@ def build(robot: Robot, options: Optional[Options] = None, *, files: Optional[di
 
 def load(robot: Robot, options: Optional[Options] = None, *, files: Optional[dict] = None) -> dict:
     """{"forward_dynamics": casadi.Function, "inverse_dynamics", "rk4_step", "tip_pose"}:
-    casadi.external over build(robot, options, files=files)."""
+    casadi.external over build(robot, options, files=files); with options.casadi_params
+    each takes p (Robot.entries() order, bench/casadi_model.py's too) last."""
     import casadi
 
     options = Options.given(options)
     lib = str(build(robot, options, files=files))
     P = options.prefix_for(robot)
-    return {b.kind: casadi.external(b.name, lib) for b in bridges(robot, P)}
+    return {b.kind: casadi.external(b.name, lib) for b in bridges(robot, P, options.casadi_params)}

@@ -30,6 +30,7 @@ class Port:
     rows: int
     cols: int = 1
     read: bool = True      # False: a jac_ input CasADi passes and the C does not read
+    diff: bool = True      # False: not differentiable (p): its Jacobian blocks have no nonzeros
 
     @property
     def sparsity(self) -> str:
@@ -49,27 +50,56 @@ class Bridge:
     inputs: tuple
     outputs: tuple
 
+    @property
+    def params(self):
+        """The index of the input p (--casadi-params), or None."""
+        names = [i.name for i in self.inputs]
+        return names.index("p") if "p" in names else None
+
     def jacobian(self) -> "Bridge":
         """jac_<name> in CasADi's convention: (inputs, out_<outputs>) -> jac_<o>_<i>."""
         unread = tuple(Port(f"out_{o.name}", o.rows, o.cols, read=False) for o in self.outputs)
-        blocks = tuple(Port(f"jac_{o.name}_{i.name}", o.rows * o.cols, i.rows * i.cols)
+        blocks = tuple(Port(f"jac_{o.name}_{i.name}", o.rows * o.cols, i.rows * i.cols, read=i.diff)
                        for o in self.outputs for i in self.inputs)
         return Bridge(f"jac_{self.name}", f"jac_{self.kind}", self.inputs + unread, blocks)
 
 
-def bridges(robot: Robot, P: str) -> tuple:
-    """The four functions of issue 17's bridge, in Theta's coordinate order."""
+def bridges(robot: Robot, P: str, params: bool = False) -> tuple:
+    """The four functions of issue 17's bridge, in Theta's coordinate order; with params a
+    last input p: the numbers of P_params in Robot.entries() order, not differentiable."""
     N = robot.ndof
     theta, dtheta = Port("theta", N), Port("dtheta", N)
+    p = (Port("p", len(robot.entries()), diff=False),) if params else ()
     return (
-        Bridge(f"{P}_casadi_forward_dynamics", "forward_dynamics", (theta, dtheta, Port("u", N)),
+        Bridge(f"{P}_casadi_forward_dynamics", "forward_dynamics", (theta, dtheta, Port("u", N)) + p,
                (Port("ddtheta", N),)),
-        Bridge(f"{P}_casadi_inverse_dynamics", "inverse_dynamics", (theta, dtheta, Port("ddtheta", N)),
+        Bridge(f"{P}_casadi_inverse_dynamics", "inverse_dynamics", (theta, dtheta, Port("ddtheta", N)) + p,
                (Port("u", N),)),
-        Bridge(f"{P}_casadi_rk4_step", "rk4_step", (Port("x", 2 * N), Port("u", N), Port("dt", 1)),
+        Bridge(f"{P}_casadi_rk4_step", "rk4_step", (Port("x", 2 * N), Port("u", N), Port("dt", 1)) + p,
                (Port("x_next", 2 * N),)),
-        Bridge(f"{P}_casadi_tip_pose", "tip_pose", (theta,), (Port("position", 3),)),
+        Bridge(f"{P}_casadi_tip_pose", "tip_pose", (theta,) + p, (Port("position", 3),)),
     )
+
+
+def params_lines(robot: Robot, P: str) -> list:
+    """p->field = v[k] for each entry k of Robot.entries() (both triangles of J)."""
+    out = []
+    for k, e in enumerate(robot.entries()):
+        where = [e.index] + ([e.index[::-1]] if len(e.index) == 2 and e.index[0] != e.index[1] else [])
+        for idx in where:
+            field = e.param.name + ("" if e.link is None else f"[{e.link}]") + "".join(f"[{i}]" for i in idx)
+            out.append(f"p->{field} = ({P}_real) v[{k}];")
+    return out
+
+
+def params_layout(robot: Robot) -> list:
+    """Which entries of p hold which field: ["p[0..2]: gravity", ...]."""
+    spans = {}
+    for k, e in enumerate(robot.entries()):
+        spans.setdefault(e.param.name, []).append(k)
+    if any(ks != list(range(ks[0], ks[-1] + 1)) for ks in spans.values()):  # not by parameter
+        return [f"p[{k}]: {e.param.name} of link {e.link} {e.index}" for k, e in enumerate(robot.entries())]
+    return [f"p[{ks[0]}..{ks[-1]}]: {name}" if len(ks) > 1 else f"p[{ks[0]}]: {name}" for name, ks in spans.items()]
 
 
 def _environment(printer: RpPrinter) -> jinja2.Environment:
@@ -90,14 +120,16 @@ def generate_casadi(robot: Robot, options: Options, command: str) -> dict:
     if missing:
         raise ValueError(f"the CasADi bridge calls {P}_{missing[0]}, which the options leave out")
     functions = []
-    for b in bridges(robot, P):
+    for b in bridges(robot, P, options.casadi_params):
         functions += [b, b.jacobian()]
     ports = {p.sparsity: p for f in functions for p in f.inputs + f.outputs}
     sparsities = [(name, ports[name].pattern()) for name in sorted(ports, key=_sparsity_order)]
     printer = RpPrinter(options.real)
     name = f"{P}_casadi.c"
     g = dict(file_name=name, version=__version__, describe=_describe(robot), command=command, op_lines=[],
-             N=robot.ndof, bake=options.bake, fn=printer.fn, **_exponent_bits(options.real))
+             N=robot.ndof, bake=options.bake, fn=printer.fn, **_exponent_bits(options.real),
+             params=params_lines(robot, P) if options.casadi_params else None,
+             layout=params_layout(robot))
     text = _environment(printer).get_template("casadi.c.jinja").render(
         g=g, P=P, functions=functions, sparsities=sparsities,
         R=f"{P}_real", N=f"{P}_NDOF", NX=f"(2 * {P}_NDOF)")
