@@ -9,6 +9,11 @@ GOAL_TEXT_BYTES = 4096
 # the .text goal counts these functions of rp3.o, and their static helpers.
 CONTROLLER = ("default_params", "forward_dynamics", "inverse_dynamics", "nonfinite")
 GOAL_FRAME_BYTES = 512
+# The derivatives (issue 17) keep O(NDOF^2) arrays on the stack by design (P_rk4_step:
+# 18 N^2 + 6 N reals of its own, outputs untouched on error): built and sized, outside the
+# frame goal, which is issue 10's for what a controller calls.
+DERIVATIVES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step", "rk4_values",
+               "deriv_ldlt", "deriv_solve")
 GOAL_FLOAT_REL = 1e-4
 # task_space.c: after TS_CHUNKS x TS_CHUNK steps the tip error is below this share of the first.
 GOAL_TS_SHRINK = 0.1
@@ -19,6 +24,12 @@ def controller_text(r) -> int:
     P = r["prefix"]
     funcs = r["files"][f"{P}.o"][1]
     return sum(size for name, size in funcs.items() if name[len(P) + 1:] in CONTROLLER)
+
+
+def worst_frame(r) -> int:
+    """The largest own stack frame of P.o's functions, the derivatives' left out."""
+    P = r["prefix"]
+    return max(v[0] for f, v in r["stack"].items() if not f[len(P) + 1:].startswith(DERIVATIVES))
 
 
 def check(results):
@@ -43,7 +54,7 @@ def check(results):
                            f"{TS_CHUNK * TS_CHUNKS} steps, not below {GOAL_TS_SHRINK:g} x {first:.3g} m")
         if r["robot"] == "rp3" and r["target"].name == "m4f" and r["opt"] == "-Os" and not r["hook"]:
             text = controller_text(r)
-            frame = max(v[0] for v in r["stack"].values())
+            frame = worst_frame(r)
             if text > GOAL_TEXT_BYTES:
                 bad.append(f"{name}: .text of {', '.join(CONTROLLER)} {text} B > {GOAL_TEXT_BYTES} B")
             if frame > GOAL_FRAME_BYTES:

@@ -26,8 +26,8 @@ sys.path.insert(0, str(HERE))  # the emb_* modules beside this file
 
 import emb_host  # noqa: E402
 import emb_report  # noqa: E402
-from emb_goals import (CONTROLLER, GOAL_FLOAT_REL, GOAL_FRAME_BYTES, GOAL_TEXT_BYTES,  # noqa: E402,F401
-                       GOAL_TS_SHRINK, check, controller_text)
+from emb_goals import (CONTROLLER, DERIVATIVES, GOAL_FLOAT_REL, GOAL_FRAME_BYTES, GOAL_TEXT_BYTES,  # noqa: E402,F401
+                       GOAL_TS_SHRINK, check, controller_text, worst_frame)
 from emb_host import SIM_CHUNK, TS_CHUNK, TS_CHUNKS, tip_errors  # noqa: E402,F401
 from emb_toolchain import (Failed, Missing, TASK_SPACE_PREFIX, build, check_tools,  # noqa: E402,F401
                            forbidden, run, run_qemu, sizes, stack_usage, symbols, undefined)

@@ -207,6 +207,22 @@ def test_nonfinite_and_singular_leave_outputs_untouched():
         assert status == model.Status.ERR_NONFINITE and all((o == 7).all() for o in outs)
 
 
+def test_one_prismatic_joint():
+    """A single P joint: u = F does not change with l or l' (every derivative is 0, no
+    function per direction); the functions still compile and agree with Pinocchio."""
+    from gen_rp.description import Link
+
+    robot = Robot(links=[Link(joint="P", angle=0.7, tip_mass=0.5)], gravity=(0.0, -9.81, 0.0), name="slide1")
+    model = load(robot, options=Options())
+    _against_pinocchio(model, robot, 5)
+    status, dq, dv = model.inverse_dynamics_derivatives([0.3], [0.2], [0.1])
+    assert status == 0 and (dq == 0).all() and (dv == 0).all()
+    # no output reads l_1, so it is not tested (as in the kinematic functions); u is
+    status, dq, _ = model.inverse_dynamics_derivatives([np.nan], [0.2], [0.1])
+    assert status == 0 and (dq == 0).all()
+    assert model.forward_dynamics_derivatives([0.3], [0.2], [np.nan])[0] == model.Status.ERR_NONFINITE
+
+
 def test_functions_bring_what_they_call():
     model = load(3, options=Options(prefix="only3", functions=("rk4_step",)))
     for name in ("rk4_step", "forward_dynamics_derivatives", "inverse_dynamics_derivatives",

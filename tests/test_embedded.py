@@ -63,7 +63,10 @@ def test_float_builds_pull_in_no_double_precision(results):
 def test_goals_of_the_m4f_float_build(results):
     r = results["rp3 m4f float -Os"]
     assert 0 < emb.controller_text(r) <= emb.GOAL_TEXT_BYTES
-    assert max(frame for frame, _, _ in r["stack"].values()) <= emb.GOAL_FRAME_BYTES
+    assert emb.worst_frame(r) <= emb.GOAL_FRAME_BYTES
+    # the derivatives (issue 17) are left out of that goal, and only they
+    big = {f for f, (frame, _, _) in r["stack"].items() if frame > emb.GOAL_FRAME_BYTES}
+    assert big and all(f[len("rp3_"):].startswith(emb.DERIVATIVES) for f in big), big
     # the static frames bound what the painted stack shows was touched (libm adds a little)
     for f in ("mass_matrix", "rhs", "forward_dynamics"):
         assert r["stack"][f"rp3_{f}"][1] <= r["measured_stack"][f] <= r["stack"][f"rp3_{f}"][1] + 256
