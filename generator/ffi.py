@@ -30,6 +30,7 @@ from .backends.c.cdef import cdef
 from .pipeline import generate
 from .files import write_files
 from .ffi_kinematics import KinematicsMethods
+from .ffi_batch import BatchMethods
 
 CFLAGS = ["-std=c99", "-O2"]
 
@@ -101,7 +102,7 @@ def _shape(shape) -> str:
     return "(" + ", ".join(map(str, shape)) + ("," if len(shape) == 1 else "") + ")"
 
 
-class Model(KinematicsMethods):
+class Model(KinematicsMethods, BatchMethods):
     """The generated functions of one robot, over numpy arrays (the kinematic ones in
     ffi_kinematics.py).
 
@@ -244,7 +245,8 @@ class Model(KinematicsMethods):
         th, dth, uu = self._inputs(theta=theta, dtheta=dtheta, u=u)
         I = np.zeros((th.shape[0], self.N * self.N), self.dtype)
         Re = np.zeros((th.shape[0], self.N), self.dtype)
-        for k in range(th.shape[0]):
+        batched = self._batch("dynamics", np.ndim(theta) == 2, (th, dth, uu), (I, Re)) is not None
+        for k in range(0 if batched else th.shape[0]):
             self._dyn(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(uu[k]), self._ptr(I[k]),
                       self._ptr(Re[k]))
         I = I.reshape(-1, self.N, self.N)
@@ -323,8 +325,10 @@ class Model(KinematicsMethods):
         else:
             self._out(out, np.shape(theta))
             res = np.array(np.atleast_2d(out), order="C", copy=True)
-        status = np.zeros(th.shape[0], int)
-        for k in range(th.shape[0]):
+        status = self._batch(fn_name, np.ndim(theta) == 2, (th, dth, x), (res,))
+        batched = status is not None
+        status = status if batched else np.zeros(th.shape[0], int)
+        for k in range(0 if batched else th.shape[0]):
             status[k] = fn(self._p, self._ptr(th[k]), self._ptr(dth[k]), self._ptr(x[k]), self._ptr(res[k]))
         if out is not None:
             out[...] = res.reshape(out.shape)

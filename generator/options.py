@@ -33,6 +33,7 @@ termio values xlocale""".split())
 # and twisted seed chains, 4-14x at n = 20; so P_forward_dynamics is the recursion at every n.
 FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt",
              "inverse_dynamics", "tip_pose", "frame_origins", "tip_jacobian", "tip_bias", "energy", "gravity")
+FUNCTIONS += ("forward_dynamics_batch", "inverse_dynamics_batch", "dynamics_batch")  # P_<single>_batch: many states
 METHODS = ("gibbs-appell",)
 # What P_sim.c calls (templates/c/sim.c.jinja): P_forward_dynamics while nothing is held,
 # P_dynamics for the held set, P_mass_matrix for the impulse at a contact.
@@ -110,10 +111,11 @@ class Options:
 
     def wanted(self) -> tuple:
         """The functions emitted, in FUNCTIONS order: those asked for, what the LDL^T route
-        calls (P_dynamics), and with sim what P_sim.c calls (SIM_NEEDS)."""
+        calls (P_dynamics), the single function of a batch one, and with sim what P_sim.c calls (SIM_NEEDS)."""
         want = set(self.functions)
         if self.sim:
             want |= set(SIM_NEEDS)
         if "forward_dynamics_ldlt" in want:
             want.add("dynamics")
+        want |= {f[:-len("_batch")] for f in want if f.endswith("_batch")}  # lowered from the single's IR
         return tuple(f for f in FUNCTIONS if f in want)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
 from .backends.c.backend import CBackend
+from .backends.c.batch import batch_ops
 from .backends.c.printer import spd_tolerance
 from .backends.c.sim import generate_sim
 from .derive.aba import derive_forward
@@ -121,6 +122,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     if "forward_dynamics_ldlt" in options.wanted():
         solver = c.solver()  # P_dynamics, then the LDL^T lines
         ops[f"{P}_forward_dynamics_ldlt"] = fns["dynamics"].ops + solver.ops
+    ops.update(batch_ops(fns, options.wanted(), P))  # per state
     op_lines = [f"{name}: {count} (sin/cos included in calls)" for name, count in ops.items()]
     if "mass_matrix" in fns and "rhs" in fns:
         total = fns["mass_matrix"].ops + fns["rhs"].ops

@@ -11,7 +11,10 @@ The counting model, stated once (the one cse.count_ops and ldlt.py follow):
   - index arithmetic inside [...] and loop control are integer work, not counted; a loop
     body counts once per trip (the trips found by running the loop headers);
   - the finiteness tests (lines with P_expbits) are integer bit tests of values the stores
-    compute anyway, not counted.
+    compute anyway, not counted; so are P_batch_notpos (the bits of a pivot) and
+    P_<name>_refused (the input test of a refused pivot, after the work is given up);
+  - a batch function (P_<name>_batch) is counted per state: its loop over the lanes once,
+    and a sine and a cosine for each angle its vector hook is given.
 """
 import re
 from pathlib import Path
@@ -175,7 +178,7 @@ def count_body(lines, P, known, env=None):
 def bodies(c_text, P):
     """name -> the lines of each function body of P.c."""
     out = {}
-    for m in re.finditer(rf"^(?:void|int) {P}_(\w+)\(.*?\n\{{\n(.*?)\n\}}\n", c_text, re.S | re.M):
+    for m in re.finditer(rf"^(?:void|int|long) {P}_(\w+)\(.*?\n\{{\n(.*?)\n\}}\n", c_text, re.S | re.M):
         out[m.group(1)] = m.group(2).splitlines()
     return out
 
@@ -183,12 +186,25 @@ def bodies(c_text, P):
 def printed_counts(gen, P):
     """The independent count of every generated function of P.c."""
     found = bodies(gen.files[f"{P}.c"], P)
-    known, out = {}, {}
+    known, out = {f"{P}_batch_notpos": OpCount(), f"{P}_forward_dynamics_refused": OpCount()}, {}
+    for name in [f for f in found if f.endswith("_batch")]:
+        out[name] = count_batch(found.pop(name), P, known)
     callers = ("forward_dynamics_ldlt",)  # after their callees
     for name in [f for f in found if f not in callers + ("default_params",)] + [f for f in callers if f in found]:
         if name in found:
             out[name] = known[f"{P}_{name}"] = count_body(found[name], P, known)
     return out
+
+
+def count_batch(lines, P, known):
+    """Per state: the body of the loop over the lanes, and sin + cos of each gathered angle."""
+    start = next(i for i, line in enumerate(lines) if "straight-line per state" in line) + 1
+    depth, end = 1, start
+    while depth:
+        depth += lines[end].count("{") - lines[end].count("}")
+        end += 1
+    angles = sum(1 for line in lines if line.strip().startswith("ang["))
+    return count_body(lines[start:end - 1], P, known) + OpCount(calls=2 * angles)
 
 
 def _chain13():

@@ -14,6 +14,8 @@ from ...description import Robot
 from ...ir import Function, Slot, Source
 from ...options import Options
 from ...status import STATUS
+from ...propagation import unchecked_by_results
+from .batch import batch_values
 from .ldlt import Solver, ldlt
 from .printer import RpPrinter
 
@@ -61,7 +63,8 @@ class CBackend:
                  default_lines=self.defaults(), bodies=bodies, want=self.options.wanted(), fd=fd,
                  guarded=guarded, bake=self.options.bake, fn=printer.fn,
                  status_lines=[c.define(P) for c in STATUS], coords=_coordinate_lines(robot),
-                 fields=_struct_fields(robot, f"{P}_NLINKS"), **_exponent_bits(self.options.real))
+                 fields=_struct_fields(robot, f"{P}_NLINKS"), **_exponent_bits(self.options.real),
+                 **batch_values(self, fns))
         env = _environment(printer)
         dim = dict(n=f"{P}_NLINKS", N=f"{P}_NDOF", NN=f"{P}_NDOF * {P}_NDOF")
         return {name: env.get_template(template).render(g=dict(g, file_name=name), P=P, dim=dim)
@@ -130,15 +133,38 @@ class CBackend:
     def guarded(self, fn: Function, fail: Optional[str] = None) -> dict:
         """Template values of a function that returns P_OK or an error and stores its
         outputs only on success: the input test, the body (with its pivot checks), the
-        test of the result and the stores."""
+        test of the result and the stores.
+
+        The input test covers only the inputs whose NaN or inf might not reach a result
+        (propagation.py); the test of the results catches the others.  A refused pivot asks
+        {P}_<name>_refused (the `refused` text) whether an input is not finite, so that the
+        code is P_ERR_NONFINITE for a bad input, P_ERR_NOT_SPD for a bad matrix, as before."""
         values = [self.printer.doprint(sp.sympify(e)) for _, e in fn.outputs]
-        inputs = self.checked_inputs(fn)
+        inputs = [self.read(src) for src in unchecked_by_results(fn)]
         # numbers (O_1 = 0, a baked constant) need no test; None: nothing to test
         results = [v for (_, e), v in zip(fn.outputs, values) if not sp.sympify(e).is_Number]
-        return dict(check_inputs=self.nonfinite(inputs) if inputs else None,
+        refused = self.refused(fn) if fn.checks else None
+        if refused:
+            ins = [a for a in fn.args if a not in {slot.arg for slot, _ in fn.outputs}]
+            fail = f"return {self.P}_{fn.name}_refused({', '.join(ins)});"
+        return dict(check_inputs=self.nonfinite(inputs) if inputs else None, refused=refused,
                     body=self.checked_body(fn, fail) if fn.checks else self.body(fn, store=False),
                     check_result=self.nonfinite(results) if results else None,
                     store=[f"{' = '.join(self.lvalues(slot))} = {v};" for (slot, _), v in zip(fn.outputs, values)])
+
+    def refused(self, fn: Function) -> str:
+        """The static function that gives a refused pivot its code."""
+        P, t = self.P, self.ctype
+        ins = [a for a in fn.args if a not in {slot.arg for slot, _ in fn.outputs}]
+        decl = ", ".join(f"const {P}_params *p" if a == "p" else f"const {t} {a}[{P}_NDOF]" for a in ins)
+        inputs = self.checked_inputs(fn)
+        lines = [f"/* {P}_{fn.name}: a pivot is not positive.  NaN or inf in an input may be why. */",
+                 f"static int {P}_{fn.name}_refused({decl})", "{"]
+        lines += [f"    (void){a};" for a in ins if a not in {src.arg for _, src in fn.reads}]
+        test = f"({self.nonfinite(inputs)}) ? " if inputs else ""
+        lines += [f"    return {test}{P}_ERR_NONFINITE : {P}_ERR_NOT_SPD;" if inputs
+                  else f"    return {P}_ERR_NOT_SPD;", "}"]
+        return "\n".join(lines) + "\n"
 
     def checked_inputs(self, fn: Function) -> list:
         """The distinct input values a function reads, as C expressions."""

@@ -1,0 +1,137 @@
+"""The C of the batch functions (issue 19): P_forward_dynamics_batch, P_inverse_dynamics_batch
+and P_dynamics_batch, from the same ir.Function as the single call.
+
+Layout: the caller's arrays, state-major (theta[count][NDOF] as one block of count * NDOF
+numbers, state k at theta + k * NDOF), one int status per state.  Inside, the states go in
+blocks of P_BATCH_LANES: the angles of a block are gathered and passed to the vector hook
+P_SINCOS_V in one call, then one loop over the lanes runs the single call's straight-line
+code, reading lane j's inputs and writing its results to per-block arrays [result][lane]:
+a loop without calls or branches, which compilers vectorise across states.  A last loop
+gives each state its status and copies out the results of the states that succeeded.
+
+The status of a state is the single call's (propagation.py: the tests of the results
+catch every input they cover; the rest are tested on their own, the parameters once per
+call), and a state that fails leaves its outputs untouched, as the single call does.
+P_dynamics_batch writes every state's I and Re, as P_dynamics does; its status says
+whether an input, a parameter or a result of the state is not finite.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import sympy as sp
+
+from ...ir import Function
+from ...propagation import unchecked_by_results
+
+BATCHED = {"forward_dynamics": "forward_dynamics_batch", "inverse_dynamics": "inverse_dynamics_batch",
+           "dynamics": "dynamics_batch"}
+STATE_ARGS = ("theta", "dtheta", "ddtheta", "u")
+
+
+def batch_values(c, fns: dict) -> dict:
+    """Template values (g.batch) of the wanted batch functions; c: the CBackend."""
+    want = c.options.wanted()
+    out = []
+    for single, name in BATCHED.items():
+        if name in want and single in fns:
+            out.append(_one(c, single, fns[single]))
+    return dict(batch=out)
+
+
+def _one(c, single: str, fn: Function) -> dict:
+    P, t, pr = c.P, c.ctype, c.printer
+    ins = [a for a in fn.args if a != "p" and a not in {s.arg for s, _ in fn.outputs}]
+    outs = [a for a in fn.args if a in {s.arg for s, _ in fn.outputs}]
+    read_args = {src.arg for _, src in fn.reads}
+    state_in = [a for a in ins if a in STATE_ARGS]
+    bits = f"{P}_batch_expbits"
+
+    # the parameters: read once per call, tested once per call
+    params = [(sym, src) for sym, src in fn.reads if src.arg == "p"]
+    param_lines = [f"const {t} {sym.name} = {c.read(src)};" for sym, src in params]
+    param_check = _any(bits, [c.read(src) for _, src in params])
+
+    # the angles of a block, in one call of the vector hook
+    angles = sorted({src.index[0] for _, src in fn.reads if src.trig})
+    slot_of = {k: a for a, k in enumerate(angles)}
+
+    # the other inputs of a block, lane-major: xin[slot * W + j]; gathered once per block
+    gather = [f"ang[{a} * W + j] = theta[at + {k}];" for a, k in enumerate(angles)]
+    slot_in, lane = {}, []
+    for sym, src in fn.reads:
+        if src.arg == "p":
+            continue
+        if src.trig:
+            arr = "sn" if src.trig == "sin" else "cs"
+            lane.append(f"const {t} {sym.name} = {arr}[{slot_of[src.index[0]]} * W + j];")
+            continue
+        where = (src.arg, src.index[0])
+        if where not in slot_in:
+            slot_in[where] = len(slot_in)
+            gather.append(f"xin[{slot_in[where]} * W + j] = {src.arg}[at + {src.index[0]}];")
+        lane.append(f"const {t} {sym.name} = xin[{slot_in[where]} * W + j];")
+    lane += [f"const {t} {sym.name} = {pr.doprint(e)};" for sym, e in fn.temporaries]
+    tested = []
+    for m, (slot, e) in enumerate(fn.outputs):
+        e = sp.sympify(e)
+        lane.append(f"const {t} o{m} = {pr.doprint(e)};")
+        lane.append(f"res[{m} * W + j] = o{m};")
+        if not e.is_Number:
+            tested.append(f"o{m}")
+    # inputs of the state that no result covers: tested with the results, lane by lane
+    tested += [f"xin[{slot_in[(s.arg, s.index[0])]} * W + j]" for s in unchecked_by_results(fn)
+               if s.arg != "p" and (s.arg, s.index[0]) in slot_in]
+    tested += [f"ang[{slot_of[s.index[0]]} * W + j]" for s in unchecked_by_results(fn)
+               if s.arg == "theta" and (s.arg, s.index[0]) not in slot_in and s.index[0] in slot_of]
+    lane.append(f"bad[j] = {' | '.join(f'{bits}({v})' for v in tested) or '0'};")
+    if fn.checks:  # the pivots, > 0 by their bits (no comparison: vectorises at any width)
+        lane.append(f"pivots[j] = {' | '.join(f'{P}_batch_notpos({pr.doprint(ch)})' for ch in fn.checks)};")
+
+    # a failed state: is an input of it not finite?  (the parameters are known finite here)
+    state_reads = []
+    for _, src in fn.reads:
+        where = f"{src.arg}[k * {P}_NDOF + {src.index[0]}]"
+        if src.arg != "p" and where not in state_reads:
+            state_reads.append(where)
+    inputs_bad = _any(bits, state_reads)
+
+    store = []
+    for m, (slot, _) in enumerate(fn.outputs):
+        lhs = " = ".join(_shift(v, slot.arg, P) for v in c.lvalues(slot))
+        store.append(f"{lhs} = res[{m} * W + j];")
+
+    return dict(name=f"{single}_batch", single=single, ins=ins, outs=outs, state_in=state_in,
+                unused=[a for a in ins if a not in read_args] + (["p"] if not params else []),
+                params=param_lines, param_check=param_check, angles=angles, gather=gather, nin=len(slot_in), lane=lane,
+                spd=bool(fn.checks), inputs_bad=inputs_bad, store=store, nres=len(fn.outputs),
+                plain=single == "dynamics", size={a: _size(a, P) for a in outs})
+
+
+def _size(arg: str, P: str) -> str:
+    return f"{P}_NDOF * {P}_NDOF" if arg == "inertia" else f"{P}_NDOF"
+
+
+def _shift(lvalue: str, arg: str, P: str) -> str:
+    """inertia[7] -> inertia[k * (NDOF * NDOF) + 7]: the same slot in state k's block."""
+    name, index = lvalue[:-1].split("[", 1)
+    assert name == arg, lvalue
+    return f"{name}[k * ({_size(arg, P)}) + {index}]"
+
+
+def _any(bits: str, values: list):
+    """The OR of the exponent bits of values (its top bit: one is not finite), or None."""
+    return " | ".join(f"{bits}({v})" for v in values) if values else None
+
+
+def batch_ops(fns: dict, want, P: str) -> dict:
+    """"P_<name>_batch" -> OpCount per state: the single call's arithmetic, and a sine and a
+    cosine per angle (the vector hook gives both)."""
+    out = {}
+    for single, name in BATCHED.items():
+        if name in want and single in fns:
+            fn = fns[single]
+            trig = [src for _, src in fn.reads if src.trig]
+            angles = {src.index[0] for src in trig}
+            out[f"{P}_{name}"] = replace(fn.ops, calls=fn.ops.calls - len(trig) + 2 * len(angles))
+    return out
