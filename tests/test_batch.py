@@ -1,0 +1,197 @@
+"""The batch functions (issue 19) against the single calls: P_forward_dynamics_batch,
+P_inverse_dynamics_batch and P_dynamics_batch over random robots with every joint kind,
+twists, anisotropic J and tip masses; runtime parameters and baked; double and float;
+NaN and inf states mixed in; a status per state; counts around the block size.
+
+The (B, N) path of the Python methods is the batch call (ffi_batch.py); the single call
+is the (N,) path, one state at a time.  The default hooks give the single calls' sines
+and cosines, so the results agree to the bit with the compiler flags cffi uses; round-off
+is what the assertions allow.
+"""
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import random_robot, robot_states
+from gen_rp.description import Link, Robot
+from gen_rp.ffi import load
+from gen_rp.files import write_files
+from gen_rp.options import Options
+from gen_rp.pipeline import generate
+
+STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
+          "-Wdouble-promotion", "-Wfloat-equal", "-Werror"]
+TOL = {"double": 1e-13, "float": 1e-5}
+
+
+def _singles(model, name, a, b, c):
+    """(statuses, results) of the single call, state by state."""
+    out = [getattr(model, name)(a[k], b[k], c[k]) for k in range(len(a))]
+    if name == "dynamics":
+        return None, (np.array([o[0] for o in out]).reshape(len(a), model.N, model.N),
+                      np.array([o[1] for o in out]).reshape(len(a), model.N))
+    return np.array([int(s) for s, _ in out]), np.array([r for _, r in out]).reshape(len(a), model.N)
+
+
+def _same(batch, single, tol):
+    """Equal to round-off where finite; NaN and inf at the same places."""
+    batch, single = np.asarray(batch, float), np.asarray(single, float)
+    assert batch.shape == single.shape
+    finite = np.isfinite(single)
+    assert (np.isfinite(batch) == finite).all()
+    assert (np.isnan(batch) == np.isnan(single)).all()
+    scale = np.maximum(1.0, np.abs(single[finite]))
+    assert (np.abs(batch[finite] - single[finite]) <= tol * scale).all()
+
+
+def _spoil(rng, theta, dtheta, third, count):
+    """NaN, +inf and -inf planted in `count` random entries of the states."""
+    arrays = (theta, dtheta, third)
+    for _ in range(count):
+        a = arrays[rng.integers(3)]
+        a[rng.integers(a.shape[0]), rng.integers(a.shape[1])] = rng.choice([np.nan, np.inf, -np.inf])
+
+
+def _compare(model, robot, rng, B, spoil, tol, reads):
+    theta, dtheta, u = robot_states(rng, robot, B) if B else [np.zeros((0, robot.ndof))] * 3
+    ddtheta = rng.normal(size=theta.shape)
+    if B:
+        _spoil(rng, theta, dtheta, u, spoil)
+        _spoil(rng, theta, dtheta, ddtheta, spoil)
+    for name, third in (("forward_dynamics", u), ("inverse_dynamics", ddtheta)):
+        status, res = getattr(model, name)(theta, dtheta, third)
+        s1, r1 = _singles(model, name, theta, dtheta, third)
+        assert status.shape == (B,) and (status == s1).all(), (name, status, s1)
+        _same(res, r1, tol)
+        if B:  # a NaN or inf where the function reads: P_ERR_NONFINITE
+            bad = np.zeros(B, bool)
+            for arg, k in reads[name]:
+                bad |= ~np.isfinite({"theta": theta, "dtheta": dtheta}.get(arg, third)[:, k])
+            assert (status[bad] == 1).all() and (status[~bad] == 0).all(), (name, status, bad)
+    I, Re = model.dynamics(theta, dtheta, u)
+    _, (I1, Re1) = _singles(model, "dynamics", theta, dtheta, u)
+    _same(I, I1, tol)
+    _same(Re, Re1, tol)
+    return theta, dtheta, u
+
+
+JOINTS = [("RP", "R", "P"), ("P", "RP", "R", "RP"), ("R",), ("P", "P")]
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("bake", [False, True])
+def test_batch_equals_single_calls_on_random_robots(rng, real, bake):
+    for joints in JOINTS[: 2 if bake else 4]:
+        robot = random_robot(rng, len(joints), joints=joints)
+        options = Options(prefix="bt", real=real, bake=bake)
+        model = load(robot, options)
+        fns = generate(robot, options).functions
+        reads = {name: {(src.arg, src.index[0]) for _, src in fns[name].reads if src.arg != "p"}
+                 for name in ("forward_dynamics", "inverse_dynamics")}
+        for B in (0, 1, 7, 8, 9, 37):
+            _compare(model, robot, rng, B, spoil=B // 4, tol=TOL[real], reads=reads)
+
+
+def test_statuses_per_state_not_spd_and_nonfinite():
+    """A negative density makes every joint's articulated inertia indefinite: P_ERR_NOT_SPD
+    for every finite state, P_ERR_NONFINITE for a state with a NaN (as the single call)."""
+    robot = Robot(2)
+    model = load(robot, Options(prefix="bts", functions=("forward_dynamics_batch",)))
+    p = model.params
+    p.mu[1] = -2.0
+    model.params = p
+    theta = np.tile([0.1, 0.2, 0.3, 0.4], (11, 1))
+    theta[4, 1] = np.nan
+    dtheta = np.zeros_like(theta)
+    out = np.full_like(theta, 7.0)
+    status, res = model.forward_dynamics(theta, dtheta, dtheta, out=out)
+    assert res is out and (out == 7.0).all()
+    Status = model.Status
+    assert list(status) == [Status.ERR_NOT_SPD] * 4 + [Status.ERR_NONFINITE] + [Status.ERR_NOT_SPD] * 6
+    p.mu[1] = 2.0
+    p.L[0] = np.inf  # a parameter is every state's: all refused, nothing written
+    model.params = p
+    status, _ = model.forward_dynamics(theta, dtheta, dtheta, out=out)
+    assert (status == Status.ERR_NONFINITE).all() and (out == 7.0).all()
+    p.L[0] = 1.0
+    model.params = p
+    status, _ = model.forward_dynamics(theta, dtheta, dtheta, out=out)
+    assert list(status) == [0] * 4 + [Status.ERR_NONFINITE] + [0] * 6
+    assert (out[4] == 7.0).all() and np.isfinite(np.delete(out, 4, axis=0)).all()
+
+
+def test_a_batch_function_brings_its_single_one():
+    opts = Options(prefix="btf", functions=("inverse_dynamics_batch", "dynamics_batch"))
+    assert opts.wanted() == ("dynamics", "inverse_dynamics", "inverse_dynamics_batch", "dynamics_batch")
+    text = generate(Robot(2), opts).files["btf.h"]
+    for name in ("btf_inverse_dynamics(", "btf_inverse_dynamics_batch(", "btf_dynamics_batch(",
+                 "btf_dynamics("):
+        assert name in text
+    assert "btf_forward_dynamics(" not in text and "btf_forward_dynamics_batch(" not in text
+    # no batch function: the (B, N) path loops over the single call, as before
+    model = load(Robot(2), Options(prefix="btn", functions=("forward_dynamics", "inverse_dynamics")))
+    assert not hasattr(model.lib, "btn_forward_dynamics_batch")
+    th = np.tile([0.1, 0.2, 0.3, 0.4], (3, 1))
+    status, dd = model.forward_dynamics(th, np.zeros_like(th), np.ones_like(th))
+    assert (status == 0).all() and np.isfinite(dd).all()
+
+
+@pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3"])
+def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
+    """No unused helper or hook whatever the subset: -Wall -Wextra ... -Werror, C and C++."""
+    robot, options, extra = {
+        "one": (Robot(3), Options(prefix="w", functions=("inverse_dynamics_batch",)), []),
+        "prismatic-only": (Robot(links=[Link(joint="P", angle=0.3), Link(joint="P", angle=-1.0)], name="w"),
+                           Options(prefix="w", functions=("forward_dynamics_batch", "dynamics_batch")), []),
+        "float-baked": (Robot(2, (0.5, 0)), Options(prefix="w", real="float", bake=True), []),
+        "lanes-3": (Robot(2), Options(prefix="w"), ["-Dw_BATCH_LANES=3"]),
+    }[case]
+    write_files(generate(robot, options).files, tmp_path)
+    for cmd in (["gcc", *STRICT], ["g++", "-x", "c++", *STRICT[1:]]):
+        res = subprocess.run([*cmd, *extra, "-c", str(tmp_path / "w.c"), "-o", str(tmp_path / "w.o")],
+                             capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+
+
+def test_vector_hook_is_what_the_batch_calls(tmp_path):
+    """P_SINCOS_V gets every angle of a block in one call (P_BATCH_LANES of each), and a
+    hook bound by the user replaces libm: here sin = 0, cos = 1, the arm stretched out."""
+    robot = Robot(3)
+    write_files(generate(robot, Options(prefix="vh", functions=("inverse_dynamics_batch",))).files, tmp_path)
+    (tmp_path / "main.c").write_text("""#include <stdio.h>
+#include "vh.h"
+int calls = 0, values = 0;
+void my_sincos_v(const double *x, double *s, double *c, int n)
+{
+    int k;
+    ++calls;
+    values += n;
+    for (k = 0; k < n; ++k) { s[k] = 0.0 * x[k]; c[k] = 1.0; }
+}
+int main(void)
+{
+    vh_params p;
+    double th[20 * 6], dth[20 * 6] = {0}, dd[20 * 6] = {0}, u[20 * 6], one[6];
+    int st[20], k;
+    long bad;
+    vh_default_params(&p);
+    for (k = 0; k < 20 * 6; ++k) th[k] = k % 6 < 3 ? 0.1 * (k % 7) : 0.5;
+    bad = vh_inverse_dynamics_batch(&p, 20, th, dth, dd, u, st);
+    for (k = 0; k < 6; ++k) th[k] = k < 3 ? 0.0 : 0.5;
+    vh_inverse_dynamics(&p, th, dth, dd, one);
+    printf("%ld %d %d %d\\n", bad, calls, values, u[19 * 6 + 1] == one[1] && u[1] == one[1]);
+    return 0;
+}
+""")
+    hook = "-Dvh_SINCOS_V(x,s,c,n)=my_sincos_v((x),(s),(c),(n))"
+    decl = tmp_path / "decl.h"
+    decl.write_text("void my_sincos_v(const double *x, double *s, double *c, int n);\n")
+    exe = tmp_path / "a.out"
+    res = subprocess.run(["gcc", "-std=c99", "-O2", hook, "-include", str(decl), f"-I{tmp_path}",
+                          str(tmp_path / "main.c"), str(tmp_path / "vh.c"), "-lm", "-o", str(exe)],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+    # 20 states: 3 blocks of 8 lanes, 3 angles each; the last block repeats state 19
+    assert out == ["0", "3", str(3 * 3 * 8), "1"], out
