@@ -157,6 +157,48 @@ static void kinematics(const san_params *p, const real *theta, const real *dthet
     for (k = 0; k < NOUT; ++k) free(o[k]);
 }
 
+/* The batch functions over count states (state 0 the trial's, the others drawn alike), in
+ * arrays of exactly count states: each status is the single call's, a failed state's
+ * outputs untouched, a good one's the single call's (to round-off); dynamics writes all. */
+static void batches(const san_params *p, const real *theta0, const real *dtheta0, const real *u0,
+                    unsigned odds, long count, long t)
+{
+    real *th = exact_alloc((size_t)(count * N)), *dth = exact_alloc((size_t)(count * N));
+    real *x = exact_alloc((size_t)(count * N)), *o = exact_alloc((size_t)(count * N));
+    real *I = exact_alloc((size_t)(count * N * N)), *one = exact_alloc(N * N + N);
+    int *st = malloc((size_t)count * sizeof(int));
+    long k, bad, f, a;
+    if (!st) exit(1);
+    memcpy(th, theta0, N * sizeof(real));
+    memcpy(dth, dtheta0, N * sizeof(real));
+    memcpy(x, u0, N * sizeof(real));
+    for (k = 1; k < count; ++k) random_state(th + k * N, dth + k * N, x + k * N, odds);
+    for (f = 0; f < 3; ++f) {
+        for (a = 0; a < count * N; ++a) o[a] = (real)(a % 11 + 7);
+        if (f == 0) bad = san_forward_dynamics_batch(p, count, th, dth, x, o, st);
+        else if (f == 1) bad = san_inverse_dynamics_batch(p, count, th, dth, x, o, st);
+        else bad = san_dynamics_batch(p, count, th, dth, x, I, o, st);
+        for (k = 0; k < count; ++k) {
+            const real *o_k = o + k * N;
+            int s1 = san_OK;
+            bad -= st[k] != san_OK;
+            if (f == 0) s1 = san_forward_dynamics(p, th + k * N, dth + k * N, x + k * N, one);
+            else if (f == 1) s1 = san_inverse_dynamics(p, th + k * N, dth + k * N, x + k * N, one);
+            else san_dynamics(p, th + k * N, dth + k * N, x + k * N, one + N, one);
+            if (f < 2 && st[k] != s1) fail("batch status differs from the single call's", t);
+            if (f == 2 && st[k] != san_OK && st[k] != san_ERR_NONFINITE) fail("unknown batch status", t);
+            for (a = 0; a < N; ++a) {
+                const real want = f < 2 && st[k] != san_OK ? (real)((k * N + a) % 11 + 7) : one[a];
+                if (isnan(want) ? !isnan(o_k[a]) : memcmp(&o_k[a], &want, sizeof(real)) != 0
+                    && !(fabs((double)(o_k[a] - want)) <= 1e-5 * (1.0 + fabs((double)want))))
+                    fail(f < 2 && st[k] != san_OK ? "batch output touched on error" : "batch output differs", t);
+            }
+        }
+        if (bad != 0) fail("batch return is not the number of failed states", t);
+    }
+    free(th); free(dth); free(x); free(o); free(I); free(one); free(st);
+}
+
 int main(int argc, char **argv)
 {
     const long trials = argc > 1 ? atol(argv[1]) : 100000;
@@ -201,6 +243,7 @@ int main(int argc, char **argv)
             if (odds == 0 && (s2 != san_OK || s3 != san_OK)) fail("ldlt or inverse failed on ordinary input", t);
         }
         kinematics(&p, theta, dtheta, odds == 0, t);
+        if (t % 4 == 1) batches(&p, theta, dtheta, u, odds, 1 + t % 19, t);
         if (odds == 0) {  /* ordinary robot and state: finite, symmetric, solvable */
             if (!all_finite(inertia, N * N) || !all_finite(Re, N) || !all_finite(inertia2, N * N)
                 || !all_finite(Re2, N)) fail("non-finite output on ordinary input", t);
