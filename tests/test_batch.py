@@ -137,7 +137,7 @@ def test_a_batch_function_brings_its_single_one():
     assert (status == 0).all() and np.isfinite(dd).all()
 
 
-@pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3"])
+@pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1"])
 def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
     """No unused helper or hook whatever the subset: -Wall -Wextra ... -Werror, C and C++."""
     robot, options, extra = {
@@ -146,6 +146,7 @@ def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
                            Options(prefix="w", functions=("forward_dynamics_batch", "dynamics_batch")), []),
         "float-baked": (Robot(2, (0.5, 0)), Options(prefix="w", real="float", bake=True), []),
         "lanes-3": (Robot(2), Options(prefix="w"), ["-Dw_BATCH_LANES=3"]),
+        "lanes-1": (Robot(2), Options(prefix="w"), ["-Dw_BATCH_LANES=1"]),
     }[case]
     write_files(generate(robot, options).files, tmp_path)
     for cmd in (["gcc", *STRICT], ["g++", "-x", "c++", *STRICT[1:]]):
@@ -195,3 +196,19 @@ int main(void)
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
     # 20 states: 3 blocks of 8 lanes, 3 angles each; the last block repeats state 19
     assert out == ["0", "3", str(3 * 3 * 8), "1"], out
+
+
+def test_dynamics_batch_through_the_index_table(rng):
+    """Past STRAIGHT_MAX stores per state (I and Re of 12 coordinates: 156) the copy goes
+    through a table of entries; the same numbers, NaN where the single call has them."""
+    robot = Robot(6, (0.3, 0, -0.5, 0, 1.1, 0))
+    options = Options(prefix="btt", functions=("dynamics_batch",))
+    assert "btt_dynamics_batch_inertia[144]" in generate(robot, options).files["btt.c"]
+    model = load(robot, options)
+    theta, dtheta, u = robot_states(rng, robot, 11)
+    theta[3, 2], u[7, 0] = np.nan, np.inf
+    I, Re = model.dynamics(theta, dtheta, u)
+    _, (I1, Re1) = _singles(model, "dynamics", theta, dtheta, u)
+    _same(I, I1, TOL["double"])
+    _same(Re, Re1, TOL["double"])
+    assert np.isnan(I[3]).any() and np.isfinite(I[7]).all() and not np.isfinite(Re[7]).all()

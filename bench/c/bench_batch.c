@@ -5,6 +5,7 @@
  * in [-1, 1]), each function timed both ways over the same states; ns per state, the best
  * of RUNS runs of about 20 ms of CPU time each.  `bench_batch check` compares the two ways
  * instead (statuses equal, results equal to the bit) and prints the number of differences.
+ * `bench_batch RUNS [function [single|batch]]` times only that function, or that way.
  * With -DBENCH_SLEEF both hooks are bound to SLEEF (libsleef-dev, -lsleef): the scalar
  * Sleef_sincos_u10 for the single calls, 4 or 2 lanes at a time for the batch. */
 #define _POSIX_C_SOURCE 199309L
@@ -131,12 +132,15 @@ int main(int argc, char **argv)
         }
     }
     for (which = FD; which <= DYN; ++which) {
+        if (argc > 2 && strcmp(argv[2], names[which]) != 0) continue;
         if (check) {
             printf("%s differences %d\n", names[which], differences(&p, which));
-        } else {
-            printf("%s single %.3f\n", names[which], best_ns(&p, which, 0, runs));
-            printf("%s batch %.3f\n", names[which], best_ns(&p, which, 1, runs));
+            continue;
         }
+        if (argc <= 3 || strcmp(argv[3], "single") == 0)
+            printf("%s single %.3f\n", names[which], best_ns(&p, which, 0, runs));
+        if (argc <= 3 || strcmp(argv[3], "batch") == 0)
+            printf("%s batch %.3f\n", names[which], best_ns(&p, which, 1, runs));
     }
     return 0;
 }

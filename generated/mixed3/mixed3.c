@@ -16,6 +16,9 @@
  * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_batch: 109 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
+ * mixed3_inverse_dynamics_batch: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_dynamics_batch: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
 #include "mixed3.h"
@@ -398,12 +401,18 @@ int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta
     return mixed3_OK;
 }
 
+/* mixed3_forward_dynamics: a pivot is not positive.  NaN or inf in an input may be why. */
+static int mixed3_forward_dynamics_refused(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF], const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF])
+{
+    return ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(u[0]) | mixed3_expbits(u[1]) | mixed3_expbits(u[2]) | mixed3_expbits(u[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) ? mixed3_ERR_NONFINITE : mixed3_ERR_NOT_SPD;
+}
+
 /* Theta'' by the O(n) articulated-body recursion; ddtheta is written only on success:
  * the articulated inertia D_i of every joint must be positive definite. */
 int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF])
 {
-    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(u[0]) | mixed3_expbits(u[1]) | mixed3_expbits(u[2]) | mixed3_expbits(u[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
     mixed3_real s3, c3;
@@ -486,13 +495,13 @@ int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     const mixed3_real x8 = hx3*l3;
     const mixed3_real It3_11 = IP3_yy + l3*x9 + x8;
     const mixed3_real It3_22 = IP3_zz + l3*x9 + x8;
-    if (!(It3_22 > 0.0)) return mixed3_ERR_NOT_SPD;
+    if (!(It3_22 > 0.0)) return mixed3_forward_dynamics_refused(p, theta, dtheta, u);
     const mixed3_real pt3_1 = b3_1 - b3_5*l3;
     const mixed3_real pt3_2 = b3_2 + b3_4*l3;
     const mixed3_real uj3q = -pt3_2 + tau3;
     const mixed3_real uj3l = F3 - b3_3;
     const mixed3_real det3 = It3_22*m3;
-    if (!(det3 > 0.0)) return mixed3_ERR_NOT_SPD;
+    if (!(det3 > 0.0)) return mixed3_forward_dynamics_refused(p, theta, dtheta, u);
     const mixed3_real rdet3 = (1.0/det3);
     const mixed3_real Di3_qq = m3*rdet3;
     const mixed3_real Di3_ll = It3_22*rdet3;
@@ -530,7 +539,7 @@ int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     const mixed3_real x11 = -Ic3z_15 + hx2 + l2*(m2 + m3);
     const mixed3_real It2_22 = IP2_zz + Ic3z_11 + l2*x11 + l2*(-Ic3z_15 + hx2);
     const mixed3_real It2_33 = Ic3z_33 + m2;
-    if (!(It2_33 > 0.0)) return mixed3_ERR_NOT_SPD;
+    if (!(It2_33 > 0.0)) return mixed3_forward_dynamics_refused(p, theta, dtheta, u);
     const mixed3_real pt2_2 = -l2*pa3_5 + pc3t_1;
     const mixed3_real pt2_3 = b2_3 + pc3t_3;
     const mixed3_real uj2l = F2 - pt2_3;
@@ -542,7 +551,7 @@ int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
     const mixed3_real pa2_2 = W2_2l*uj2l + c2_4*x11 + pt2_2;
     const mixed3_real pa2_3 = W2_3l*uj2l + pt2_3;
     const mixed3_real It1_22 = IP1_zz + Ia2_22 + 0.8*hx1 + 0.16000000000000003*m1;
-    if (!(It1_22 > 0.0)) return mixed3_ERR_NOT_SPD;
+    if (!(It1_22 > 0.0)) return mixed3_forward_dynamics_refused(p, theta, dtheta, u);
     const mixed3_real It1_24 = hx1 + 0.4*m1;
     const mixed3_real pt1_2 = pa2_2 + 0.4*pa2_3;
     const mixed3_real uj1q = -pt1_2 + tau1;
@@ -578,7 +587,6 @@ int mixed3_forward_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
 int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF], mixed3_real u[mixed3_NDOF])
 {
-    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(ddtheta[0]) | mixed3_expbits(ddtheta[1]) | mixed3_expbits(ddtheta[2]) | mixed3_expbits(ddtheta[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
     mixed3_real s3, c3;
@@ -682,7 +690,6 @@ int mixed3_inverse_dynamics(const mixed3_params *p, const mixed3_real theta[mixe
 int mixed3_tip_pose(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF], mixed3_real position[3],
         mixed3_real rotation[9])
 {
-    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3])) >> 63) return mixed3_ERR_NONFINITE;
     (void)p;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
@@ -719,7 +726,6 @@ int mixed3_tip_pose(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF]
 int mixed3_frame_origins(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         mixed3_real origins[3 * (mixed3_NLINKS + 1)])
 {
-    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3])) >> 63) return mixed3_ERR_NONFINITE;
     (void)p;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
@@ -757,7 +763,6 @@ int mixed3_frame_origins(const mixed3_params *p, const mixed3_real theta[mixed3_
 int mixed3_tip_jacobian(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         mixed3_real jacobian[6 * mixed3_NDOF])
 {
-    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3])) >> 63) return mixed3_ERR_NONFINITE;
     (void)p;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
@@ -807,7 +812,6 @@ int mixed3_tip_jacobian(const mixed3_params *p, const mixed3_real theta[mixed3_N
 int mixed3_tip_bias(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], mixed3_real bias[6])
 {
-    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3])) >> 63) return mixed3_ERR_NONFINITE;
     (void)p;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
@@ -852,7 +856,6 @@ int mixed3_tip_bias(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF]
 int mixed3_energy(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], mixed3_real *kinetic, mixed3_real *potential)
 {
-    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
     mixed3_real s3, c3;
@@ -931,7 +934,6 @@ int mixed3_energy(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
 int mixed3_gravity(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         mixed3_real u[mixed3_NDOF])
 {
-    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_real s1, c1;
     mixed3_SINCOS(theta[0], s1, c1);
     mixed3_real s3, c3;
@@ -972,4 +974,625 @@ int mixed3_gravity(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
     u[2] = -g1_y*mb2;
     u[3] = -B0t_3*g3_x;
     return mixed3_OK;
+}
+
+/* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
+ * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
+ * ORed (integer ORs reassociate freely: no serial chain) and the top bit tested once. */
+static uint64_t mixed3_batch_expbits(const mixed3_real x)
+{
+    union { mixed3_real r; uint64_t u; } bits;
+    bits.r = x;
+    return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
+}
+
+/* The top bit is set exactly when !(x > 0): x is 0, negative or NaN.  bits(x) - 1 is below
+ * the bits of +inf exactly for 0 < x <= inf; integer work, so it vectorises with the rest. */
+static uint64_t mixed3_batch_notpos(const mixed3_real x)
+{
+    union { mixed3_real r; uint64_t u; } bits;
+    uint64_t below;
+    bits.r = x;
+    below = bits.u - 1u;
+    return below | (below + UINT64_C(0x0010000000000000));
+}
+
+/* The batch functions run the states in blocks of mixed3_BATCH_LANES (their stack holds
+ * an array of that many entries per input and result): 8 lanes fill one 256-bit vector of
+ * 32-bit numbers, or two of 64-bit ones.  Without a vector unit (Cortex-M, say) 1: one
+ * state at a time, in the stack of about one single call.  Any number from 1 works. */
+#ifndef mixed3_BATCH_LANES
+#if defined(__SSE2__) || defined(_M_X64) || defined(__ARM_NEON) || defined(_M_ARM64) \
+    || defined(__ARM_FEATURE_MVE) || defined(__ALTIVEC__) || defined(__riscv_vector) || defined(__wasm_simd128__)
+#define mixed3_BATCH_LANES 8
+#else
+#define mixed3_BATCH_LANES 1
+#endif
+#endif
+
+/* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
+ * (count is mixed3_BATCH_LANES times the number of angles).  The default calls the scalar
+ * hook mixed3_SINCOS on each, so that a batch gives the single calls' numbers exactly;
+ * bind a vector one when compiling, e.g. -D'mixed3_SINCOS_V(x,s,c,n)=my_sincos_v((x),(s),(c),(n))'
+ * (SLEEF's Sleef_sincosd4_u10avx2 over 4 entries at a time, a polynomial). */
+#ifndef mixed3_SINCOS_V
+#define mixed3_SINCOS_V(x, s, c, count) mixed3_sincos_v((x), (s), (c), (count))
+static void mixed3_sincos_v(const mixed3_real *x, mixed3_real *s, mixed3_real *c, const int count)
+{
+    int k;
+    for (k = 0; k < count; ++k) {  /* x[k] read once: the compiler may pair sin and cos (sincos) */
+        const mixed3_real a = x[k];
+        mixed3_SINCOS(a, s[k], c[k]);
+    }
+}
+#endif
+
+/* mixed3_forward_dynamics for count states (see mixed3.h). */
+long mixed3_forward_dynamics_batch(const mixed3_params *p, long count,
+        const mixed3_real *theta, const mixed3_real *dtheta, const mixed3_real *u, mixed3_real *ddtheta, int *status)
+{
+    enum { W = mixed3_BATCH_LANES };
+    mixed3_real ang[2 * W], sn[2 * W], cs[2 * W];
+    mixed3_real xin[10 * W];
+    mixed3_real res[4 * W];
+    uint64_t bad[W];
+    uint64_t pivots[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real J1zz = p->J[0][2][2];
+    const mixed3_real J2zz = p->J[1][2][2];
+    const mixed3_real J3xx = p->J[2][0][0];
+    const mixed3_real J3xy = p->J[2][0][1];
+    const mixed3_real J3xz = p->J[2][0][2];
+    const mixed3_real J3yy = p->J[2][1][1];
+    const mixed3_real J3yz = p->J[2][1][2];
+    const mixed3_real J3zz = p->J[2][2][2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    if (((mixed3_batch_expbits(p->gravity[0]) | mixed3_batch_expbits(p->gravity[1]) | mixed3_batch_expbits(p->gravity[2]) | mixed3_batch_expbits(p->L[0]) | mixed3_batch_expbits(p->L[1]) | mixed3_batch_expbits(p->L[2]) | mixed3_batch_expbits(p->mu[0]) | mixed3_batch_expbits(p->mu[1]) | mixed3_batch_expbits(p->mu[2]) | mixed3_batch_expbits(p->J[0][2][2]) | mixed3_batch_expbits(p->J[1][2][2]) | mixed3_batch_expbits(p->J[2][0][0]) | mixed3_batch_expbits(p->J[2][0][1]) | mixed3_batch_expbits(p->J[2][0][2]) | mixed3_batch_expbits(p->J[2][1][1]) | mixed3_batch_expbits(p->J[2][1][2]) | mixed3_batch_expbits(p->J[2][2][2]) | mixed3_batch_expbits(p->tip_mass[0]) | mixed3_batch_expbits(p->tip_mass[1]) | mixed3_batch_expbits(p->tip_mass[2])) >> 63) && count > 0) {  /* every state refused */
+        for (k = 0; k < count; ++k) status[k] = mixed3_ERR_NONFINITE;
+        return count;
+    }
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * mixed3_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            xin[0 * W + j] = theta[at + 2];
+            xin[1 * W + j] = theta[at + 3];
+            xin[2 * W + j] = dtheta[at + 0];
+            xin[3 * W + j] = dtheta[at + 1];
+            xin[4 * W + j] = dtheta[at + 2];
+            xin[5 * W + j] = dtheta[at + 3];
+            xin[6 * W + j] = u[at + 0];
+            xin[7 * W + j] = u[at + 1];
+            xin[8 * W + j] = u[at + 2];
+            xin[9 * W + j] = u[at + 3];
+        }
+        mixed3_SINCOS_V(ang, sn, cs, 2 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const mixed3_real s1 = sn[0 * W + j];
+            const mixed3_real c1 = cs[0 * W + j];
+            const mixed3_real s3 = sn[1 * W + j];
+            const mixed3_real c3 = cs[1 * W + j];
+            const mixed3_real l2 = xin[0 * W + j];
+            const mixed3_real l3 = xin[1 * W + j];
+            const mixed3_real dq1 = xin[2 * W + j];
+            const mixed3_real dq3 = xin[3 * W + j];
+            const mixed3_real dl2 = xin[4 * W + j];
+            const mixed3_real dl3 = xin[5 * W + j];
+            const mixed3_real tau1 = xin[6 * W + j];
+            const mixed3_real tau3 = xin[7 * W + j];
+            const mixed3_real F2 = xin[8 * W + j];
+            const mixed3_real F3 = xin[9 * W + j];
+            const mixed3_real x0 = (dq1*dq1);
+            const mixed3_real c1_3 = -0.4*x0;
+            const mixed3_real c2_3 = -l2*x0;
+            const mixed3_real c2_4 = 2.0*dl2*dq1;
+            const mixed3_real wp3_x = dq1*s3;
+            const mixed3_real wp3_y = c3*dq1;
+            const mixed3_real c3_0 = dq3*wp3_y;
+            const mixed3_real x1 = dq3*wp3_x;
+            const mixed3_real x2 = -(dq3*dq3) - (wp3_y*wp3_y);
+            const mixed3_real c3_3 = l3*x2;
+            const mixed3_real x3 = 2.0*dl3;
+            const mixed3_real x4 = wp3_x*wp3_y;
+            const mixed3_real c3_4 = dq3*x3 + l3*x4;
+            const mixed3_real c3_5 = dq3*l3*wp3_x - wp3_y*x3;
+            const mixed3_real mr1 = L1*mu1;
+            const mixed3_real m1 = mr1 + mt1;
+            const mixed3_real hx1 = -(1.0/2.0)*L1*mr1;
+            const mixed3_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+            const mixed3_real IP1_zz = Ir1 + J1zz*L1;
+            const mixed3_real mr2 = L2*mu2;
+            const mixed3_real m2 = mr2 + mt2;
+            const mixed3_real hx2 = -(1.0/2.0)*L2*mr2;
+            const mixed3_real Ir2 = ((1.0/3.0))*(L2*L2)*mr2;
+            const mixed3_real IP2_zz = Ir2 + J2zz*L2;
+            const mixed3_real mr3 = L3*mu3;
+            const mixed3_real m3 = mr3 + mt3;
+            const mixed3_real hx3 = -(1.0/2.0)*L3*mr3;
+            const mixed3_real Ir3 = ((1.0/3.0))*(L3*L3)*mr3;
+            const mixed3_real IP3_xx = J3xx*L3;
+            const mixed3_real IP3_xy = J3xy*L3;
+            const mixed3_real IP3_xz = J3xz*L3;
+            const mixed3_real IP3_yy = Ir3 + J3yy*L3;
+            const mixed3_real IP3_yz = J3yz*L3;
+            const mixed3_real IP3_zz = Ir3 + J3zz*L3;
+            const mixed3_real b2_3 = -hx2*x0;
+            const mixed3_real x5 = IP3_xy*wp3_x + IP3_yy*wp3_y + IP3_yz*dq3;
+            const mixed3_real x6 = IP3_xz*wp3_x + IP3_yz*wp3_y + IP3_zz*dq3;
+            const mixed3_real b3_0 = -dq3*x5 + wp3_y*x6;
+            const mixed3_real x7 = IP3_xx*wp3_x + IP3_xy*wp3_y + IP3_xz*dq3;
+            const mixed3_real b3_1 = dq3*x7 - wp3_x*x6;
+            const mixed3_real b3_2 = wp3_x*x5 - wp3_y*x7;
+            const mixed3_real b3_3 = hx3*x2;
+            const mixed3_real b3_4 = hx3*x4;
+            const mixed3_real b3_5 = hx3*x1;
+            const mixed3_real x9 = hx3 + l3*m3;
+            const mixed3_real x8 = hx3*l3;
+            const mixed3_real It3_11 = IP3_yy + l3*x9 + x8;
+            const mixed3_real It3_22 = IP3_zz + l3*x9 + x8;
+            const mixed3_real pt3_1 = b3_1 - b3_5*l3;
+            const mixed3_real pt3_2 = b3_2 + b3_4*l3;
+            const mixed3_real uj3q = -pt3_2 + tau3;
+            const mixed3_real uj3l = F3 - b3_3;
+            const mixed3_real det3 = It3_22*m3;
+            const mixed3_real rdet3 = (1.0/det3);
+            const mixed3_real Di3_qq = m3*rdet3;
+            const mixed3_real Di3_ll = It3_22*rdet3;
+            const mixed3_real W3_0q = Di3_qq*IP3_xz;
+            const mixed3_real W3_1q = Di3_qq*IP3_yz;
+            const mixed3_real W3_3l = Di3_ll*m3;
+            const mixed3_real W3_4q = Di3_qq*x9;
+            const mixed3_real Ia3_00 = IP3_xx - IP3_xz*W3_0q;
+            const mixed3_real Ia3_01 = IP3_xy - IP3_yz*W3_0q;
+            const mixed3_real Ia3_04 = -W3_0q*x9;
+            const mixed3_real Ia3_11 = -IP3_yz*W3_1q + It3_11;
+            const mixed3_real Ia3_14 = -W3_1q*x9;
+            const mixed3_real Ia3_44 = -W3_4q*x9 + m3;
+            const mixed3_real pa3_0 = Ia3_00*c3_0 - Ia3_01*x1 + Ia3_04*c3_4 + W3_0q*uj3q + b3_0;
+            const mixed3_real pa3_1 = Ia3_01*c3_0 - Ia3_11*x1 + Ia3_14*c3_4 + W3_1q*uj3q - c3_5*x9 + pt3_1;
+            const mixed3_real pa3_3 = W3_3l*uj3l + b3_3;
+            const mixed3_real pa3_4 = Ia3_04*c3_0 - Ia3_14*x1 + Ia3_44*c3_4 + W3_4q*uj3q + b3_4;
+            const mixed3_real pa3_5 = b3_5 + c3_5*m3 + x1*x9;
+            const mixed3_real Ic3h_01 = Ia3_00*s3 + Ia3_01*c3;
+            const mixed3_real Ic3h_03 = -Ia3_04*s3;
+            const mixed3_real Ic3h_04 = Ia3_04*c3;
+            const mixed3_real Ic3h_11 = Ia3_01*s3 + Ia3_11*c3;
+            const mixed3_real Ic3h_13 = -Ia3_14*s3;
+            const mixed3_real Ic3h_14 = Ia3_14*c3;
+            const mixed3_real Ic3h_43 = -Ia3_44*s3;
+            const mixed3_real Ic3h_44 = Ia3_44*c3;
+            const mixed3_real Ic3z_11 = Ic3h_01*s3 + Ic3h_11*c3;
+            const mixed3_real Ic3z_13 = Ic3h_03*s3 + Ic3h_13*c3;
+            const mixed3_real Ic3z_14 = Ic3h_04*s3 + Ic3h_14*c3;
+            const mixed3_real Ic3z_15 = -c3*x9;
+            const mixed3_real Ic3z_33 = -Ic3h_43*s3;
+            const mixed3_real Ic3z_34 = -Ic3h_44*s3;
+            const mixed3_real pc3t_1 = c3*pa3_1 + pa3_0*s3;
+            const mixed3_real pc3t_3 = c3*pa3_3 - pa3_4*s3;
+            const mixed3_real x11 = -Ic3z_15 + hx2 + l2*(m2 + m3);
+            const mixed3_real It2_22 = IP2_zz + Ic3z_11 + l2*x11 + l2*(-Ic3z_15 + hx2);
+            const mixed3_real It2_33 = Ic3z_33 + m2;
+            const mixed3_real pt2_2 = -l2*pa3_5 + pc3t_1;
+            const mixed3_real pt2_3 = b2_3 + pc3t_3;
+            const mixed3_real uj2l = F2 - pt2_3;
+            const mixed3_real Di2_ll = (1.0/It2_33);
+            const mixed3_real W2_2l = Di2_ll*Ic3z_13;
+            const mixed3_real W2_3l = Di2_ll*It2_33;
+            const mixed3_real Ia2_22 = -Ic3z_13*W2_2l + It2_22;
+            const mixed3_real Ia2_25 = Ic3z_14 - Ic3z_34*W2_2l;
+            const mixed3_real pa2_2 = W2_2l*uj2l + c2_4*x11 + pt2_2;
+            const mixed3_real pa2_3 = W2_3l*uj2l + pt2_3;
+            const mixed3_real It1_22 = IP1_zz + Ia2_22 + 0.8*hx1 + 0.16000000000000003*m1;
+            const mixed3_real It1_24 = hx1 + 0.4*m1;
+            const mixed3_real pt1_2 = pa2_2 + 0.4*pa2_3;
+            const mixed3_real uj1q = -pt1_2 + tau1;
+            const mixed3_real Di1_qq = (1.0/It1_22);
+            const mixed3_real ar1_3 = -c1*gx - gy*s1;
+            const mixed3_real ar1_4 = -c1*gy + gx*s1;
+            const mixed3_real ap1_3 = ar1_3 + c1_3;
+            const mixed3_real dd1q = Di1_qq*(Ia2_25*gz - It1_24*ar1_4 + ap1_3*x11 + uj1q);
+            const mixed3_real a1_4 = ar1_4 + 0.4*dd1q;
+            const mixed3_real ap2_3 = a1_4 + c2_3;
+            const mixed3_real dd2l = Di2_ll*(-Ic3z_13*dd1q + Ic3z_34*gz - It2_33*ap2_3 + uj2l);
+            const mixed3_real a2_3 = ap2_3 + dd2l;
+            const mixed3_real ar3_0 = dd1q*s3;
+            const mixed3_real ar3_1 = c3*dd1q;
+            const mixed3_real ar3_3 = a2_3*c3 - gz*s3;
+            const mixed3_real ar3_4 = -a2_3*s3 - c3*gz;
+            const mixed3_real ap3_0 = ar3_0 + c3_0;
+            const mixed3_real ap3_1 = ar3_1 - x1;
+            const mixed3_real ap3_3 = ar3_3 + c3_3;
+            const mixed3_real ap3_4 = ar3_4 + c3_4;
+            const mixed3_real dd3q = Di3_qq*(-IP3_xz*ap3_0 - IP3_yz*ap3_1 - ap3_4*x9 + uj3q);
+            const mixed3_real dd3l = Di3_ll*(-ap3_3*m3 + uj3l);
+            const mixed3_real o0 = dd1q;
+            res[0 * W + j] = o0;
+            const mixed3_real o1 = dd3q;
+            res[1 * W + j] = o1;
+            const mixed3_real o2 = dd2l;
+            res[2 * W + j] = o2;
+            const mixed3_real o3 = dd3l;
+            res[3 * W + j] = o3;
+            bad[j] = mixed3_batch_expbits(o0) | mixed3_batch_expbits(o1) | mixed3_batch_expbits(o2) | mixed3_batch_expbits(o3);
+            pivots[j] = mixed3_batch_notpos(It3_22) | mixed3_batch_notpos(det3) | mixed3_batch_notpos(It2_33) | mixed3_batch_notpos(It1_22);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = mixed3_OK;
+            k = k0 + j;
+            if ((bad[j] | pivots[j]) >> 63) {  /* the single call's code */
+                if ((mixed3_batch_expbits(theta[k * mixed3_NDOF + 0]) | mixed3_batch_expbits(theta[k * mixed3_NDOF + 1]) | mixed3_batch_expbits(theta[k * mixed3_NDOF + 2]) | mixed3_batch_expbits(theta[k * mixed3_NDOF + 3]) | mixed3_batch_expbits(dtheta[k * mixed3_NDOF + 0]) | mixed3_batch_expbits(dtheta[k * mixed3_NDOF + 1]) | mixed3_batch_expbits(dtheta[k * mixed3_NDOF + 2]) | mixed3_batch_expbits(dtheta[k * mixed3_NDOF + 3]) | mixed3_batch_expbits(u[k * mixed3_NDOF + 0]) | mixed3_batch_expbits(u[k * mixed3_NDOF + 1]) | mixed3_batch_expbits(u[k * mixed3_NDOF + 2]) | mixed3_batch_expbits(u[k * mixed3_NDOF + 3])) >> 63) s = mixed3_ERR_NONFINITE;
+                else s = pivots[j] >> 63 ? mixed3_ERR_NOT_SPD : mixed3_ERR_NONFINITE;
+            }
+            status[k] = s;
+            if (s != mixed3_OK) {
+                ++failed;
+                continue;
+            }
+            ddtheta[k * (mixed3_NDOF) + 0] = res[0 * W + j];
+            ddtheta[k * (mixed3_NDOF) + 1] = res[1 * W + j];
+            ddtheta[k * (mixed3_NDOF) + 2] = res[2 * W + j];
+            ddtheta[k * (mixed3_NDOF) + 3] = res[3 * W + j];
+        }
+    }
+    return failed;
+}
+
+/* mixed3_inverse_dynamics for count states (see mixed3.h). */
+long mixed3_inverse_dynamics_batch(const mixed3_params *p, long count,
+        const mixed3_real *theta, const mixed3_real *dtheta, const mixed3_real *ddtheta, mixed3_real *u, int *status)
+{
+    enum { W = mixed3_BATCH_LANES };
+    mixed3_real ang[2 * W], sn[2 * W], cs[2 * W];
+    mixed3_real xin[10 * W];
+    mixed3_real res[4 * W];
+    uint64_t bad[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real J1zz = p->J[0][2][2];
+    const mixed3_real J2zz = p->J[1][2][2];
+    const mixed3_real J3xx = p->J[2][0][0];
+    const mixed3_real J3xy = p->J[2][0][1];
+    const mixed3_real J3xz = p->J[2][0][2];
+    const mixed3_real J3yy = p->J[2][1][1];
+    const mixed3_real J3yz = p->J[2][1][2];
+    const mixed3_real J3zz = p->J[2][2][2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    if (((mixed3_batch_expbits(p->gravity[0]) | mixed3_batch_expbits(p->gravity[1]) | mixed3_batch_expbits(p->gravity[2]) | mixed3_batch_expbits(p->L[0]) | mixed3_batch_expbits(p->L[1]) | mixed3_batch_expbits(p->L[2]) | mixed3_batch_expbits(p->mu[0]) | mixed3_batch_expbits(p->mu[1]) | mixed3_batch_expbits(p->mu[2]) | mixed3_batch_expbits(p->J[0][2][2]) | mixed3_batch_expbits(p->J[1][2][2]) | mixed3_batch_expbits(p->J[2][0][0]) | mixed3_batch_expbits(p->J[2][0][1]) | mixed3_batch_expbits(p->J[2][0][2]) | mixed3_batch_expbits(p->J[2][1][1]) | mixed3_batch_expbits(p->J[2][1][2]) | mixed3_batch_expbits(p->J[2][2][2]) | mixed3_batch_expbits(p->tip_mass[0]) | mixed3_batch_expbits(p->tip_mass[1]) | mixed3_batch_expbits(p->tip_mass[2])) >> 63) && count > 0) {  /* every state refused */
+        for (k = 0; k < count; ++k) status[k] = mixed3_ERR_NONFINITE;
+        return count;
+    }
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * mixed3_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            xin[0 * W + j] = theta[at + 2];
+            xin[1 * W + j] = theta[at + 3];
+            xin[2 * W + j] = dtheta[at + 0];
+            xin[3 * W + j] = dtheta[at + 1];
+            xin[4 * W + j] = dtheta[at + 2];
+            xin[5 * W + j] = dtheta[at + 3];
+            xin[6 * W + j] = ddtheta[at + 0];
+            xin[7 * W + j] = ddtheta[at + 1];
+            xin[8 * W + j] = ddtheta[at + 2];
+            xin[9 * W + j] = ddtheta[at + 3];
+        }
+        mixed3_SINCOS_V(ang, sn, cs, 2 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const mixed3_real s1 = sn[0 * W + j];
+            const mixed3_real c1 = cs[0 * W + j];
+            const mixed3_real s3 = sn[1 * W + j];
+            const mixed3_real c3 = cs[1 * W + j];
+            const mixed3_real l2 = xin[0 * W + j];
+            const mixed3_real l3 = xin[1 * W + j];
+            const mixed3_real dq1 = xin[2 * W + j];
+            const mixed3_real dq3 = xin[3 * W + j];
+            const mixed3_real dl2 = xin[4 * W + j];
+            const mixed3_real dl3 = xin[5 * W + j];
+            const mixed3_real ddq1 = xin[6 * W + j];
+            const mixed3_real ddq3 = xin[7 * W + j];
+            const mixed3_real ddl2 = xin[8 * W + j];
+            const mixed3_real ddl3 = xin[9 * W + j];
+            const mixed3_real B0_1 = L1*mu1;
+            const mixed3_real B3_1 = B0_1*(0.4 - (1.0/2.0)*L1) + 0.4*mt1;
+            const mixed3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) - 0.4*L1 + 0.16000000000000003) + 0.16000000000000003*mt1;
+            const mixed3_real B8_1_zz = J1zz*L1;
+            const mixed3_real B0_2 = L2*mu2;
+            const mixed3_real B0t_2 = B0_2 + mt2;
+            const mixed3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2) + l2*mt2;
+            const mixed3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2)) + (l2*l2)*mt2;
+            const mixed3_real B8_2_zz = J2zz*L2;
+            const mixed3_real B0_3 = L3*mu3;
+            const mixed3_real B0t_3 = B0_3 + mt3;
+            const mixed3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3) + l3*mt3;
+            const mixed3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3)) + (l3*l3)*mt3;
+            const mixed3_real B8_3_xx = J3xx*L3;
+            const mixed3_real B8_3_xy = J3xy*L3;
+            const mixed3_real B8_3_xz = J3xz*L3;
+            const mixed3_real B8_3_yy = J3yy*L3;
+            const mixed3_real B8_3_yz = J3yz*L3;
+            const mixed3_real B8_3_zz = J3zz*L3;
+            const mixed3_real aA1_x = -c1*gx - gy*s1;
+            const mixed3_real aA1_y = -c1*gy + gx*s1;
+            const mixed3_real x2 = (dq1*dq1);
+            const mixed3_real aAp2_x = aA1_x - 0.4*x2;
+            const mixed3_real aAp2_y = aA1_y + 0.4*ddq1;
+            const mixed3_real wp3_x = dq1*s3;
+            const mixed3_real wp3_y = c3*dq1;
+            const mixed3_real dw3_x = ddq1*s3 + dq3*wp3_y;
+            const mixed3_real x3 = dq3*wp3_x;
+            const mixed3_real dw3_y = c3*ddq1 - x3;
+            const mixed3_real x4 = aAp2_y + ddl2;
+            const mixed3_real aAp3_x = -l2*x2 + x4;
+            const mixed3_real aAp3_y = -aAp2_x + ddq1*l2 + 2.0*dl2*dq1;
+            const mixed3_real aA3_x = aAp3_x*c3 - gz*s3;
+            const mixed3_real aA3_y = -aAp3_x*s3 - c3*gz;
+            const mixed3_real TA1_z = B3_1*aA1_y + B7_1*ddq1 + B8_1_zz*ddq1;
+            const mixed3_real aAS2_y = -aAp2_x + 2.0*dl2*dq1;
+            const mixed3_real SA2_x = B0t_2*x4 - B3_2*x2;
+            const mixed3_real TA2_z = B3_2*aAS2_y + B7_2*ddq1 + B8_2_zz*ddq1;
+            const mixed3_real aAS3_x = aA3_x + ddl3;
+            const mixed3_real x5 = 2.0*dl3;
+            const mixed3_real aAS3_y = aA3_y + dq3*x5;
+            const mixed3_real aAS3_z = -aAp3_y - wp3_y*x5;
+            const mixed3_real SA3_x = B0t_3*aAS3_x + B3_3*(-(dq3*dq3) - (wp3_y*wp3_y));
+            const mixed3_real x6 = ddq3 + wp3_x*wp3_y;
+            const mixed3_real SA3_y = B0t_3*aAS3_y + B3_3*x6;
+            const mixed3_real x7 = -dw3_y + x3;
+            const mixed3_real SA3_z = B0t_3*aAS3_z + B3_3*x7;
+            const mixed3_real x8 = B8_3_xz*wp3_x + B8_3_yz*wp3_y + B8_3_zz*dq3;
+            const mixed3_real x9 = B8_3_xy*wp3_x + B8_3_yy*wp3_y + B8_3_yz*dq3;
+            const mixed3_real TA3_x = B8_3_xx*dw3_x + B8_3_xy*dw3_y + B8_3_xz*ddq3 - dq3*x9 + wp3_y*x8;
+            const mixed3_real x10 = B8_3_xx*wp3_x + B8_3_xy*wp3_y + B8_3_xz*dq3;
+            const mixed3_real TA3_y = -B3_3*aAS3_z - B7_3*x7 + B8_3_xy*dw3_x + B8_3_yy*dw3_y + B8_3_yz*ddq3 + dq3*x10 - wp3_x*x8;
+            const mixed3_real TA3_z = B3_3*aAS3_y + B7_3*x6 + B8_3_xz*dw3_x + B8_3_yz*dw3_y + B8_3_zz*ddq3 + wp3_x*x9 - wp3_y*x10;
+            const mixed3_real phiA2_x = SA3_x*c3 - SA3_y*s3;
+            const mixed3_real chiA2_z = -SA3_z*l2 + TA2_z + TA3_x*s3 + TA3_y*c3;
+            const mixed3_real x11 = SA2_x + phiA2_x;
+            const mixed3_real chiA1_z = TA1_z + chiA2_z + 0.4*x11;
+            const mixed3_real o0 = chiA1_z;
+            res[0 * W + j] = o0;
+            const mixed3_real o1 = TA3_z;
+            res[1 * W + j] = o1;
+            const mixed3_real o2 = x11;
+            res[2 * W + j] = o2;
+            const mixed3_real o3 = SA3_x;
+            res[3 * W + j] = o3;
+            bad[j] = mixed3_batch_expbits(o0) | mixed3_batch_expbits(o1) | mixed3_batch_expbits(o2) | mixed3_batch_expbits(o3);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = mixed3_OK;
+            k = k0 + j;
+            if (bad[j] >> 63) {  /* the single call's code */
+                if ((mixed3_batch_expbits(theta[k * mixed3_NDOF + 0]) | mixed3_batch_expbits(theta[k * mixed3_NDOF + 1]) | mixed3_batch_expbits(theta[k * mixed3_NDOF + 2]) | mixed3_batch_expbits(theta[k * mixed3_NDOF + 3]) | mixed3_batch_expbits(dtheta[k * mixed3_NDOF + 0]) | mixed3_batch_expbits(dtheta[k * mixed3_NDOF + 1]) | mixed3_batch_expbits(dtheta[k * mixed3_NDOF + 2]) | mixed3_batch_expbits(dtheta[k * mixed3_NDOF + 3]) | mixed3_batch_expbits(ddtheta[k * mixed3_NDOF + 0]) | mixed3_batch_expbits(ddtheta[k * mixed3_NDOF + 1]) | mixed3_batch_expbits(ddtheta[k * mixed3_NDOF + 2]) | mixed3_batch_expbits(ddtheta[k * mixed3_NDOF + 3])) >> 63) s = mixed3_ERR_NONFINITE;
+                else s = mixed3_ERR_NONFINITE;
+            }
+            status[k] = s;
+            if (s != mixed3_OK) {
+                ++failed;
+                continue;
+            }
+            u[k * (mixed3_NDOF) + 0] = res[0 * W + j];
+            u[k * (mixed3_NDOF) + 1] = res[1 * W + j];
+            u[k * (mixed3_NDOF) + 2] = res[2 * W + j];
+            u[k * (mixed3_NDOF) + 3] = res[3 * W + j];
+        }
+    }
+    return failed;
+}
+
+/* mixed3_dynamics for count states (see mixed3.h): I and Re of every state are written. */
+long mixed3_dynamics_batch(const mixed3_params *p, long count,
+        const mixed3_real *theta, const mixed3_real *dtheta, const mixed3_real *u, mixed3_real *inertia, mixed3_real *Re, int *status)
+{
+    enum { W = mixed3_BATCH_LANES };
+    mixed3_real ang[2 * W], sn[2 * W], cs[2 * W];
+    mixed3_real xin[10 * W];
+    mixed3_real res[14 * W];
+    uint64_t bad[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real J1zz = p->J[0][2][2];
+    const mixed3_real J2zz = p->J[1][2][2];
+    const mixed3_real J3xx = p->J[2][0][0];
+    const mixed3_real J3xy = p->J[2][0][1];
+    const mixed3_real J3xz = p->J[2][0][2];
+    const mixed3_real J3yy = p->J[2][1][1];
+    const mixed3_real J3yz = p->J[2][1][2];
+    const mixed3_real J3zz = p->J[2][2][2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    const int params_bad = (int)((mixed3_batch_expbits(p->gravity[0]) | mixed3_batch_expbits(p->gravity[1]) | mixed3_batch_expbits(p->gravity[2]) | mixed3_batch_expbits(p->L[0]) | mixed3_batch_expbits(p->L[1]) | mixed3_batch_expbits(p->L[2]) | mixed3_batch_expbits(p->mu[0]) | mixed3_batch_expbits(p->mu[1]) | mixed3_batch_expbits(p->mu[2]) | mixed3_batch_expbits(p->J[0][2][2]) | mixed3_batch_expbits(p->J[1][2][2]) | mixed3_batch_expbits(p->J[2][0][0]) | mixed3_batch_expbits(p->J[2][0][1]) | mixed3_batch_expbits(p->J[2][0][2]) | mixed3_batch_expbits(p->J[2][1][1]) | mixed3_batch_expbits(p->J[2][1][2]) | mixed3_batch_expbits(p->J[2][2][2]) | mixed3_batch_expbits(p->tip_mass[0]) | mixed3_batch_expbits(p->tip_mass[1]) | mixed3_batch_expbits(p->tip_mass[2])) >> 63);
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * mixed3_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            xin[0 * W + j] = theta[at + 2];
+            xin[1 * W + j] = theta[at + 3];
+            xin[2 * W + j] = dtheta[at + 0];
+            xin[3 * W + j] = dtheta[at + 1];
+            xin[4 * W + j] = dtheta[at + 2];
+            xin[5 * W + j] = dtheta[at + 3];
+            xin[6 * W + j] = u[at + 0];
+            xin[7 * W + j] = u[at + 1];
+            xin[8 * W + j] = u[at + 2];
+            xin[9 * W + j] = u[at + 3];
+        }
+        mixed3_SINCOS_V(ang, sn, cs, 2 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const mixed3_real s1 = sn[0 * W + j];
+            const mixed3_real c1 = cs[0 * W + j];
+            const mixed3_real s3 = sn[1 * W + j];
+            const mixed3_real c3 = cs[1 * W + j];
+            const mixed3_real l2 = xin[0 * W + j];
+            const mixed3_real l3 = xin[1 * W + j];
+            const mixed3_real dq1 = xin[2 * W + j];
+            const mixed3_real dq3 = xin[3 * W + j];
+            const mixed3_real dl2 = xin[4 * W + j];
+            const mixed3_real dl3 = xin[5 * W + j];
+            const mixed3_real tau1 = xin[6 * W + j];
+            const mixed3_real tau3 = xin[7 * W + j];
+            const mixed3_real F2 = xin[8 * W + j];
+            const mixed3_real F3 = xin[9 * W + j];
+            const mixed3_real B0_1 = L1*mu1;
+            const mixed3_real B3_1 = B0_1*(0.4 - (1.0/2.0)*L1) + 0.4*mt1;
+            const mixed3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) - 0.4*L1 + 0.16000000000000003) + 0.16000000000000003*mt1;
+            const mixed3_real B8_1_zz = J1zz*L1;
+            const mixed3_real B0_2 = L2*mu2;
+            const mixed3_real B0t_2 = B0_2 + mt2;
+            const mixed3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2) + l2*mt2;
+            const mixed3_real x1 = (l2*l2);
+            const mixed3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2)) + mt2*x1;
+            const mixed3_real B8_2_zz = J2zz*L2;
+            const mixed3_real B0_3 = L3*mu3;
+            const mixed3_real B0t_3 = B0_3 + mt3;
+            const mixed3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3) + l3*mt3;
+            const mixed3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3)) + (l3*l3)*mt3;
+            const mixed3_real B8_3_xx = J3xx*L3;
+            const mixed3_real B8_3_xy = J3xy*L3;
+            const mixed3_real B8_3_xz = J3xz*L3;
+            const mixed3_real B8_3_yy = J3yy*L3;
+            const mixed3_real B8_3_yz = J3yz*L3;
+            const mixed3_real B8_3_zz = J3zz*L3;
+            const mixed3_real aO1_x = -c1*gx - gy*s1;
+            const mixed3_real aO1_y = -c1*gy + gx*s1;
+            const mixed3_real x3 = (dq1*dq1);
+            const mixed3_real aOp2_x = aO1_x - 0.4*x3;
+            const mixed3_real wp3_x = dq1*s3;
+            const mixed3_real wp3_y = c3*dq1;
+            const mixed3_real wv3_x = dq3*wp3_y;
+            const mixed3_real x4 = dq3*wp3_x;
+            const mixed3_real aOp3_x = aO1_y - l2*x3;
+            const mixed3_real x5 = -aOp2_x + 2.0*dl2*dq1;
+            const mixed3_real aO3_x = aOp3_x*c3 - gz*s3;
+            const mixed3_real aO3_y = -aOp3_x*s3 - c3*gz;
+            const mixed3_real T1_z = B3_1*aO1_y;
+            const mixed3_real S2_x = B0t_2*aO1_y - B3_2*x3;
+            const mixed3_real T2_z = B3_2*x5;
+            const mixed3_real x6 = 2.0*dl3;
+            const mixed3_real aS3_y = aO3_y + dq3*x6;
+            const mixed3_real aS3_z = -wp3_y*x6 - x5;
+            const mixed3_real S3_x = B0t_3*aO3_x + B3_3*(-(dq3*dq3) - (wp3_y*wp3_y));
+            const mixed3_real x7 = wp3_x*wp3_y;
+            const mixed3_real S3_y = B0t_3*aS3_y + B3_3*x7;
+            const mixed3_real x8 = 2.0*x4;
+            const mixed3_real S3_z = B0t_3*aS3_z + B3_3*x8;
+            const mixed3_real x10 = B8_3_xy*wp3_x + B8_3_yy*wp3_y + B8_3_yz*dq3;
+            const mixed3_real x9 = B8_3_xz*wp3_x + B8_3_yz*wp3_y + B8_3_zz*dq3;
+            const mixed3_real T3_x = B8_3_xx*wv3_x - B8_3_xy*x4 - dq3*x10 + wp3_y*x9;
+            const mixed3_real x11 = B8_3_xx*wp3_x + B8_3_xy*wp3_y + B8_3_xz*dq3;
+            const mixed3_real T3_y = -B3_3*aS3_z - B7_3*x8 + B8_3_xy*wv3_x - B8_3_yy*x4 + dq3*x11 - wp3_x*x9;
+            const mixed3_real T3_z = B3_3*aS3_y + B7_3*x7 + B8_3_xz*wv3_x - B8_3_yz*x4 + wp3_x*x10 - wp3_y*x11;
+            const mixed3_real phi2_x = S3_x*c3 - S3_y*s3;
+            const mixed3_real chi2_z = -S3_z*l2 + T2_z + T3_x*s3 + T3_y*c3;
+            const mixed3_real x12 = S2_x + phi2_x;
+            const mixed3_real chi1_z = T1_z + chi2_z + 0.4*x12;
+            const mixed3_real hp2_x = B3_3*c3;
+            const mixed3_real mb2 = B0t_2 + B0t_3;
+            const mixed3_real Tb2_zz = B0t_3*x1 + B7_2 + B8_2_zz + c3*(B8_3_xy*s3 + c3*(B7_3 + B8_3_yy)) + 2.0*hp2_x*l2 + s3*(B8_3_xx*s3 + B8_3_xy*c3);
+            const mixed3_real Tb1_zz = B7_1 + B8_1_zz + Tb2_zz + 0.16000000000000003*mb2;
+            const mixed3_real fq3_2_x = -B3_3*s3;
+            const mixed3_real mq3_2_z = B8_3_xz*s3 + B8_3_yz*c3;
+            const mixed3_real mq3_1_z = 0.4*fq3_2_x + mq3_2_z;
+            const mixed3_real fl3_2_x = B0t_3*c3;
+            const mixed3_real o0 = Tb1_zz;
+            res[0 * W + j] = o0;
+            const mixed3_real o1 = mq3_1_z;
+            res[1 * W + j] = o1;
+            const mixed3_real o2 = 0.4*mb2;
+            res[2 * W + j] = o2;
+            const mixed3_real o3 = 0.4*fl3_2_x;
+            res[3 * W + j] = o3;
+            const mixed3_real o4 = B7_3 + B8_3_zz;
+            res[4 * W + j] = o4;
+            const mixed3_real o5 = fq3_2_x;
+            res[5 * W + j] = o5;
+            const mixed3_real o6 = 0.0;
+            res[6 * W + j] = o6;
+            const mixed3_real o7 = mb2;
+            res[7 * W + j] = o7;
+            const mixed3_real o8 = fl3_2_x;
+            res[8 * W + j] = o8;
+            const mixed3_real o9 = B0t_3;
+            res[9 * W + j] = o9;
+            const mixed3_real o10 = -chi1_z + tau1;
+            res[10 * W + j] = o10;
+            const mixed3_real o11 = -T3_z + tau3;
+            res[11 * W + j] = o11;
+            const mixed3_real o12 = F2 - x12;
+            res[12 * W + j] = o12;
+            const mixed3_real o13 = F3 - S3_x;
+            res[13 * W + j] = o13;
+            bad[j] = mixed3_batch_expbits(o0) | mixed3_batch_expbits(o1) | mixed3_batch_expbits(o2) | mixed3_batch_expbits(o3) | mixed3_batch_expbits(o4) | mixed3_batch_expbits(o5) | mixed3_batch_expbits(o7) | mixed3_batch_expbits(o8) | mixed3_batch_expbits(o9) | mixed3_batch_expbits(o10) | mixed3_batch_expbits(o11) | mixed3_batch_expbits(o12) | mixed3_batch_expbits(o13);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = mixed3_OK;
+            k = k0 + j;
+            if ((bad[j] >> 63) || params_bad) s = mixed3_ERR_NONFINITE;
+            status[k] = s;
+            failed += s != mixed3_OK;
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 0] = res[0 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 1] = res[1 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 4] = res[1 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 2] = res[2 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 8] = res[2 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 3] = res[3 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 12] = res[3 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 5] = res[4 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 6] = res[5 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 9] = res[5 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 7] = res[6 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 13] = res[6 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 10] = res[7 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 11] = res[8 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 14] = res[8 * W + j];
+            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 15] = res[9 * W + j];
+            Re[k * (mixed3_NDOF) + 0] = res[10 * W + j];
+            Re[k * (mixed3_NDOF) + 1] = res[11 * W + j];
+            Re[k * (mixed3_NDOF) + 2] = res[12 * W + j];
+            Re[k * (mixed3_NDOF) + 3] = res[13 * W + j];
+        }
+    }
+    return failed;
 }

@@ -16,6 +16,9 @@
  * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_batch: 109 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
+ * mixed3_inverse_dynamics_batch: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_dynamics_batch: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of mixed3_mass_matrix + mixed3_rhs: 222; the seed's algorithm: 2088
  */
 #ifndef GEN_RP_H_mixed3
@@ -92,6 +95,25 @@ int mixed3_energy(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
 /* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
 int mixed3_gravity(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         mixed3_real u[mixed3_NDOF]);
+
+/*
+ * Batches (docs/c-api.md): count states in one call, each as by the single function.
+ * Arrays are state-major, as a caller holds them: theta is mixed3_real theta[count][NDOF]
+ * passed as &theta[0][0] (state k at theta + k * NDOF), likewise dtheta, u, ddtheta, Re;
+ * inertia is [count][NDOF * NDOF] and status [count].  status[k] is the single call's
+ * return code for state k, and the outputs of a state that fails are left untouched, as
+ * the single call leaves them.  mixed3_dynamics_batch writes I and Re of every state, as
+ * mixed3_dynamics does, and sets status[k] to mixed3_ERR_NONFINITE when an input it reads, a parameter
+ * or a result of state k is not finite.  Each returns the number of states whose status is
+ * not mixed3_OK (count <= 0: none).  No allocation; the sines and cosines of a block of states go through the
+ * vector hook mixed3_SINCOS_V (see the .c file).
+ */
+long mixed3_forward_dynamics_batch(const mixed3_params *p, long count,
+        const mixed3_real *theta, const mixed3_real *dtheta, const mixed3_real *u, mixed3_real *ddtheta, int *status);
+long mixed3_inverse_dynamics_batch(const mixed3_params *p, long count,
+        const mixed3_real *theta, const mixed3_real *dtheta, const mixed3_real *ddtheta, mixed3_real *u, int *status);
+long mixed3_dynamics_batch(const mixed3_params *p, long count,
+        const mixed3_real *theta, const mixed3_real *dtheta, const mixed3_real *u, mixed3_real *inertia, mixed3_real *Re, int *status);
 
 #ifdef __cplusplus
 }

@@ -16,6 +16,9 @@
  * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
+ * rp1_forward_dynamics_batch: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
+ * rp1_inverse_dynamics_batch: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_dynamics_batch: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #include "rp1.h"
@@ -157,12 +160,17 @@ int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF
     return rp1_OK;
 }
 
+/* rp1_forward_dynamics: a pivot is not positive.  NaN or inf in an input may be why. */
+static int rp1_forward_dynamics_refused(const rp1_params *p, const rp1_real theta[rp1_NDOF], const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF])
+{
+    return ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(u[0]) | rp1_expbits(u[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) ? rp1_ERR_NONFINITE : rp1_ERR_NOT_SPD;
+}
+
 /* Theta'' by the O(n) articulated-body recursion; ddtheta is written only on success:
  * the articulated inertia D_i of every joint must be positive definite. */
 int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF])
 {
-    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(u[0]) | rp1_expbits(u[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
     const rp1_real l1 = theta[1];
@@ -185,10 +193,10 @@ int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real b1_3 = -hx1*x0;
     const rp1_real x1 = hx1 + l1*mr1;
     const rp1_real It1_22 = IP1_zz + hx1*l1 + l1*x1;
-    if (!(It1_22 > 0.0)) return rp1_ERR_NOT_SPD;
+    if (!(It1_22 > 0.0)) return rp1_forward_dynamics_refused(p, theta, dtheta, u);
     const rp1_real uj1l = F1 - b1_3;
     const rp1_real det1 = It1_22*mr1;
-    if (!(det1 > 0.0)) return rp1_ERR_NOT_SPD;
+    if (!(det1 > 0.0)) return rp1_forward_dynamics_refused(p, theta, dtheta, u);
     const rp1_real rdet1 = (1.0/det1);
     const rp1_real Di1_qq = mr1*rdet1;
     const rp1_real Di1_ll = It1_22*rdet1;
@@ -209,7 +217,6 @@ int rp1_forward_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real ddtheta[rp1_NDOF], rp1_real u[rp1_NDOF])
 {
-    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(ddtheta[0]) | rp1_expbits(ddtheta[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
     const rp1_real l1 = theta[1];
@@ -242,7 +249,6 @@ int rp1_inverse_dynamics(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 int rp1_tip_pose(const rp1_params *p, const rp1_real theta[rp1_NDOF], rp1_real position[3],
         rp1_real rotation[9])
 {
-    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
     (void)p;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
@@ -269,7 +275,6 @@ int rp1_tip_pose(const rp1_params *p, const rp1_real theta[rp1_NDOF], rp1_real p
 int rp1_frame_origins(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         rp1_real origins[3 * (rp1_NLINKS + 1)])
 {
-    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
     (void)p;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
@@ -291,7 +296,6 @@ int rp1_frame_origins(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 int rp1_tip_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         rp1_real jacobian[6 * rp1_NDOF])
 {
-    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1])) >> 63) return rp1_ERR_NONFINITE;
     (void)p;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
@@ -319,7 +323,6 @@ int rp1_tip_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 int rp1_tip_bias(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], rp1_real bias[6])
 {
-    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1])) >> 63) return rp1_ERR_NONFINITE;
     (void)p;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
@@ -343,7 +346,6 @@ int rp1_tip_bias(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 int rp1_energy(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], rp1_real *kinetic, rp1_real *potential)
 {
-    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
     const rp1_real l1 = theta[1];
@@ -372,7 +374,6 @@ int rp1_energy(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 int rp1_gravity(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         rp1_real u[rp1_NDOF])
 {
-    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0])) >> 63) return rp1_ERR_NONFINITE;
     rp1_real s1, c1;
     rp1_SINCOS(theta[0], s1, c1);
     const rp1_real l1 = theta[1];
@@ -388,4 +389,296 @@ int rp1_gravity(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     u[0] = -B3_1*g1_y;
     u[1] = -B0_1*g1_x;
     return rp1_OK;
+}
+
+/* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
+ * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
+ * ORed (integer ORs reassociate freely: no serial chain) and the top bit tested once. */
+static uint64_t rp1_batch_expbits(const rp1_real x)
+{
+    union { rp1_real r; uint64_t u; } bits;
+    bits.r = x;
+    return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
+}
+
+/* The top bit is set exactly when !(x > 0): x is 0, negative or NaN.  bits(x) - 1 is below
+ * the bits of +inf exactly for 0 < x <= inf; integer work, so it vectorises with the rest. */
+static uint64_t rp1_batch_notpos(const rp1_real x)
+{
+    union { rp1_real r; uint64_t u; } bits;
+    uint64_t below;
+    bits.r = x;
+    below = bits.u - 1u;
+    return below | (below + UINT64_C(0x0010000000000000));
+}
+
+/* The batch functions run the states in blocks of rp1_BATCH_LANES (their stack holds
+ * an array of that many entries per input and result): 8 lanes fill one 256-bit vector of
+ * 32-bit numbers, or two of 64-bit ones.  Without a vector unit (Cortex-M, say) 1: one
+ * state at a time, in the stack of about one single call.  Any number from 1 works. */
+#ifndef rp1_BATCH_LANES
+#if defined(__SSE2__) || defined(_M_X64) || defined(__ARM_NEON) || defined(_M_ARM64) \
+    || defined(__ARM_FEATURE_MVE) || defined(__ALTIVEC__) || defined(__riscv_vector) || defined(__wasm_simd128__)
+#define rp1_BATCH_LANES 8
+#else
+#define rp1_BATCH_LANES 1
+#endif
+#endif
+
+/* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
+ * (count is rp1_BATCH_LANES times the number of angles).  The default calls the scalar
+ * hook rp1_SINCOS on each, so that a batch gives the single calls' numbers exactly;
+ * bind a vector one when compiling, e.g. -D'rp1_SINCOS_V(x,s,c,n)=my_sincos_v((x),(s),(c),(n))'
+ * (SLEEF's Sleef_sincosd4_u10avx2 over 4 entries at a time, a polynomial). */
+#ifndef rp1_SINCOS_V
+#define rp1_SINCOS_V(x, s, c, count) rp1_sincos_v((x), (s), (c), (count))
+static void rp1_sincos_v(const rp1_real *x, rp1_real *s, rp1_real *c, const int count)
+{
+    int k;
+    for (k = 0; k < count; ++k) {  /* x[k] read once: the compiler may pair sin and cos (sincos) */
+        const rp1_real a = x[k];
+        rp1_SINCOS(a, s[k], c[k]);
+    }
+}
+#endif
+
+/* rp1_forward_dynamics for count states (see rp1.h). */
+long rp1_forward_dynamics_batch(const rp1_params *p, long count,
+        const rp1_real *theta, const rp1_real *dtheta, const rp1_real *u, rp1_real *ddtheta, int *status)
+{
+    enum { W = rp1_BATCH_LANES };
+    rp1_real ang[1 * W], sn[1 * W], cs[1 * W];
+    rp1_real xin[5 * W];
+    rp1_real res[2 * W];
+    uint64_t bad[W];
+    uint64_t pivots[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    if (((rp1_batch_expbits(p->gravity[0]) | rp1_batch_expbits(p->gravity[1]) | rp1_batch_expbits(p->L[0]) | rp1_batch_expbits(p->mu[0]) | rp1_batch_expbits(p->J[0][2][2])) >> 63) && count > 0) {  /* every state refused */
+        for (k = 0; k < count; ++k) status[k] = rp1_ERR_NONFINITE;
+        return count;
+    }
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp1_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            xin[0 * W + j] = theta[at + 1];
+            xin[1 * W + j] = dtheta[at + 0];
+            xin[2 * W + j] = dtheta[at + 1];
+            xin[3 * W + j] = u[at + 0];
+            xin[4 * W + j] = u[at + 1];
+        }
+        rp1_SINCOS_V(ang, sn, cs, 1 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp1_real s1 = sn[0 * W + j];
+            const rp1_real c1 = cs[0 * W + j];
+            const rp1_real l1 = xin[0 * W + j];
+            const rp1_real dq1 = xin[1 * W + j];
+            const rp1_real dl1 = xin[2 * W + j];
+            const rp1_real tau1 = xin[3 * W + j];
+            const rp1_real F1 = xin[4 * W + j];
+            const rp1_real x0 = (dq1*dq1);
+            const rp1_real c1_3 = -l1*x0;
+            const rp1_real c1_4 = 2.0*dl1*dq1;
+            const rp1_real mr1 = L1*mu1;
+            const rp1_real hx1 = -(1.0/2.0)*L1*mr1;
+            const rp1_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+            const rp1_real IP1_zz = Ir1 + J1zz*L1;
+            const rp1_real b1_3 = -hx1*x0;
+            const rp1_real x1 = hx1 + l1*mr1;
+            const rp1_real It1_22 = IP1_zz + hx1*l1 + l1*x1;
+            const rp1_real uj1l = F1 - b1_3;
+            const rp1_real det1 = It1_22*mr1;
+            const rp1_real rdet1 = (1.0/det1);
+            const rp1_real Di1_qq = mr1*rdet1;
+            const rp1_real Di1_ll = It1_22*rdet1;
+            const rp1_real ar1_3 = -c1*gx - gy*s1;
+            const rp1_real ar1_4 = -c1*gy + gx*s1;
+            const rp1_real ap1_3 = ar1_3 + c1_3;
+            const rp1_real ap1_4 = ar1_4 + c1_4;
+            const rp1_real dd1q = Di1_qq*(-ap1_4*x1 + tau1);
+            const rp1_real dd1l = Di1_ll*(-ap1_3*mr1 + uj1l);
+            const rp1_real o0 = dd1q;
+            res[0 * W + j] = o0;
+            const rp1_real o1 = dd1l;
+            res[1 * W + j] = o1;
+            bad[j] = rp1_batch_expbits(o0) | rp1_batch_expbits(o1);
+            pivots[j] = rp1_batch_notpos(It1_22) | rp1_batch_notpos(det1);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp1_OK;
+            k = k0 + j;
+            if ((bad[j] | pivots[j]) >> 63) {  /* the single call's code */
+                if ((rp1_batch_expbits(theta[k * rp1_NDOF + 0]) | rp1_batch_expbits(theta[k * rp1_NDOF + 1]) | rp1_batch_expbits(dtheta[k * rp1_NDOF + 0]) | rp1_batch_expbits(dtheta[k * rp1_NDOF + 1]) | rp1_batch_expbits(u[k * rp1_NDOF + 0]) | rp1_batch_expbits(u[k * rp1_NDOF + 1])) >> 63) s = rp1_ERR_NONFINITE;
+                else s = pivots[j] >> 63 ? rp1_ERR_NOT_SPD : rp1_ERR_NONFINITE;
+            }
+            status[k] = s;
+            if (s != rp1_OK) {
+                ++failed;
+                continue;
+            }
+            ddtheta[k * (rp1_NDOF) + 0] = res[0 * W + j];
+            ddtheta[k * (rp1_NDOF) + 1] = res[1 * W + j];
+        }
+    }
+    return failed;
+}
+
+/* rp1_inverse_dynamics for count states (see rp1.h). */
+long rp1_inverse_dynamics_batch(const rp1_params *p, long count,
+        const rp1_real *theta, const rp1_real *dtheta, const rp1_real *ddtheta, rp1_real *u, int *status)
+{
+    enum { W = rp1_BATCH_LANES };
+    rp1_real ang[1 * W], sn[1 * W], cs[1 * W];
+    rp1_real xin[5 * W];
+    rp1_real res[2 * W];
+    uint64_t bad[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    if (((rp1_batch_expbits(p->gravity[0]) | rp1_batch_expbits(p->gravity[1]) | rp1_batch_expbits(p->L[0]) | rp1_batch_expbits(p->mu[0]) | rp1_batch_expbits(p->J[0][2][2])) >> 63) && count > 0) {  /* every state refused */
+        for (k = 0; k < count; ++k) status[k] = rp1_ERR_NONFINITE;
+        return count;
+    }
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp1_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            xin[0 * W + j] = theta[at + 1];
+            xin[1 * W + j] = dtheta[at + 0];
+            xin[2 * W + j] = dtheta[at + 1];
+            xin[3 * W + j] = ddtheta[at + 0];
+            xin[4 * W + j] = ddtheta[at + 1];
+        }
+        rp1_SINCOS_V(ang, sn, cs, 1 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp1_real s1 = sn[0 * W + j];
+            const rp1_real c1 = cs[0 * W + j];
+            const rp1_real l1 = xin[0 * W + j];
+            const rp1_real dq1 = xin[1 * W + j];
+            const rp1_real dl1 = xin[2 * W + j];
+            const rp1_real ddq1 = xin[3 * W + j];
+            const rp1_real ddl1 = xin[4 * W + j];
+            const rp1_real B0_1 = L1*mu1;
+            const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+            const rp1_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+            const rp1_real B8_1_zz = J1zz*L1;
+            const rp1_real aA1_x = -c1*gx - gy*s1;
+            const rp1_real aA1_y = -c1*gy + gx*s1;
+            const rp1_real aAS1_x = aA1_x + ddl1;
+            const rp1_real aAS1_y = aA1_y + 2.0*dl1*dq1;
+            const rp1_real SA1_x = B0_1*aAS1_x - B3_1*(dq1*dq1);
+            const rp1_real TA1_z = B3_1*aAS1_y + B7_1*ddq1 + B8_1_zz*ddq1;
+            const rp1_real o0 = TA1_z;
+            res[0 * W + j] = o0;
+            const rp1_real o1 = SA1_x;
+            res[1 * W + j] = o1;
+            bad[j] = rp1_batch_expbits(o0) | rp1_batch_expbits(o1);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp1_OK;
+            k = k0 + j;
+            if (bad[j] >> 63) {  /* the single call's code */
+                if ((rp1_batch_expbits(theta[k * rp1_NDOF + 0]) | rp1_batch_expbits(theta[k * rp1_NDOF + 1]) | rp1_batch_expbits(dtheta[k * rp1_NDOF + 0]) | rp1_batch_expbits(dtheta[k * rp1_NDOF + 1]) | rp1_batch_expbits(ddtheta[k * rp1_NDOF + 0]) | rp1_batch_expbits(ddtheta[k * rp1_NDOF + 1])) >> 63) s = rp1_ERR_NONFINITE;
+                else s = rp1_ERR_NONFINITE;
+            }
+            status[k] = s;
+            if (s != rp1_OK) {
+                ++failed;
+                continue;
+            }
+            u[k * (rp1_NDOF) + 0] = res[0 * W + j];
+            u[k * (rp1_NDOF) + 1] = res[1 * W + j];
+        }
+    }
+    return failed;
+}
+
+/* rp1_dynamics for count states (see rp1.h): I and Re of every state are written. */
+long rp1_dynamics_batch(const rp1_params *p, long count,
+        const rp1_real *theta, const rp1_real *dtheta, const rp1_real *u, rp1_real *inertia, rp1_real *Re, int *status)
+{
+    enum { W = rp1_BATCH_LANES };
+    rp1_real ang[1 * W], sn[1 * W], cs[1 * W];
+    rp1_real xin[5 * W];
+    rp1_real res[5 * W];
+    uint64_t bad[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    const int params_bad = (int)((rp1_batch_expbits(p->gravity[0]) | rp1_batch_expbits(p->gravity[1]) | rp1_batch_expbits(p->L[0]) | rp1_batch_expbits(p->mu[0]) | rp1_batch_expbits(p->J[0][2][2])) >> 63);
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp1_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            xin[0 * W + j] = theta[at + 1];
+            xin[1 * W + j] = dtheta[at + 0];
+            xin[2 * W + j] = dtheta[at + 1];
+            xin[3 * W + j] = u[at + 0];
+            xin[4 * W + j] = u[at + 1];
+        }
+        rp1_SINCOS_V(ang, sn, cs, 1 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp1_real s1 = sn[0 * W + j];
+            const rp1_real c1 = cs[0 * W + j];
+            const rp1_real l1 = xin[0 * W + j];
+            const rp1_real dq1 = xin[1 * W + j];
+            const rp1_real dl1 = xin[2 * W + j];
+            const rp1_real tau1 = xin[3 * W + j];
+            const rp1_real F1 = xin[4 * W + j];
+            const rp1_real B0_1 = L1*mu1;
+            const rp1_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+            const rp1_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+            const rp1_real B8_1_zz = J1zz*L1;
+            const rp1_real aO1_x = -c1*gx - gy*s1;
+            const rp1_real aO1_y = -c1*gy + gx*s1;
+            const rp1_real aS1_y = aO1_y + 2.0*dl1*dq1;
+            const rp1_real S1_x = B0_1*aO1_x - B3_1*(dq1*dq1);
+            const rp1_real T1_z = B3_1*aS1_y;
+            const rp1_real o0 = B7_1 + B8_1_zz;
+            res[0 * W + j] = o0;
+            const rp1_real o1 = 0.0;
+            res[1 * W + j] = o1;
+            const rp1_real o2 = B0_1;
+            res[2 * W + j] = o2;
+            const rp1_real o3 = -T1_z + tau1;
+            res[3 * W + j] = o3;
+            const rp1_real o4 = F1 - S1_x;
+            res[4 * W + j] = o4;
+            bad[j] = rp1_batch_expbits(o0) | rp1_batch_expbits(o2) | rp1_batch_expbits(o3) | rp1_batch_expbits(o4);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp1_OK;
+            k = k0 + j;
+            if ((bad[j] >> 63) || params_bad) s = rp1_ERR_NONFINITE;
+            status[k] = s;
+            failed += s != rp1_OK;
+            inertia[k * (rp1_NDOF * rp1_NDOF) + 0] = res[0 * W + j];
+            inertia[k * (rp1_NDOF * rp1_NDOF) + 1] = res[1 * W + j];
+            inertia[k * (rp1_NDOF * rp1_NDOF) + 2] = res[1 * W + j];
+            inertia[k * (rp1_NDOF * rp1_NDOF) + 3] = res[2 * W + j];
+            Re[k * (rp1_NDOF) + 0] = res[3 * W + j];
+            Re[k * (rp1_NDOF) + 1] = res[4 * W + j];
+        }
+    }
+    return failed;
 }

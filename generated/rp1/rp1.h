@@ -16,6 +16,9 @@
  * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
+ * rp1_forward_dynamics_batch: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
+ * rp1_inverse_dynamics_batch: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_dynamics_batch: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * Arithmetic of rp1_mass_matrix + rp1_rhs: 29; the seed's algorithm: 122
  */
 #ifndef GEN_RP_H_rp1
@@ -89,6 +92,25 @@ int rp1_energy(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 /* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
 int rp1_gravity(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         rp1_real u[rp1_NDOF]);
+
+/*
+ * Batches (docs/c-api.md): count states in one call, each as by the single function.
+ * Arrays are state-major, as a caller holds them: theta is rp1_real theta[count][NDOF]
+ * passed as &theta[0][0] (state k at theta + k * NDOF), likewise dtheta, u, ddtheta, Re;
+ * inertia is [count][NDOF * NDOF] and status [count].  status[k] is the single call's
+ * return code for state k, and the outputs of a state that fails are left untouched, as
+ * the single call leaves them.  rp1_dynamics_batch writes I and Re of every state, as
+ * rp1_dynamics does, and sets status[k] to rp1_ERR_NONFINITE when an input it reads, a parameter
+ * or a result of state k is not finite.  Each returns the number of states whose status is
+ * not rp1_OK (count <= 0: none).  No allocation; the sines and cosines of a block of states go through the
+ * vector hook rp1_SINCOS_V (see the .c file).
+ */
+long rp1_forward_dynamics_batch(const rp1_params *p, long count,
+        const rp1_real *theta, const rp1_real *dtheta, const rp1_real *u, rp1_real *ddtheta, int *status);
+long rp1_inverse_dynamics_batch(const rp1_params *p, long count,
+        const rp1_real *theta, const rp1_real *dtheta, const rp1_real *ddtheta, rp1_real *u, int *status);
+long rp1_dynamics_batch(const rp1_params *p, long count,
+        const rp1_real *theta, const rp1_real *dtheta, const rp1_real *u, rp1_real *inertia, rp1_real *Re, int *status);
 
 #ifdef __cplusplus
 }

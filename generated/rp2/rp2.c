@@ -16,6 +16,9 @@
  * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
+ * rp2_forward_dynamics_batch: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
+ * rp2_inverse_dynamics_batch: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_dynamics_batch: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
 #include "rp2.h"
@@ -285,12 +288,17 @@ int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF
     return rp2_OK;
 }
 
+/* rp2_forward_dynamics: a pivot is not positive.  NaN or inf in an input may be why. */
+static int rp2_forward_dynamics_refused(const rp2_params *p, const rp2_real theta[rp2_NDOF], const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF])
+{
+    return ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(u[0]) | rp2_expbits(u[1]) | rp2_expbits(u[2]) | rp2_expbits(u[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) ? rp2_ERR_NONFINITE : rp2_ERR_NOT_SPD;
+}
+
 /* Theta'' by the O(n) articulated-body recursion; ddtheta is written only on success:
  * the articulated inertia D_i of every joint must be positive definite. */
 int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF])
 {
-    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(u[0]) | rp2_expbits(u[1]) | rp2_expbits(u[2]) | rp2_expbits(u[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
     rp2_real s2, c2;
@@ -332,10 +340,10 @@ int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     const rp2_real b2_3 = -hx2*x1;
     const rp2_real x2 = hx2 + l2*mr2;
     const rp2_real It2_22 = IP2_zz + hx2*l2 + l2*x2;
-    if (!(It2_22 > 0.0)) return rp2_ERR_NOT_SPD;
+    if (!(It2_22 > 0.0)) return rp2_forward_dynamics_refused(p, theta, dtheta, u);
     const rp2_real uj2l = F2 - b2_3;
     const rp2_real det2 = It2_22*mr2;
-    if (!(det2 > 0.0)) return rp2_ERR_NOT_SPD;
+    if (!(det2 > 0.0)) return rp2_forward_dynamics_refused(p, theta, dtheta, u);
     const rp2_real rdet2 = (1.0/det2);
     const rp2_real Di2_qq = mr2*rdet2;
     const rp2_real Di2_ll = It2_22*rdet2;
@@ -355,7 +363,7 @@ int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     const rp2_real pc2t_4 = c2*pa2_4 + pa2_3*s2;
     const rp2_real x3 = hx1 + l1*(Ic2z_44 + mr1);
     const rp2_real It1_22 = IP1_zz + hx1*l1 + l1*x3;
-    if (!(It1_22 > 0.0)) return rp2_ERR_NOT_SPD;
+    if (!(It1_22 > 0.0)) return rp2_forward_dynamics_refused(p, theta, dtheta, u);
     const rp2_real It1_23 = Ic2z_34*l1;
     const rp2_real It1_33 = Ic2z_33 + mr1;
     const rp2_real pt1_2 = l1*pc2t_4 + pa2_2;
@@ -364,7 +372,7 @@ int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     const rp2_real uj1l = F1 - pt1_3;
     const rp2_real x4 = It1_22*It1_33;
     const rp2_real det1 = -(It1_23*It1_23) + x4;
-    if (!(det1 - 3.552713678800501e-15*x4 > 0.0)) return rp2_ERR_NOT_SPD;
+    if (!(det1 - 3.552713678800501e-15*x4 > 0.0)) return rp2_forward_dynamics_refused(p, theta, dtheta, u);
     const rp2_real rdet1 = (1.0/det1);
     const rp2_real Di1_qq = It1_33*rdet1;
     const rp2_real Di1_ql = -It1_23*rdet1;
@@ -398,7 +406,6 @@ int rp2_forward_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real ddtheta[rp2_NDOF], rp2_real u[rp2_NDOF])
 {
-    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(ddtheta[0]) | rp2_expbits(ddtheta[1]) | rp2_expbits(ddtheta[2]) | rp2_expbits(ddtheta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
     rp2_real s2, c2;
@@ -462,7 +469,6 @@ int rp2_inverse_dynamics(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 int rp2_tip_pose(const rp2_params *p, const rp2_real theta[rp2_NDOF], rp2_real position[3],
         rp2_real rotation[9])
 {
-    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
     (void)p;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
@@ -496,7 +502,6 @@ int rp2_tip_pose(const rp2_params *p, const rp2_real theta[rp2_NDOF], rp2_real p
 int rp2_frame_origins(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         rp2_real origins[3 * (rp2_NLINKS + 1)])
 {
-    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
     (void)p;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
@@ -528,7 +533,6 @@ int rp2_frame_origins(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 int rp2_tip_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         rp2_real jacobian[6 * rp2_NDOF])
 {
-    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3])) >> 63) return rp2_ERR_NONFINITE;
     (void)p;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
@@ -577,7 +581,6 @@ int rp2_tip_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 int rp2_tip_bias(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], rp2_real bias[6])
 {
-    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3])) >> 63) return rp2_ERR_NONFINITE;
     (void)p;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
@@ -613,7 +616,6 @@ int rp2_tip_bias(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 int rp2_energy(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], rp2_real *kinetic, rp2_real *potential)
 {
-    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
     rp2_real s2, c2;
@@ -665,7 +667,6 @@ int rp2_energy(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 int rp2_gravity(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         rp2_real u[rp2_NDOF])
 {
-    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1])) >> 63) return rp2_ERR_NONFINITE;
     rp2_real s1, c1;
     rp2_SINCOS(theta[0], s1, c1);
     rp2_real s2, c2;
@@ -696,4 +697,479 @@ int rp2_gravity(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     u[2] = -g1_x*mb1;
     u[3] = -B0_2*g2_x;
     return rp2_OK;
+}
+
+/* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
+ * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
+ * ORed (integer ORs reassociate freely: no serial chain) and the top bit tested once. */
+static uint64_t rp2_batch_expbits(const rp2_real x)
+{
+    union { rp2_real r; uint64_t u; } bits;
+    bits.r = x;
+    return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
+}
+
+/* The top bit is set exactly when !(x > 0): x is 0, negative or NaN.  bits(x) - 1 is below
+ * the bits of +inf exactly for 0 < x <= inf; integer work, so it vectorises with the rest. */
+static uint64_t rp2_batch_notpos(const rp2_real x)
+{
+    union { rp2_real r; uint64_t u; } bits;
+    uint64_t below;
+    bits.r = x;
+    below = bits.u - 1u;
+    return below | (below + UINT64_C(0x0010000000000000));
+}
+
+/* The batch functions run the states in blocks of rp2_BATCH_LANES (their stack holds
+ * an array of that many entries per input and result): 8 lanes fill one 256-bit vector of
+ * 32-bit numbers, or two of 64-bit ones.  Without a vector unit (Cortex-M, say) 1: one
+ * state at a time, in the stack of about one single call.  Any number from 1 works. */
+#ifndef rp2_BATCH_LANES
+#if defined(__SSE2__) || defined(_M_X64) || defined(__ARM_NEON) || defined(_M_ARM64) \
+    || defined(__ARM_FEATURE_MVE) || defined(__ALTIVEC__) || defined(__riscv_vector) || defined(__wasm_simd128__)
+#define rp2_BATCH_LANES 8
+#else
+#define rp2_BATCH_LANES 1
+#endif
+#endif
+
+/* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
+ * (count is rp2_BATCH_LANES times the number of angles).  The default calls the scalar
+ * hook rp2_SINCOS on each, so that a batch gives the single calls' numbers exactly;
+ * bind a vector one when compiling, e.g. -D'rp2_SINCOS_V(x,s,c,n)=my_sincos_v((x),(s),(c),(n))'
+ * (SLEEF's Sleef_sincosd4_u10avx2 over 4 entries at a time, a polynomial). */
+#ifndef rp2_SINCOS_V
+#define rp2_SINCOS_V(x, s, c, count) rp2_sincos_v((x), (s), (c), (count))
+static void rp2_sincos_v(const rp2_real *x, rp2_real *s, rp2_real *c, const int count)
+{
+    int k;
+    for (k = 0; k < count; ++k) {  /* x[k] read once: the compiler may pair sin and cos (sincos) */
+        const rp2_real a = x[k];
+        rp2_SINCOS(a, s[k], c[k]);
+    }
+}
+#endif
+
+/* rp2_forward_dynamics for count states (see rp2.h). */
+long rp2_forward_dynamics_batch(const rp2_params *p, long count,
+        const rp2_real *theta, const rp2_real *dtheta, const rp2_real *u, rp2_real *ddtheta, int *status)
+{
+    enum { W = rp2_BATCH_LANES };
+    rp2_real ang[2 * W], sn[2 * W], cs[2 * W];
+    rp2_real xin[10 * W];
+    rp2_real res[4 * W];
+    uint64_t bad[W];
+    uint64_t pivots[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real J2zz = p->J[1][2][2];
+    if (((rp2_batch_expbits(p->gravity[0]) | rp2_batch_expbits(p->gravity[1]) | rp2_batch_expbits(p->L[0]) | rp2_batch_expbits(p->L[1]) | rp2_batch_expbits(p->mu[0]) | rp2_batch_expbits(p->mu[1]) | rp2_batch_expbits(p->J[0][2][2]) | rp2_batch_expbits(p->J[1][2][2])) >> 63) && count > 0) {  /* every state refused */
+        for (k = 0; k < count; ++k) status[k] = rp2_ERR_NONFINITE;
+        return count;
+    }
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp2_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            xin[0 * W + j] = theta[at + 2];
+            xin[1 * W + j] = theta[at + 3];
+            xin[2 * W + j] = dtheta[at + 0];
+            xin[3 * W + j] = dtheta[at + 1];
+            xin[4 * W + j] = dtheta[at + 2];
+            xin[5 * W + j] = dtheta[at + 3];
+            xin[6 * W + j] = u[at + 0];
+            xin[7 * W + j] = u[at + 1];
+            xin[8 * W + j] = u[at + 2];
+            xin[9 * W + j] = u[at + 3];
+        }
+        rp2_SINCOS_V(ang, sn, cs, 2 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp2_real s1 = sn[0 * W + j];
+            const rp2_real c1 = cs[0 * W + j];
+            const rp2_real s2 = sn[1 * W + j];
+            const rp2_real c2 = cs[1 * W + j];
+            const rp2_real l1 = xin[0 * W + j];
+            const rp2_real l2 = xin[1 * W + j];
+            const rp2_real dq1 = xin[2 * W + j];
+            const rp2_real dq2 = xin[3 * W + j];
+            const rp2_real dl1 = xin[4 * W + j];
+            const rp2_real dl2 = xin[5 * W + j];
+            const rp2_real tau1 = xin[6 * W + j];
+            const rp2_real tau2 = xin[7 * W + j];
+            const rp2_real F1 = xin[8 * W + j];
+            const rp2_real F2 = xin[9 * W + j];
+            const rp2_real x0 = (dq1*dq1);
+            const rp2_real c1_3 = -l1*x0;
+            const rp2_real c1_4 = 2.0*dl1*dq1;
+            const rp2_real w2_z = dq1 + dq2;
+            const rp2_real x1 = (w2_z*w2_z);
+            const rp2_real c2_3 = -l2*x1;
+            const rp2_real c2_4 = 2.0*dl2*w2_z;
+            const rp2_real mr1 = L1*mu1;
+            const rp2_real hx1 = -(1.0/2.0)*L1*mr1;
+            const rp2_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+            const rp2_real IP1_zz = Ir1 + J1zz*L1;
+            const rp2_real mr2 = L2*mu2;
+            const rp2_real hx2 = -(1.0/2.0)*L2*mr2;
+            const rp2_real Ir2 = ((1.0/3.0))*(L2*L2)*mr2;
+            const rp2_real IP2_zz = Ir2 + J2zz*L2;
+            const rp2_real b1_3 = -hx1*x0;
+            const rp2_real b2_3 = -hx2*x1;
+            const rp2_real x2 = hx2 + l2*mr2;
+            const rp2_real It2_22 = IP2_zz + hx2*l2 + l2*x2;
+            const rp2_real uj2l = F2 - b2_3;
+            const rp2_real det2 = It2_22*mr2;
+            const rp2_real rdet2 = (1.0/det2);
+            const rp2_real Di2_qq = mr2*rdet2;
+            const rp2_real Di2_ll = It2_22*rdet2;
+            const rp2_real W2_2q = Di2_qq*It2_22;
+            const rp2_real W2_3l = Di2_ll*mr2;
+            const rp2_real W2_4q = Di2_qq*x2;
+            const rp2_real Ia2_44 = -W2_4q*x2 + mr2;
+            const rp2_real pa2_2 = W2_2q*tau2;
+            const rp2_real pa2_3 = W2_3l*uj2l + b2_3;
+            const rp2_real pa2_4 = Ia2_44*c2_4 + W2_4q*tau2;
+            const rp2_real Ic2h_43 = -Ia2_44*s2;
+            const rp2_real Ic2h_44 = Ia2_44*c2;
+            const rp2_real Ic2z_33 = -Ic2h_43*s2;
+            const rp2_real Ic2z_34 = -Ic2h_44*s2;
+            const rp2_real Ic2z_44 = Ic2h_44*c2;
+            const rp2_real pc2t_3 = c2*pa2_3 - pa2_4*s2;
+            const rp2_real pc2t_4 = c2*pa2_4 + pa2_3*s2;
+            const rp2_real x3 = hx1 + l1*(Ic2z_44 + mr1);
+            const rp2_real It1_22 = IP1_zz + hx1*l1 + l1*x3;
+            const rp2_real It1_23 = Ic2z_34*l1;
+            const rp2_real It1_33 = Ic2z_33 + mr1;
+            const rp2_real pt1_2 = l1*pc2t_4 + pa2_2;
+            const rp2_real pt1_3 = b1_3 + pc2t_3;
+            const rp2_real uj1q = -pt1_2 + tau1;
+            const rp2_real uj1l = F1 - pt1_3;
+            const rp2_real x4 = It1_22*It1_33;
+            const rp2_real det1 = -(It1_23*It1_23) + x4;
+            const rp2_real rdet1 = (1.0/det1);
+            const rp2_real Di1_qq = It1_33*rdet1;
+            const rp2_real Di1_ql = -It1_23*rdet1;
+            const rp2_real Di1_ll = It1_22*rdet1;
+            const rp2_real ar1_3 = -c1*gx - gy*s1;
+            const rp2_real ar1_4 = -c1*gy + gx*s1;
+            const rp2_real ap1_3 = ar1_3 + c1_3;
+            const rp2_real ap1_4 = ar1_4 + c1_4;
+            const rp2_real x5 = -Ic2z_34*ap1_4 - It1_33*ap1_3 + uj1l;
+            const rp2_real x6 = -It1_23*ap1_3 - ap1_4*x3 + uj1q;
+            const rp2_real dd1q = Di1_ql*x5 + Di1_qq*x6;
+            const rp2_real dd1l = Di1_ll*x5 + Di1_ql*x6;
+            const rp2_real a1_3 = ap1_3 + dd1l;
+            const rp2_real a1_4 = ap1_4 + dd1q*l1;
+            const rp2_real ar2_3 = a1_3*c2 + a1_4*s2;
+            const rp2_real ar2_4 = -a1_3*s2 + a1_4*c2;
+            const rp2_real ap2_3 = ar2_3 + c2_3;
+            const rp2_real ap2_4 = ar2_4 + c2_4;
+            const rp2_real dd2q = Di2_qq*(-It2_22*dd1q - ap2_4*x2 + tau2);
+            const rp2_real dd2l = Di2_ll*(-ap2_3*mr2 + uj2l);
+            const rp2_real o0 = dd1q;
+            res[0 * W + j] = o0;
+            const rp2_real o1 = dd2q;
+            res[1 * W + j] = o1;
+            const rp2_real o2 = dd1l;
+            res[2 * W + j] = o2;
+            const rp2_real o3 = dd2l;
+            res[3 * W + j] = o3;
+            bad[j] = rp2_batch_expbits(o0) | rp2_batch_expbits(o1) | rp2_batch_expbits(o2) | rp2_batch_expbits(o3);
+            pivots[j] = rp2_batch_notpos(It2_22) | rp2_batch_notpos(det2) | rp2_batch_notpos(It1_22) | rp2_batch_notpos(det1 - 3.552713678800501e-15*x4);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp2_OK;
+            k = k0 + j;
+            if ((bad[j] | pivots[j]) >> 63) {  /* the single call's code */
+                if ((rp2_batch_expbits(theta[k * rp2_NDOF + 0]) | rp2_batch_expbits(theta[k * rp2_NDOF + 1]) | rp2_batch_expbits(theta[k * rp2_NDOF + 2]) | rp2_batch_expbits(theta[k * rp2_NDOF + 3]) | rp2_batch_expbits(dtheta[k * rp2_NDOF + 0]) | rp2_batch_expbits(dtheta[k * rp2_NDOF + 1]) | rp2_batch_expbits(dtheta[k * rp2_NDOF + 2]) | rp2_batch_expbits(dtheta[k * rp2_NDOF + 3]) | rp2_batch_expbits(u[k * rp2_NDOF + 0]) | rp2_batch_expbits(u[k * rp2_NDOF + 1]) | rp2_batch_expbits(u[k * rp2_NDOF + 2]) | rp2_batch_expbits(u[k * rp2_NDOF + 3])) >> 63) s = rp2_ERR_NONFINITE;
+                else s = pivots[j] >> 63 ? rp2_ERR_NOT_SPD : rp2_ERR_NONFINITE;
+            }
+            status[k] = s;
+            if (s != rp2_OK) {
+                ++failed;
+                continue;
+            }
+            ddtheta[k * (rp2_NDOF) + 0] = res[0 * W + j];
+            ddtheta[k * (rp2_NDOF) + 1] = res[1 * W + j];
+            ddtheta[k * (rp2_NDOF) + 2] = res[2 * W + j];
+            ddtheta[k * (rp2_NDOF) + 3] = res[3 * W + j];
+        }
+    }
+    return failed;
+}
+
+/* rp2_inverse_dynamics for count states (see rp2.h). */
+long rp2_inverse_dynamics_batch(const rp2_params *p, long count,
+        const rp2_real *theta, const rp2_real *dtheta, const rp2_real *ddtheta, rp2_real *u, int *status)
+{
+    enum { W = rp2_BATCH_LANES };
+    rp2_real ang[2 * W], sn[2 * W], cs[2 * W];
+    rp2_real xin[10 * W];
+    rp2_real res[4 * W];
+    uint64_t bad[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real J2zz = p->J[1][2][2];
+    if (((rp2_batch_expbits(p->gravity[0]) | rp2_batch_expbits(p->gravity[1]) | rp2_batch_expbits(p->L[0]) | rp2_batch_expbits(p->L[1]) | rp2_batch_expbits(p->mu[0]) | rp2_batch_expbits(p->mu[1]) | rp2_batch_expbits(p->J[0][2][2]) | rp2_batch_expbits(p->J[1][2][2])) >> 63) && count > 0) {  /* every state refused */
+        for (k = 0; k < count; ++k) status[k] = rp2_ERR_NONFINITE;
+        return count;
+    }
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp2_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            xin[0 * W + j] = theta[at + 2];
+            xin[1 * W + j] = theta[at + 3];
+            xin[2 * W + j] = dtheta[at + 0];
+            xin[3 * W + j] = dtheta[at + 1];
+            xin[4 * W + j] = dtheta[at + 2];
+            xin[5 * W + j] = dtheta[at + 3];
+            xin[6 * W + j] = ddtheta[at + 0];
+            xin[7 * W + j] = ddtheta[at + 1];
+            xin[8 * W + j] = ddtheta[at + 2];
+            xin[9 * W + j] = ddtheta[at + 3];
+        }
+        rp2_SINCOS_V(ang, sn, cs, 2 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp2_real s1 = sn[0 * W + j];
+            const rp2_real c1 = cs[0 * W + j];
+            const rp2_real s2 = sn[1 * W + j];
+            const rp2_real c2 = cs[1 * W + j];
+            const rp2_real l1 = xin[0 * W + j];
+            const rp2_real l2 = xin[1 * W + j];
+            const rp2_real dq1 = xin[2 * W + j];
+            const rp2_real dq2 = xin[3 * W + j];
+            const rp2_real dl1 = xin[4 * W + j];
+            const rp2_real dl2 = xin[5 * W + j];
+            const rp2_real ddq1 = xin[6 * W + j];
+            const rp2_real ddq2 = xin[7 * W + j];
+            const rp2_real ddl1 = xin[8 * W + j];
+            const rp2_real ddl2 = xin[9 * W + j];
+            const rp2_real B0_1 = L1*mu1;
+            const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+            const rp2_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+            const rp2_real B8_1_zz = J1zz*L1;
+            const rp2_real B0_2 = L2*mu2;
+            const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+            const rp2_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+            const rp2_real B8_2_zz = J2zz*L2;
+            const rp2_real aA1_x = -c1*gx - gy*s1;
+            const rp2_real aA1_y = -c1*gy + gx*s1;
+            const rp2_real w2_z = dq1 + dq2;
+            const rp2_real dw2_z = ddq1 + ddq2;
+            const rp2_real x2 = (dq1*dq1);
+            const rp2_real x3 = aA1_x + ddl1;
+            const rp2_real aAp2_x = -l1*x2 + x3;
+            const rp2_real x4 = aA1_y + 2.0*dl1*dq1;
+            const rp2_real aAp2_y = ddq1*l1 + x4;
+            const rp2_real aA2_x = aAp2_x*c2 + aAp2_y*s2;
+            const rp2_real aA2_y = -aAp2_x*s2 + aAp2_y*c2;
+            const rp2_real SA1_x = B0_1*x3 - B3_1*x2;
+            const rp2_real TA1_z = B3_1*x4 + B7_1*ddq1 + B8_1_zz*ddq1;
+            const rp2_real aAS2_x = aA2_x + ddl2;
+            const rp2_real aAS2_y = aA2_y + 2.0*dl2*w2_z;
+            const rp2_real SA2_x = B0_2*aAS2_x - B3_2*(w2_z*w2_z);
+            const rp2_real SA2_y = B0_2*aAS2_y + B3_2*dw2_z;
+            const rp2_real TA2_z = B3_2*aAS2_y + B7_2*dw2_z + B8_2_zz*dw2_z;
+            const rp2_real phiA1_x = SA2_x*c2 - SA2_y*s2;
+            const rp2_real phiA1_y = SA2_x*s2 + SA2_y*c2;
+            const rp2_real chiA1_z = TA1_z + TA2_z + l1*phiA1_y;
+            const rp2_real o0 = chiA1_z;
+            res[0 * W + j] = o0;
+            const rp2_real o1 = TA2_z;
+            res[1 * W + j] = o1;
+            const rp2_real o2 = SA1_x + phiA1_x;
+            res[2 * W + j] = o2;
+            const rp2_real o3 = SA2_x;
+            res[3 * W + j] = o3;
+            bad[j] = rp2_batch_expbits(o0) | rp2_batch_expbits(o1) | rp2_batch_expbits(o2) | rp2_batch_expbits(o3);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp2_OK;
+            k = k0 + j;
+            if (bad[j] >> 63) {  /* the single call's code */
+                if ((rp2_batch_expbits(theta[k * rp2_NDOF + 0]) | rp2_batch_expbits(theta[k * rp2_NDOF + 1]) | rp2_batch_expbits(theta[k * rp2_NDOF + 2]) | rp2_batch_expbits(theta[k * rp2_NDOF + 3]) | rp2_batch_expbits(dtheta[k * rp2_NDOF + 0]) | rp2_batch_expbits(dtheta[k * rp2_NDOF + 1]) | rp2_batch_expbits(dtheta[k * rp2_NDOF + 2]) | rp2_batch_expbits(dtheta[k * rp2_NDOF + 3]) | rp2_batch_expbits(ddtheta[k * rp2_NDOF + 0]) | rp2_batch_expbits(ddtheta[k * rp2_NDOF + 1]) | rp2_batch_expbits(ddtheta[k * rp2_NDOF + 2]) | rp2_batch_expbits(ddtheta[k * rp2_NDOF + 3])) >> 63) s = rp2_ERR_NONFINITE;
+                else s = rp2_ERR_NONFINITE;
+            }
+            status[k] = s;
+            if (s != rp2_OK) {
+                ++failed;
+                continue;
+            }
+            u[k * (rp2_NDOF) + 0] = res[0 * W + j];
+            u[k * (rp2_NDOF) + 1] = res[1 * W + j];
+            u[k * (rp2_NDOF) + 2] = res[2 * W + j];
+            u[k * (rp2_NDOF) + 3] = res[3 * W + j];
+        }
+    }
+    return failed;
+}
+
+/* rp2_dynamics for count states (see rp2.h): I and Re of every state are written. */
+long rp2_dynamics_batch(const rp2_params *p, long count,
+        const rp2_real *theta, const rp2_real *dtheta, const rp2_real *u, rp2_real *inertia, rp2_real *Re, int *status)
+{
+    enum { W = rp2_BATCH_LANES };
+    rp2_real ang[2 * W], sn[2 * W], cs[2 * W];
+    rp2_real xin[10 * W];
+    rp2_real res[14 * W];
+    uint64_t bad[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real J2zz = p->J[1][2][2];
+    const int params_bad = (int)((rp2_batch_expbits(p->gravity[0]) | rp2_batch_expbits(p->gravity[1]) | rp2_batch_expbits(p->L[0]) | rp2_batch_expbits(p->L[1]) | rp2_batch_expbits(p->mu[0]) | rp2_batch_expbits(p->mu[1]) | rp2_batch_expbits(p->J[0][2][2]) | rp2_batch_expbits(p->J[1][2][2])) >> 63);
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp2_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            xin[0 * W + j] = theta[at + 2];
+            xin[1 * W + j] = theta[at + 3];
+            xin[2 * W + j] = dtheta[at + 0];
+            xin[3 * W + j] = dtheta[at + 1];
+            xin[4 * W + j] = dtheta[at + 2];
+            xin[5 * W + j] = dtheta[at + 3];
+            xin[6 * W + j] = u[at + 0];
+            xin[7 * W + j] = u[at + 1];
+            xin[8 * W + j] = u[at + 2];
+            xin[9 * W + j] = u[at + 3];
+        }
+        rp2_SINCOS_V(ang, sn, cs, 2 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp2_real s1 = sn[0 * W + j];
+            const rp2_real c1 = cs[0 * W + j];
+            const rp2_real s2 = sn[1 * W + j];
+            const rp2_real c2 = cs[1 * W + j];
+            const rp2_real l1 = xin[0 * W + j];
+            const rp2_real l2 = xin[1 * W + j];
+            const rp2_real dq1 = xin[2 * W + j];
+            const rp2_real dq2 = xin[3 * W + j];
+            const rp2_real dl1 = xin[4 * W + j];
+            const rp2_real dl2 = xin[5 * W + j];
+            const rp2_real tau1 = xin[6 * W + j];
+            const rp2_real tau2 = xin[7 * W + j];
+            const rp2_real F1 = xin[8 * W + j];
+            const rp2_real F2 = xin[9 * W + j];
+            const rp2_real B0_1 = L1*mu1;
+            const rp2_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+            const rp2_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+            const rp2_real B8_1_zz = J1zz*L1;
+            const rp2_real B0_2 = L2*mu2;
+            const rp2_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+            const rp2_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+            const rp2_real B8_2_zz = J2zz*L2;
+            const rp2_real aO1_x = -c1*gx - gy*s1;
+            const rp2_real aO1_y = -c1*gy + gx*s1;
+            const rp2_real w2_z = dq1 + dq2;
+            const rp2_real x2 = (dq1*dq1);
+            const rp2_real aOp2_x = aO1_x - l1*x2;
+            const rp2_real x3 = aO1_y + 2.0*dl1*dq1;
+            const rp2_real aO2_x = aOp2_x*c2 + s2*x3;
+            const rp2_real aO2_y = -aOp2_x*s2 + c2*x3;
+            const rp2_real S1_x = B0_1*aO1_x - B3_1*x2;
+            const rp2_real T1_z = B3_1*x3;
+            const rp2_real aS2_y = aO2_y + 2.0*dl2*w2_z;
+            const rp2_real S2_x = B0_2*aO2_x - B3_2*(w2_z*w2_z);
+            const rp2_real S2_y = B0_2*aS2_y;
+            const rp2_real T2_z = B3_2*aS2_y;
+            const rp2_real phi1_x = S2_x*c2 - S2_y*s2;
+            const rp2_real phi1_y = S2_x*s2 + S2_y*c2;
+            const rp2_real chi1_z = T1_z + T2_z + l1*phi1_y;
+            const rp2_real x4 = B3_2*c2;
+            const rp2_real x5 = B3_2*s2;
+            const rp2_real mb1 = B0_1 + B0_2;
+            const rp2_real x6 = B7_2 + B8_2_zz;
+            const rp2_real Tb1_zz = B0_2*(l1*l1) + B7_1 + B8_1_zz + 2.0*l1*x4 + x6;
+            const rp2_real mq2_1_z = l1*x4 + x6;
+            const rp2_real fl2_1_x = B0_2*c2;
+            const rp2_real fl2_1_y = B0_2*s2;
+            const rp2_real ml2_1_z = fl2_1_y*l1;
+            const rp2_real o0 = Tb1_zz;
+            res[0 * W + j] = o0;
+            const rp2_real o1 = mq2_1_z;
+            res[1 * W + j] = o1;
+            const rp2_real o2 = -x5;
+            res[2 * W + j] = o2;
+            const rp2_real o3 = ml2_1_z;
+            res[3 * W + j] = o3;
+            const rp2_real o4 = x6;
+            res[4 * W + j] = o4;
+            const rp2_real o5 = -x5;
+            res[5 * W + j] = o5;
+            const rp2_real o6 = 0.0;
+            res[6 * W + j] = o6;
+            const rp2_real o7 = mb1;
+            res[7 * W + j] = o7;
+            const rp2_real o8 = fl2_1_x;
+            res[8 * W + j] = o8;
+            const rp2_real o9 = B0_2;
+            res[9 * W + j] = o9;
+            const rp2_real o10 = -chi1_z + tau1;
+            res[10 * W + j] = o10;
+            const rp2_real o11 = -T2_z + tau2;
+            res[11 * W + j] = o11;
+            const rp2_real o12 = F1 - S1_x - phi1_x;
+            res[12 * W + j] = o12;
+            const rp2_real o13 = F2 - S2_x;
+            res[13 * W + j] = o13;
+            bad[j] = rp2_batch_expbits(o0) | rp2_batch_expbits(o1) | rp2_batch_expbits(o2) | rp2_batch_expbits(o3) | rp2_batch_expbits(o4) | rp2_batch_expbits(o5) | rp2_batch_expbits(o7) | rp2_batch_expbits(o8) | rp2_batch_expbits(o9) | rp2_batch_expbits(o10) | rp2_batch_expbits(o11) | rp2_batch_expbits(o12) | rp2_batch_expbits(o13);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp2_OK;
+            k = k0 + j;
+            if ((bad[j] >> 63) || params_bad) s = rp2_ERR_NONFINITE;
+            status[k] = s;
+            failed += s != rp2_OK;
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 0] = res[0 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 1] = res[1 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 4] = res[1 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 2] = res[2 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 8] = res[2 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 3] = res[3 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 12] = res[3 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 5] = res[4 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 6] = res[5 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 9] = res[5 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 7] = res[6 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 13] = res[6 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 10] = res[7 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 11] = res[8 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 14] = res[8 * W + j];
+            inertia[k * (rp2_NDOF * rp2_NDOF) + 15] = res[9 * W + j];
+            Re[k * (rp2_NDOF) + 0] = res[10 * W + j];
+            Re[k * (rp2_NDOF) + 1] = res[11 * W + j];
+            Re[k * (rp2_NDOF) + 2] = res[12 * W + j];
+            Re[k * (rp2_NDOF) + 3] = res[13 * W + j];
+        }
+    }
+    return failed;
 }

@@ -16,6 +16,9 @@
  * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
+ * rp2_forward_dynamics_batch: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
+ * rp2_inverse_dynamics_batch: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_dynamics_batch: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
  * Arithmetic of rp2_mass_matrix + rp2_rhs: 92; the seed's algorithm: 751
  */
 #ifndef GEN_RP_H_rp2
@@ -91,6 +94,25 @@ int rp2_energy(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 /* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
 int rp2_gravity(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         rp2_real u[rp2_NDOF]);
+
+/*
+ * Batches (docs/c-api.md): count states in one call, each as by the single function.
+ * Arrays are state-major, as a caller holds them: theta is rp2_real theta[count][NDOF]
+ * passed as &theta[0][0] (state k at theta + k * NDOF), likewise dtheta, u, ddtheta, Re;
+ * inertia is [count][NDOF * NDOF] and status [count].  status[k] is the single call's
+ * return code for state k, and the outputs of a state that fails are left untouched, as
+ * the single call leaves them.  rp2_dynamics_batch writes I and Re of every state, as
+ * rp2_dynamics does, and sets status[k] to rp2_ERR_NONFINITE when an input it reads, a parameter
+ * or a result of state k is not finite.  Each returns the number of states whose status is
+ * not rp2_OK (count <= 0: none).  No allocation; the sines and cosines of a block of states go through the
+ * vector hook rp2_SINCOS_V (see the .c file).
+ */
+long rp2_forward_dynamics_batch(const rp2_params *p, long count,
+        const rp2_real *theta, const rp2_real *dtheta, const rp2_real *u, rp2_real *ddtheta, int *status);
+long rp2_inverse_dynamics_batch(const rp2_params *p, long count,
+        const rp2_real *theta, const rp2_real *dtheta, const rp2_real *ddtheta, rp2_real *u, int *status);
+long rp2_dynamics_batch(const rp2_params *p, long count,
+        const rp2_real *theta, const rp2_real *dtheta, const rp2_real *u, rp2_real *inertia, rp2_real *Re, int *status);
 
 #ifdef __cplusplus
 }

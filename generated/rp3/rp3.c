@@ -16,6 +16,9 @@
  * rp3_energy: 40 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_gravity: 23 adds, 37 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
+ * rp3_forward_dynamics_batch: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
+ * rp3_inverse_dynamics_batch: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_dynamics_batch: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
 #include "rp3.h"
@@ -445,12 +448,17 @@ int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF
     return rp3_OK;
 }
 
+/* rp3_forward_dynamics: a pivot is not positive.  NaN or inf in an input may be why. */
+static int rp3_forward_dynamics_refused(const rp3_params *p, const rp3_real theta[rp3_NDOF], const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF])
+{
+    return ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(u[0]) | rp3_expbits(u[1]) | rp3_expbits(u[2]) | rp3_expbits(u[3]) | rp3_expbits(u[4]) | rp3_expbits(u[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) ? rp3_ERR_NONFINITE : rp3_ERR_NOT_SPD;
+}
+
 /* Theta'' by the O(n) articulated-body recursion; ddtheta is written only on success:
  * the articulated inertia D_i of every joint must be positive definite. */
 int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF])
 {
-    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(u[0]) | rp3_expbits(u[1]) | rp3_expbits(u[2]) | rp3_expbits(u[3]) | rp3_expbits(u[4]) | rp3_expbits(u[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
     rp3_real s2, c2;
@@ -511,10 +519,10 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     const rp3_real b3_3 = -hx3*x2;
     const rp3_real x3 = hx3 + l3*mr3;
     const rp3_real It3_22 = IP3_zz + hx3*l3 + l3*x3;
-    if (!(It3_22 > 0.0)) return rp3_ERR_NOT_SPD;
+    if (!(It3_22 > 0.0)) return rp3_forward_dynamics_refused(p, theta, dtheta, u);
     const rp3_real uj3l = F3 - b3_3;
     const rp3_real det3 = It3_22*mr3;
-    if (!(det3 > 0.0)) return rp3_ERR_NOT_SPD;
+    if (!(det3 > 0.0)) return rp3_forward_dynamics_refused(p, theta, dtheta, u);
     const rp3_real rdet3 = (1.0/det3);
     const rp3_real Di3_qq = mr3*rdet3;
     const rp3_real Di3_ll = It3_22*rdet3;
@@ -535,7 +543,7 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     const rp3_real x4 = Ic3z_44 + mr2;
     const rp3_real x5 = hx2 + l2*x4;
     const rp3_real It2_22 = IP2_zz + hx2*l2 + l2*x5;
-    if (!(It2_22 > 0.0)) return rp3_ERR_NOT_SPD;
+    if (!(It2_22 > 0.0)) return rp3_forward_dynamics_refused(p, theta, dtheta, u);
     const rp3_real It2_23 = Ic3z_34*l2;
     const rp3_real It2_33 = Ic3z_33 + mr2;
     const rp3_real pt2_2 = l2*pc3t_4 + pa3_2;
@@ -544,7 +552,7 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     const rp3_real uj2l = F2 - pt2_3;
     const rp3_real x6 = It2_22*It2_33;
     const rp3_real det2 = -(It2_23*It2_23) + x6;
-    if (!(det2 - 3.552713678800501e-15*x6 > 0.0)) return rp3_ERR_NOT_SPD;
+    if (!(det2 - 3.552713678800501e-15*x6 > 0.0)) return rp3_forward_dynamics_refused(p, theta, dtheta, u);
     const rp3_real rdet2 = (1.0/det2);
     const rp3_real Di2_qq = It2_33*rdet2;
     const rp3_real Di2_ql = -It2_23*rdet2;
@@ -569,7 +577,7 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     const rp3_real pc2t_4 = c2*pa2_4 + pa2_3*s2;
     const rp3_real x8 = hx1 + l1*(Ic2z_44 + mr1);
     const rp3_real It1_22 = IP1_zz + hx1*l1 + l1*x8;
-    if (!(It1_22 > 0.0)) return rp3_ERR_NOT_SPD;
+    if (!(It1_22 > 0.0)) return rp3_forward_dynamics_refused(p, theta, dtheta, u);
     const rp3_real It1_23 = Ic2z_34*l1;
     const rp3_real It1_33 = Ic2z_33 + mr1;
     const rp3_real pt1_2 = l1*pc2t_4 + pa2_2;
@@ -578,7 +586,7 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     const rp3_real uj1l = F1 - pt1_3;
     const rp3_real x9 = It1_22*It1_33;
     const rp3_real det1 = -(It1_23*It1_23) + x9;
-    if (!(det1 - 3.552713678800501e-15*x9 > 0.0)) return rp3_ERR_NOT_SPD;
+    if (!(det1 - 3.552713678800501e-15*x9 > 0.0)) return rp3_forward_dynamics_refused(p, theta, dtheta, u);
     const rp3_real rdet1 = (1.0/det1);
     const rp3_real Di1_qq = It1_33*rdet1;
     const rp3_real Di1_ql = -It1_23*rdet1;
@@ -625,7 +633,6 @@ int rp3_forward_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF], rp3_real u[rp3_NDOF])
 {
-    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(ddtheta[0]) | rp3_expbits(ddtheta[1]) | rp3_expbits(ddtheta[2]) | rp3_expbits(ddtheta[3]) | rp3_expbits(ddtheta[4]) | rp3_expbits(ddtheta[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
     rp3_real s2, c2;
@@ -722,7 +729,6 @@ int rp3_inverse_dynamics(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 int rp3_tip_pose(const rp3_params *p, const rp3_real theta[rp3_NDOF], rp3_real position[3],
         rp3_real rotation[9])
 {
-    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5])) >> 63) return rp3_ERR_NONFINITE;
     (void)p;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
@@ -765,7 +771,6 @@ int rp3_tip_pose(const rp3_params *p, const rp3_real theta[rp3_NDOF], rp3_real p
 int rp3_frame_origins(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         rp3_real origins[3 * (rp3_NLINKS + 1)])
 {
-    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5])) >> 63) return rp3_ERR_NONFINITE;
     (void)p;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
@@ -807,7 +812,6 @@ int rp3_frame_origins(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 int rp3_tip_jacobian(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         rp3_real jacobian[6 * rp3_NDOF])
 {
-    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5])) >> 63) return rp3_ERR_NONFINITE;
     (void)p;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
@@ -877,7 +881,6 @@ int rp3_tip_jacobian(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 int rp3_tip_bias(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], rp3_real bias[6])
 {
-    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5])) >> 63) return rp3_ERR_NONFINITE;
     (void)p;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
@@ -927,7 +930,6 @@ int rp3_tip_bias(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 int rp3_energy(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], rp3_real *kinetic, rp3_real *potential)
 {
-    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
     rp3_real s2, c2;
@@ -1002,7 +1004,6 @@ int rp3_energy(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 int rp3_gravity(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         rp3_real u[rp3_NDOF])
 {
-    if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_real s1, c1;
     rp3_SINCOS(theta[0], s1, c1);
     rp3_real s2, c2;
@@ -1048,4 +1049,694 @@ int rp3_gravity(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     u[4] = -g2_x*mb2;
     u[5] = -B0_3*g3_x;
     return rp3_OK;
+}
+
+/* The exponent bits of x plus one unit of the exponent: the top bit is set exactly when x
+ * is NaN or infinite.  Integer bits, so the test holds under -ffast-math; many values are
+ * ORed (integer ORs reassociate freely: no serial chain) and the top bit tested once. */
+static uint64_t rp3_batch_expbits(const rp3_real x)
+{
+    union { rp3_real r; uint64_t u; } bits;
+    bits.r = x;
+    return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
+}
+
+/* The top bit is set exactly when !(x > 0): x is 0, negative or NaN.  bits(x) - 1 is below
+ * the bits of +inf exactly for 0 < x <= inf; integer work, so it vectorises with the rest. */
+static uint64_t rp3_batch_notpos(const rp3_real x)
+{
+    union { rp3_real r; uint64_t u; } bits;
+    uint64_t below;
+    bits.r = x;
+    below = bits.u - 1u;
+    return below | (below + UINT64_C(0x0010000000000000));
+}
+
+/* The batch functions run the states in blocks of rp3_BATCH_LANES (their stack holds
+ * an array of that many entries per input and result): 8 lanes fill one 256-bit vector of
+ * 32-bit numbers, or two of 64-bit ones.  Without a vector unit (Cortex-M, say) 1: one
+ * state at a time, in the stack of about one single call.  Any number from 1 works. */
+#ifndef rp3_BATCH_LANES
+#if defined(__SSE2__) || defined(_M_X64) || defined(__ARM_NEON) || defined(_M_ARM64) \
+    || defined(__ARM_FEATURE_MVE) || defined(__ALTIVEC__) || defined(__riscv_vector) || defined(__wasm_simd128__)
+#define rp3_BATCH_LANES 8
+#else
+#define rp3_BATCH_LANES 1
+#endif
+#endif
+
+/* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
+ * (count is rp3_BATCH_LANES times the number of angles).  The default calls the scalar
+ * hook rp3_SINCOS on each, so that a batch gives the single calls' numbers exactly;
+ * bind a vector one when compiling, e.g. -D'rp3_SINCOS_V(x,s,c,n)=my_sincos_v((x),(s),(c),(n))'
+ * (SLEEF's Sleef_sincosd4_u10avx2 over 4 entries at a time, a polynomial). */
+#ifndef rp3_SINCOS_V
+#define rp3_SINCOS_V(x, s, c, count) rp3_sincos_v((x), (s), (c), (count))
+static void rp3_sincos_v(const rp3_real *x, rp3_real *s, rp3_real *c, const int count)
+{
+    int k;
+    for (k = 0; k < count; ++k) {  /* x[k] read once: the compiler may pair sin and cos (sincos) */
+        const rp3_real a = x[k];
+        rp3_SINCOS(a, s[k], c[k]);
+    }
+}
+#endif
+
+/* rp3_forward_dynamics for count states (see rp3.h). */
+long rp3_forward_dynamics_batch(const rp3_params *p, long count,
+        const rp3_real *theta, const rp3_real *dtheta, const rp3_real *u, rp3_real *ddtheta, int *status)
+{
+    enum { W = rp3_BATCH_LANES };
+    rp3_real ang[3 * W], sn[3 * W], cs[3 * W];
+    rp3_real xin[15 * W];
+    rp3_real res[6 * W];
+    uint64_t bad[W];
+    uint64_t pivots[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real L1 = p->L[0];
+    const rp3_real L2 = p->L[1];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real J1zz = p->J[0][2][2];
+    const rp3_real J2zz = p->J[1][2][2];
+    const rp3_real J3zz = p->J[2][2][2];
+    if (((rp3_batch_expbits(p->gravity[0]) | rp3_batch_expbits(p->gravity[1]) | rp3_batch_expbits(p->L[0]) | rp3_batch_expbits(p->L[1]) | rp3_batch_expbits(p->L[2]) | rp3_batch_expbits(p->mu[0]) | rp3_batch_expbits(p->mu[1]) | rp3_batch_expbits(p->mu[2]) | rp3_batch_expbits(p->J[0][2][2]) | rp3_batch_expbits(p->J[1][2][2]) | rp3_batch_expbits(p->J[2][2][2])) >> 63) && count > 0) {  /* every state refused */
+        for (k = 0; k < count; ++k) status[k] = rp3_ERR_NONFINITE;
+        return count;
+    }
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp3_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            ang[2 * W + j] = theta[at + 2];
+            xin[0 * W + j] = theta[at + 3];
+            xin[1 * W + j] = theta[at + 4];
+            xin[2 * W + j] = theta[at + 5];
+            xin[3 * W + j] = dtheta[at + 0];
+            xin[4 * W + j] = dtheta[at + 1];
+            xin[5 * W + j] = dtheta[at + 2];
+            xin[6 * W + j] = dtheta[at + 3];
+            xin[7 * W + j] = dtheta[at + 4];
+            xin[8 * W + j] = dtheta[at + 5];
+            xin[9 * W + j] = u[at + 0];
+            xin[10 * W + j] = u[at + 1];
+            xin[11 * W + j] = u[at + 2];
+            xin[12 * W + j] = u[at + 3];
+            xin[13 * W + j] = u[at + 4];
+            xin[14 * W + j] = u[at + 5];
+        }
+        rp3_SINCOS_V(ang, sn, cs, 3 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp3_real s1 = sn[0 * W + j];
+            const rp3_real c1 = cs[0 * W + j];
+            const rp3_real s2 = sn[1 * W + j];
+            const rp3_real c2 = cs[1 * W + j];
+            const rp3_real s3 = sn[2 * W + j];
+            const rp3_real c3 = cs[2 * W + j];
+            const rp3_real l1 = xin[0 * W + j];
+            const rp3_real l2 = xin[1 * W + j];
+            const rp3_real l3 = xin[2 * W + j];
+            const rp3_real dq1 = xin[3 * W + j];
+            const rp3_real dq2 = xin[4 * W + j];
+            const rp3_real dq3 = xin[5 * W + j];
+            const rp3_real dl1 = xin[6 * W + j];
+            const rp3_real dl2 = xin[7 * W + j];
+            const rp3_real dl3 = xin[8 * W + j];
+            const rp3_real tau1 = xin[9 * W + j];
+            const rp3_real tau2 = xin[10 * W + j];
+            const rp3_real tau3 = xin[11 * W + j];
+            const rp3_real F1 = xin[12 * W + j];
+            const rp3_real F2 = xin[13 * W + j];
+            const rp3_real F3 = xin[14 * W + j];
+            const rp3_real x0 = (dq1*dq1);
+            const rp3_real c1_3 = -l1*x0;
+            const rp3_real c1_4 = 2.0*dl1*dq1;
+            const rp3_real w2_z = dq1 + dq2;
+            const rp3_real x1 = (w2_z*w2_z);
+            const rp3_real c2_3 = -l2*x1;
+            const rp3_real c2_4 = 2.0*dl2*w2_z;
+            const rp3_real w3_z = dq3 + w2_z;
+            const rp3_real x2 = (w3_z*w3_z);
+            const rp3_real c3_3 = -l3*x2;
+            const rp3_real c3_4 = 2.0*dl3*w3_z;
+            const rp3_real mr1 = L1*mu1;
+            const rp3_real hx1 = -(1.0/2.0)*L1*mr1;
+            const rp3_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+            const rp3_real IP1_zz = Ir1 + J1zz*L1;
+            const rp3_real mr2 = L2*mu2;
+            const rp3_real hx2 = -(1.0/2.0)*L2*mr2;
+            const rp3_real Ir2 = ((1.0/3.0))*(L2*L2)*mr2;
+            const rp3_real IP2_zz = Ir2 + J2zz*L2;
+            const rp3_real mr3 = L3*mu3;
+            const rp3_real hx3 = -(1.0/2.0)*L3*mr3;
+            const rp3_real Ir3 = ((1.0/3.0))*(L3*L3)*mr3;
+            const rp3_real IP3_zz = Ir3 + J3zz*L3;
+            const rp3_real b1_3 = -hx1*x0;
+            const rp3_real b2_3 = -hx2*x1;
+            const rp3_real b3_3 = -hx3*x2;
+            const rp3_real x3 = hx3 + l3*mr3;
+            const rp3_real It3_22 = IP3_zz + hx3*l3 + l3*x3;
+            const rp3_real uj3l = F3 - b3_3;
+            const rp3_real det3 = It3_22*mr3;
+            const rp3_real rdet3 = (1.0/det3);
+            const rp3_real Di3_qq = mr3*rdet3;
+            const rp3_real Di3_ll = It3_22*rdet3;
+            const rp3_real W3_2q = Di3_qq*It3_22;
+            const rp3_real W3_3l = Di3_ll*mr3;
+            const rp3_real W3_4q = Di3_qq*x3;
+            const rp3_real Ia3_44 = -W3_4q*x3 + mr3;
+            const rp3_real pa3_2 = W3_2q*tau3;
+            const rp3_real pa3_3 = W3_3l*uj3l + b3_3;
+            const rp3_real pa3_4 = Ia3_44*c3_4 + W3_4q*tau3;
+            const rp3_real Ic3h_43 = -Ia3_44*s3;
+            const rp3_real Ic3h_44 = Ia3_44*c3;
+            const rp3_real Ic3z_33 = -Ic3h_43*s3;
+            const rp3_real Ic3z_34 = -Ic3h_44*s3;
+            const rp3_real Ic3z_44 = Ic3h_44*c3;
+            const rp3_real pc3t_3 = c3*pa3_3 - pa3_4*s3;
+            const rp3_real pc3t_4 = c3*pa3_4 + pa3_3*s3;
+            const rp3_real x4 = Ic3z_44 + mr2;
+            const rp3_real x5 = hx2 + l2*x4;
+            const rp3_real It2_22 = IP2_zz + hx2*l2 + l2*x5;
+            const rp3_real It2_23 = Ic3z_34*l2;
+            const rp3_real It2_33 = Ic3z_33 + mr2;
+            const rp3_real pt2_2 = l2*pc3t_4 + pa3_2;
+            const rp3_real pt2_3 = b2_3 + pc3t_3;
+            const rp3_real uj2q = -pt2_2 + tau2;
+            const rp3_real uj2l = F2 - pt2_3;
+            const rp3_real x6 = It2_22*It2_33;
+            const rp3_real det2 = -(It2_23*It2_23) + x6;
+            const rp3_real rdet2 = (1.0/det2);
+            const rp3_real Di2_qq = It2_33*rdet2;
+            const rp3_real Di2_ql = -It2_23*rdet2;
+            const rp3_real Di2_ll = It2_22*rdet2;
+            const rp3_real x7 = Di2_ql*It2_23;
+            const rp3_real W2_2q = Di2_qq*It2_22 + x7;
+            const rp3_real W2_2l = Di2_ll*It2_23 + Di2_ql*It2_22;
+            const rp3_real W2_3q = Di2_ql*It2_33 + Di2_qq*It2_23;
+            const rp3_real W2_3l = Di2_ll*It2_33 + x7;
+            const rp3_real W2_4q = Di2_ql*Ic3z_34 + Di2_qq*x5;
+            const rp3_real W2_4l = Di2_ll*Ic3z_34 + Di2_ql*x5;
+            const rp3_real Ia2_44 = -Ic3z_34*W2_4l - W2_4q*x5 + x4;
+            const rp3_real pa2_2 = W2_2l*uj2l + W2_2q*uj2q + pt2_2;
+            const rp3_real pa2_3 = W2_3l*uj2l + W2_3q*uj2q + pt2_3;
+            const rp3_real pa2_4 = Ia2_44*c2_4 + W2_4l*uj2l + W2_4q*uj2q + pc3t_4;
+            const rp3_real Ic2h_43 = -Ia2_44*s2;
+            const rp3_real Ic2h_44 = Ia2_44*c2;
+            const rp3_real Ic2z_33 = -Ic2h_43*s2;
+            const rp3_real Ic2z_34 = -Ic2h_44*s2;
+            const rp3_real Ic2z_44 = Ic2h_44*c2;
+            const rp3_real pc2t_3 = c2*pa2_3 - pa2_4*s2;
+            const rp3_real pc2t_4 = c2*pa2_4 + pa2_3*s2;
+            const rp3_real x8 = hx1 + l1*(Ic2z_44 + mr1);
+            const rp3_real It1_22 = IP1_zz + hx1*l1 + l1*x8;
+            const rp3_real It1_23 = Ic2z_34*l1;
+            const rp3_real It1_33 = Ic2z_33 + mr1;
+            const rp3_real pt1_2 = l1*pc2t_4 + pa2_2;
+            const rp3_real pt1_3 = b1_3 + pc2t_3;
+            const rp3_real uj1q = -pt1_2 + tau1;
+            const rp3_real uj1l = F1 - pt1_3;
+            const rp3_real x9 = It1_22*It1_33;
+            const rp3_real det1 = -(It1_23*It1_23) + x9;
+            const rp3_real rdet1 = (1.0/det1);
+            const rp3_real Di1_qq = It1_33*rdet1;
+            const rp3_real Di1_ql = -It1_23*rdet1;
+            const rp3_real Di1_ll = It1_22*rdet1;
+            const rp3_real ar1_3 = -c1*gx - gy*s1;
+            const rp3_real ar1_4 = -c1*gy + gx*s1;
+            const rp3_real ap1_3 = ar1_3 + c1_3;
+            const rp3_real ap1_4 = ar1_4 + c1_4;
+            const rp3_real x10 = -Ic2z_34*ap1_4 - It1_33*ap1_3 + uj1l;
+            const rp3_real x11 = -It1_23*ap1_3 - ap1_4*x8 + uj1q;
+            const rp3_real dd1q = Di1_ql*x10 + Di1_qq*x11;
+            const rp3_real dd1l = Di1_ll*x10 + Di1_ql*x11;
+            const rp3_real a1_3 = ap1_3 + dd1l;
+            const rp3_real a1_4 = ap1_4 + dd1q*l1;
+            const rp3_real ar2_3 = a1_3*c2 + a1_4*s2;
+            const rp3_real ar2_4 = -a1_3*s2 + a1_4*c2;
+            const rp3_real ap2_3 = ar2_3 + c2_3;
+            const rp3_real ap2_4 = ar2_4 + c2_4;
+            const rp3_real x12 = -Ic3z_34*ap2_4 - It2_23*dd1q - It2_33*ap2_3 + uj2l;
+            const rp3_real x13 = -It2_22*dd1q - It2_23*ap2_3 - ap2_4*x5 + uj2q;
+            const rp3_real dd2q = Di2_ql*x12 + Di2_qq*x13;
+            const rp3_real dd2l = Di2_ll*x12 + Di2_ql*x13;
+            const rp3_real x14 = dd1q + dd2q;
+            const rp3_real a2_3 = ap2_3 + dd2l;
+            const rp3_real a2_4 = ap2_4 + l2*x14;
+            const rp3_real ar3_3 = a2_3*c3 + a2_4*s3;
+            const rp3_real ar3_4 = -a2_3*s3 + a2_4*c3;
+            const rp3_real ap3_3 = ar3_3 + c3_3;
+            const rp3_real ap3_4 = ar3_4 + c3_4;
+            const rp3_real dd3q = Di3_qq*(-It3_22*x14 - ap3_4*x3 + tau3);
+            const rp3_real dd3l = Di3_ll*(-ap3_3*mr3 + uj3l);
+            const rp3_real o0 = dd1q;
+            res[0 * W + j] = o0;
+            const rp3_real o1 = dd2q;
+            res[1 * W + j] = o1;
+            const rp3_real o2 = dd3q;
+            res[2 * W + j] = o2;
+            const rp3_real o3 = dd1l;
+            res[3 * W + j] = o3;
+            const rp3_real o4 = dd2l;
+            res[4 * W + j] = o4;
+            const rp3_real o5 = dd3l;
+            res[5 * W + j] = o5;
+            bad[j] = rp3_batch_expbits(o0) | rp3_batch_expbits(o1) | rp3_batch_expbits(o2) | rp3_batch_expbits(o3) | rp3_batch_expbits(o4) | rp3_batch_expbits(o5);
+            pivots[j] = rp3_batch_notpos(It3_22) | rp3_batch_notpos(det3) | rp3_batch_notpos(It2_22) | rp3_batch_notpos(det2 - 3.552713678800501e-15*x6) | rp3_batch_notpos(It1_22) | rp3_batch_notpos(det1 - 3.552713678800501e-15*x9);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp3_OK;
+            k = k0 + j;
+            if ((bad[j] | pivots[j]) >> 63) {  /* the single call's code */
+                if ((rp3_batch_expbits(theta[k * rp3_NDOF + 0]) | rp3_batch_expbits(theta[k * rp3_NDOF + 1]) | rp3_batch_expbits(theta[k * rp3_NDOF + 2]) | rp3_batch_expbits(theta[k * rp3_NDOF + 3]) | rp3_batch_expbits(theta[k * rp3_NDOF + 4]) | rp3_batch_expbits(theta[k * rp3_NDOF + 5]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 0]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 1]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 2]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 3]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 4]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 5]) | rp3_batch_expbits(u[k * rp3_NDOF + 0]) | rp3_batch_expbits(u[k * rp3_NDOF + 1]) | rp3_batch_expbits(u[k * rp3_NDOF + 2]) | rp3_batch_expbits(u[k * rp3_NDOF + 3]) | rp3_batch_expbits(u[k * rp3_NDOF + 4]) | rp3_batch_expbits(u[k * rp3_NDOF + 5])) >> 63) s = rp3_ERR_NONFINITE;
+                else s = pivots[j] >> 63 ? rp3_ERR_NOT_SPD : rp3_ERR_NONFINITE;
+            }
+            status[k] = s;
+            if (s != rp3_OK) {
+                ++failed;
+                continue;
+            }
+            ddtheta[k * (rp3_NDOF) + 0] = res[0 * W + j];
+            ddtheta[k * (rp3_NDOF) + 1] = res[1 * W + j];
+            ddtheta[k * (rp3_NDOF) + 2] = res[2 * W + j];
+            ddtheta[k * (rp3_NDOF) + 3] = res[3 * W + j];
+            ddtheta[k * (rp3_NDOF) + 4] = res[4 * W + j];
+            ddtheta[k * (rp3_NDOF) + 5] = res[5 * W + j];
+        }
+    }
+    return failed;
+}
+
+/* rp3_inverse_dynamics for count states (see rp3.h). */
+long rp3_inverse_dynamics_batch(const rp3_params *p, long count,
+        const rp3_real *theta, const rp3_real *dtheta, const rp3_real *ddtheta, rp3_real *u, int *status)
+{
+    enum { W = rp3_BATCH_LANES };
+    rp3_real ang[3 * W], sn[3 * W], cs[3 * W];
+    rp3_real xin[15 * W];
+    rp3_real res[6 * W];
+    uint64_t bad[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real L1 = p->L[0];
+    const rp3_real L2 = p->L[1];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real J1zz = p->J[0][2][2];
+    const rp3_real J2zz = p->J[1][2][2];
+    const rp3_real J3zz = p->J[2][2][2];
+    if (((rp3_batch_expbits(p->gravity[0]) | rp3_batch_expbits(p->gravity[1]) | rp3_batch_expbits(p->L[0]) | rp3_batch_expbits(p->L[1]) | rp3_batch_expbits(p->L[2]) | rp3_batch_expbits(p->mu[0]) | rp3_batch_expbits(p->mu[1]) | rp3_batch_expbits(p->mu[2]) | rp3_batch_expbits(p->J[0][2][2]) | rp3_batch_expbits(p->J[1][2][2]) | rp3_batch_expbits(p->J[2][2][2])) >> 63) && count > 0) {  /* every state refused */
+        for (k = 0; k < count; ++k) status[k] = rp3_ERR_NONFINITE;
+        return count;
+    }
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp3_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            ang[2 * W + j] = theta[at + 2];
+            xin[0 * W + j] = theta[at + 3];
+            xin[1 * W + j] = theta[at + 4];
+            xin[2 * W + j] = theta[at + 5];
+            xin[3 * W + j] = dtheta[at + 0];
+            xin[4 * W + j] = dtheta[at + 1];
+            xin[5 * W + j] = dtheta[at + 2];
+            xin[6 * W + j] = dtheta[at + 3];
+            xin[7 * W + j] = dtheta[at + 4];
+            xin[8 * W + j] = dtheta[at + 5];
+            xin[9 * W + j] = ddtheta[at + 0];
+            xin[10 * W + j] = ddtheta[at + 1];
+            xin[11 * W + j] = ddtheta[at + 2];
+            xin[12 * W + j] = ddtheta[at + 3];
+            xin[13 * W + j] = ddtheta[at + 4];
+            xin[14 * W + j] = ddtheta[at + 5];
+        }
+        rp3_SINCOS_V(ang, sn, cs, 3 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp3_real s1 = sn[0 * W + j];
+            const rp3_real c1 = cs[0 * W + j];
+            const rp3_real s2 = sn[1 * W + j];
+            const rp3_real c2 = cs[1 * W + j];
+            const rp3_real s3 = sn[2 * W + j];
+            const rp3_real c3 = cs[2 * W + j];
+            const rp3_real l1 = xin[0 * W + j];
+            const rp3_real l2 = xin[1 * W + j];
+            const rp3_real l3 = xin[2 * W + j];
+            const rp3_real dq1 = xin[3 * W + j];
+            const rp3_real dq2 = xin[4 * W + j];
+            const rp3_real dq3 = xin[5 * W + j];
+            const rp3_real dl1 = xin[6 * W + j];
+            const rp3_real dl2 = xin[7 * W + j];
+            const rp3_real dl3 = xin[8 * W + j];
+            const rp3_real ddq1 = xin[9 * W + j];
+            const rp3_real ddq2 = xin[10 * W + j];
+            const rp3_real ddq3 = xin[11 * W + j];
+            const rp3_real ddl1 = xin[12 * W + j];
+            const rp3_real ddl2 = xin[13 * W + j];
+            const rp3_real ddl3 = xin[14 * W + j];
+            const rp3_real B0_1 = L1*mu1;
+            const rp3_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+            const rp3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+            const rp3_real B8_1_zz = J1zz*L1;
+            const rp3_real B0_2 = L2*mu2;
+            const rp3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+            const rp3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+            const rp3_real B8_2_zz = J2zz*L2;
+            const rp3_real B0_3 = L3*mu3;
+            const rp3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3);
+            const rp3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3));
+            const rp3_real B8_3_zz = J3zz*L3;
+            const rp3_real aA1_x = -c1*gx - gy*s1;
+            const rp3_real aA1_y = -c1*gy + gx*s1;
+            const rp3_real w2_z = dq1 + dq2;
+            const rp3_real dw2_z = ddq1 + ddq2;
+            const rp3_real x3 = (dq1*dq1);
+            const rp3_real x4 = aA1_x + ddl1;
+            const rp3_real aAp2_x = -l1*x3 + x4;
+            const rp3_real x5 = aA1_y + 2.0*dl1*dq1;
+            const rp3_real aAp2_y = ddq1*l1 + x5;
+            const rp3_real aA2_x = aAp2_x*c2 + aAp2_y*s2;
+            const rp3_real aA2_y = -aAp2_x*s2 + aAp2_y*c2;
+            const rp3_real w3_z = dq3 + w2_z;
+            const rp3_real dw3_z = ddq3 + dw2_z;
+            const rp3_real x6 = (w2_z*w2_z);
+            const rp3_real x7 = aA2_x + ddl2;
+            const rp3_real aAp3_x = -l2*x6 + x7;
+            const rp3_real x8 = aA2_y + 2.0*dl2*w2_z;
+            const rp3_real aAp3_y = dw2_z*l2 + x8;
+            const rp3_real aA3_x = aAp3_x*c3 + aAp3_y*s3;
+            const rp3_real aA3_y = -aAp3_x*s3 + aAp3_y*c3;
+            const rp3_real SA1_x = B0_1*x4 - B3_1*x3;
+            const rp3_real TA1_z = B3_1*x5 + B7_1*ddq1 + B8_1_zz*ddq1;
+            const rp3_real SA2_x = B0_2*x7 - B3_2*x6;
+            const rp3_real SA2_y = B0_2*x8 + B3_2*dw2_z;
+            const rp3_real TA2_z = B3_2*x8 + B7_2*dw2_z + B8_2_zz*dw2_z;
+            const rp3_real aAS3_x = aA3_x + ddl3;
+            const rp3_real aAS3_y = aA3_y + 2.0*dl3*w3_z;
+            const rp3_real SA3_x = B0_3*aAS3_x - B3_3*(w3_z*w3_z);
+            const rp3_real SA3_y = B0_3*aAS3_y + B3_3*dw3_z;
+            const rp3_real TA3_z = B3_3*aAS3_y + B7_3*dw3_z + B8_3_zz*dw3_z;
+            const rp3_real phiA2_x = SA3_x*c3 - SA3_y*s3;
+            const rp3_real phiA2_y = SA3_x*s3 + SA3_y*c3;
+            const rp3_real chiA2_z = TA2_z + TA3_z + l2*phiA2_y;
+            const rp3_real x10 = SA2_y + phiA2_y;
+            const rp3_real x9 = SA2_x + phiA2_x;
+            const rp3_real phiA1_x = c2*x9 - s2*x10;
+            const rp3_real phiA1_y = c2*x10 + s2*x9;
+            const rp3_real chiA1_z = TA1_z + chiA2_z + l1*phiA1_y;
+            const rp3_real o0 = chiA1_z;
+            res[0 * W + j] = o0;
+            const rp3_real o1 = chiA2_z;
+            res[1 * W + j] = o1;
+            const rp3_real o2 = TA3_z;
+            res[2 * W + j] = o2;
+            const rp3_real o3 = SA1_x + phiA1_x;
+            res[3 * W + j] = o3;
+            const rp3_real o4 = x9;
+            res[4 * W + j] = o4;
+            const rp3_real o5 = SA3_x;
+            res[5 * W + j] = o5;
+            bad[j] = rp3_batch_expbits(o0) | rp3_batch_expbits(o1) | rp3_batch_expbits(o2) | rp3_batch_expbits(o3) | rp3_batch_expbits(o4) | rp3_batch_expbits(o5);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp3_OK;
+            k = k0 + j;
+            if (bad[j] >> 63) {  /* the single call's code */
+                if ((rp3_batch_expbits(theta[k * rp3_NDOF + 0]) | rp3_batch_expbits(theta[k * rp3_NDOF + 1]) | rp3_batch_expbits(theta[k * rp3_NDOF + 2]) | rp3_batch_expbits(theta[k * rp3_NDOF + 3]) | rp3_batch_expbits(theta[k * rp3_NDOF + 4]) | rp3_batch_expbits(theta[k * rp3_NDOF + 5]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 0]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 1]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 2]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 3]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 4]) | rp3_batch_expbits(dtheta[k * rp3_NDOF + 5]) | rp3_batch_expbits(ddtheta[k * rp3_NDOF + 0]) | rp3_batch_expbits(ddtheta[k * rp3_NDOF + 1]) | rp3_batch_expbits(ddtheta[k * rp3_NDOF + 2]) | rp3_batch_expbits(ddtheta[k * rp3_NDOF + 3]) | rp3_batch_expbits(ddtheta[k * rp3_NDOF + 4]) | rp3_batch_expbits(ddtheta[k * rp3_NDOF + 5])) >> 63) s = rp3_ERR_NONFINITE;
+                else s = rp3_ERR_NONFINITE;
+            }
+            status[k] = s;
+            if (s != rp3_OK) {
+                ++failed;
+                continue;
+            }
+            u[k * (rp3_NDOF) + 0] = res[0 * W + j];
+            u[k * (rp3_NDOF) + 1] = res[1 * W + j];
+            u[k * (rp3_NDOF) + 2] = res[2 * W + j];
+            u[k * (rp3_NDOF) + 3] = res[3 * W + j];
+            u[k * (rp3_NDOF) + 4] = res[4 * W + j];
+            u[k * (rp3_NDOF) + 5] = res[5 * W + j];
+        }
+    }
+    return failed;
+}
+
+/* rp3_dynamics for count states (see rp3.h): I and Re of every state are written. */
+long rp3_dynamics_batch(const rp3_params *p, long count,
+        const rp3_real *theta, const rp3_real *dtheta, const rp3_real *u, rp3_real *inertia, rp3_real *Re, int *status)
+{
+    enum { W = rp3_BATCH_LANES };
+    rp3_real ang[3 * W], sn[3 * W], cs[3 * W];
+    rp3_real xin[15 * W];
+    rp3_real res[27 * W];
+    uint64_t bad[W];
+    long k0, k;
+    long failed = 0;
+    int j;
+    const rp3_real gx = p->gravity[0];
+    const rp3_real gy = p->gravity[1];
+    const rp3_real L1 = p->L[0];
+    const rp3_real L2 = p->L[1];
+    const rp3_real L3 = p->L[2];
+    const rp3_real mu1 = p->mu[0];
+    const rp3_real mu2 = p->mu[1];
+    const rp3_real mu3 = p->mu[2];
+    const rp3_real J1zz = p->J[0][2][2];
+    const rp3_real J2zz = p->J[1][2][2];
+    const rp3_real J3zz = p->J[2][2][2];
+    const int params_bad = (int)((rp3_batch_expbits(p->gravity[0]) | rp3_batch_expbits(p->gravity[1]) | rp3_batch_expbits(p->L[0]) | rp3_batch_expbits(p->L[1]) | rp3_batch_expbits(p->L[2]) | rp3_batch_expbits(p->mu[0]) | rp3_batch_expbits(p->mu[1]) | rp3_batch_expbits(p->mu[2]) | rp3_batch_expbits(p->J[0][2][2]) | rp3_batch_expbits(p->J[1][2][2]) | rp3_batch_expbits(p->J[2][2][2])) >> 63);
+    for (k0 = 0; k0 < count; k0 += W) {
+        const int w = count - k0 < W ? (int)(count - k0) : W;
+        for (j = 0; j < W; ++j) {  /* the spare lanes of the last block: its last state again */
+            const long at = (k0 + (j < w ? j : w - 1)) * rp3_NDOF;
+            ang[0 * W + j] = theta[at + 0];
+            ang[1 * W + j] = theta[at + 1];
+            ang[2 * W + j] = theta[at + 2];
+            xin[0 * W + j] = theta[at + 3];
+            xin[1 * W + j] = theta[at + 4];
+            xin[2 * W + j] = theta[at + 5];
+            xin[3 * W + j] = dtheta[at + 0];
+            xin[4 * W + j] = dtheta[at + 1];
+            xin[5 * W + j] = dtheta[at + 2];
+            xin[6 * W + j] = dtheta[at + 3];
+            xin[7 * W + j] = dtheta[at + 4];
+            xin[8 * W + j] = dtheta[at + 5];
+            xin[9 * W + j] = u[at + 0];
+            xin[10 * W + j] = u[at + 1];
+            xin[11 * W + j] = u[at + 2];
+            xin[12 * W + j] = u[at + 3];
+            xin[13 * W + j] = u[at + 4];
+            xin[14 * W + j] = u[at + 5];
+        }
+        rp3_SINCOS_V(ang, sn, cs, 3 * W);
+        for (j = 0; j < W; ++j) {  /* straight-line per state: vectorised across the lanes */
+            const rp3_real s1 = sn[0 * W + j];
+            const rp3_real c1 = cs[0 * W + j];
+            const rp3_real s2 = sn[1 * W + j];
+            const rp3_real c2 = cs[1 * W + j];
+            const rp3_real s3 = sn[2 * W + j];
+            const rp3_real c3 = cs[2 * W + j];
+            const rp3_real l1 = xin[0 * W + j];
+            const rp3_real l2 = xin[1 * W + j];
+            const rp3_real l3 = xin[2 * W + j];
+            const rp3_real dq1 = xin[3 * W + j];
+            const rp3_real dq2 = xin[4 * W + j];
+            const rp3_real dq3 = xin[5 * W + j];
+            const rp3_real dl1 = xin[6 * W + j];
+            const rp3_real dl2 = xin[7 * W + j];
+            const rp3_real dl3 = xin[8 * W + j];
+            const rp3_real tau1 = xin[9 * W + j];
+            const rp3_real tau2 = xin[10 * W + j];
+            const rp3_real tau3 = xin[11 * W + j];
+            const rp3_real F1 = xin[12 * W + j];
+            const rp3_real F2 = xin[13 * W + j];
+            const rp3_real F3 = xin[14 * W + j];
+            const rp3_real B0_1 = L1*mu1;
+            const rp3_real B3_1 = B0_1*(-(1.0/2.0)*L1 + l1);
+            const rp3_real B7_1 = B0_1*(((1.0/3.0))*(L1*L1) + l1*(-L1 + l1));
+            const rp3_real B8_1_zz = J1zz*L1;
+            const rp3_real B0_2 = L2*mu2;
+            const rp3_real B3_2 = B0_2*(-(1.0/2.0)*L2 + l2);
+            const rp3_real B7_2 = B0_2*(((1.0/3.0))*(L2*L2) + l2*(-L2 + l2));
+            const rp3_real B8_2_zz = J2zz*L2;
+            const rp3_real B0_3 = L3*mu3;
+            const rp3_real B3_3 = B0_3*(-(1.0/2.0)*L3 + l3);
+            const rp3_real B7_3 = B0_3*(((1.0/3.0))*(L3*L3) + l3*(-L3 + l3));
+            const rp3_real B8_3_zz = J3zz*L3;
+            const rp3_real aO1_x = -c1*gx - gy*s1;
+            const rp3_real aO1_y = -c1*gy + gx*s1;
+            const rp3_real w2_z = dq1 + dq2;
+            const rp3_real x3 = (dq1*dq1);
+            const rp3_real aOp2_x = aO1_x - l1*x3;
+            const rp3_real x4 = aO1_y + 2.0*dl1*dq1;
+            const rp3_real aO2_x = aOp2_x*c2 + s2*x4;
+            const rp3_real aO2_y = -aOp2_x*s2 + c2*x4;
+            const rp3_real w3_z = dq3 + w2_z;
+            const rp3_real x5 = (w2_z*w2_z);
+            const rp3_real aOp3_x = aO2_x - l2*x5;
+            const rp3_real x6 = aO2_y + 2.0*dl2*w2_z;
+            const rp3_real aO3_x = aOp3_x*c3 + s3*x6;
+            const rp3_real aO3_y = -aOp3_x*s3 + c3*x6;
+            const rp3_real S1_x = B0_1*aO1_x - B3_1*x3;
+            const rp3_real T1_z = B3_1*x4;
+            const rp3_real S2_x = B0_2*aO2_x - B3_2*x5;
+            const rp3_real S2_y = B0_2*x6;
+            const rp3_real T2_z = B3_2*x6;
+            const rp3_real aS3_y = aO3_y + 2.0*dl3*w3_z;
+            const rp3_real S3_x = B0_3*aO3_x - B3_3*(w3_z*w3_z);
+            const rp3_real S3_y = B0_3*aS3_y;
+            const rp3_real T3_z = B3_3*aS3_y;
+            const rp3_real phi2_x = S3_x*c3 - S3_y*s3;
+            const rp3_real phi2_y = S3_x*s3 + S3_y*c3;
+            const rp3_real chi2_z = T2_z + T3_z + l2*phi2_y;
+            const rp3_real x7 = S2_x + phi2_x;
+            const rp3_real x8 = S2_y + phi2_y;
+            const rp3_real phi1_x = c2*x7 - s2*x8;
+            const rp3_real phi1_y = c2*x8 + s2*x7;
+            const rp3_real chi1_z = T1_z + chi2_z + l1*phi1_y;
+            const rp3_real x9 = B3_3*c3;
+            const rp3_real x10 = B3_3*s3;
+            const rp3_real mb2 = B0_2 + B0_3;
+            const rp3_real hb2_x = B0_3*l2 + B3_2 + x9;
+            const rp3_real x11 = B7_3 + B8_3_zz;
+            const rp3_real Tb2_zz = B0_3*(l2*l2) + B7_2 + B8_2_zz + 2.0*l2*x9 + x11;
+            const rp3_real x12 = c2*hb2_x - s2*x10;
+            const rp3_real x13 = c2*x10 + hb2_x*s2;
+            const rp3_real mb1 = B0_1 + mb2;
+            const rp3_real Tb1_zz = B7_1 + B8_1_zz + Tb2_zz + (l1*l1)*mb2 + 2.0*l1*x12;
+            const rp3_real mq2_1_z = Tb2_zz + l1*x12;
+            const rp3_real fl2_1_x = c2*mb2;
+            const rp3_real fl2_1_y = mb2*s2;
+            const rp3_real ml2_1_z = fl2_1_y*l1 - x10;
+            const rp3_real mq3_2_z = l2*x9 + x11;
+            const rp3_real fq3_1_x = -c2*x10 - s2*x9;
+            const rp3_real fq3_1_y = c2*x9 - s2*x10;
+            const rp3_real mq3_1_z = fq3_1_y*l1 + mq3_2_z;
+            const rp3_real fl3_2_x = B0_3*c3;
+            const rp3_real fl3_2_y = B0_3*s3;
+            const rp3_real ml3_2_z = fl3_2_y*l2;
+            const rp3_real fl3_1_x = c2*fl3_2_x - fl3_2_y*s2;
+            const rp3_real fl3_1_y = c2*fl3_2_y + fl3_2_x*s2;
+            const rp3_real ml3_1_z = fl3_1_y*l1 + ml3_2_z;
+            const rp3_real o0 = Tb1_zz;
+            res[0 * W + j] = o0;
+            const rp3_real o1 = mq2_1_z;
+            res[1 * W + j] = o1;
+            const rp3_real o2 = mq3_1_z;
+            res[2 * W + j] = o2;
+            const rp3_real o3 = -x13;
+            res[3 * W + j] = o3;
+            const rp3_real o4 = ml2_1_z;
+            res[4 * W + j] = o4;
+            const rp3_real o5 = ml3_1_z;
+            res[5 * W + j] = o5;
+            const rp3_real o6 = Tb2_zz;
+            res[6 * W + j] = o6;
+            const rp3_real o7 = mq3_2_z;
+            res[7 * W + j] = o7;
+            const rp3_real o8 = -x13;
+            res[8 * W + j] = o8;
+            const rp3_real o9 = -x10;
+            res[9 * W + j] = o9;
+            const rp3_real o10 = ml3_2_z;
+            res[10 * W + j] = o10;
+            const rp3_real o11 = x11;
+            res[11 * W + j] = o11;
+            const rp3_real o12 = fq3_1_x;
+            res[12 * W + j] = o12;
+            const rp3_real o13 = -x10;
+            res[13 * W + j] = o13;
+            const rp3_real o14 = 0.0;
+            res[14 * W + j] = o14;
+            const rp3_real o15 = mb1;
+            res[15 * W + j] = o15;
+            const rp3_real o16 = fl2_1_x;
+            res[16 * W + j] = o16;
+            const rp3_real o17 = fl3_1_x;
+            res[17 * W + j] = o17;
+            const rp3_real o18 = mb2;
+            res[18 * W + j] = o18;
+            const rp3_real o19 = fl3_2_x;
+            res[19 * W + j] = o19;
+            const rp3_real o20 = B0_3;
+            res[20 * W + j] = o20;
+            const rp3_real o21 = -chi1_z + tau1;
+            res[21 * W + j] = o21;
+            const rp3_real o22 = -chi2_z + tau2;
+            res[22 * W + j] = o22;
+            const rp3_real o23 = -T3_z + tau3;
+            res[23 * W + j] = o23;
+            const rp3_real o24 = F1 - S1_x - phi1_x;
+            res[24 * W + j] = o24;
+            const rp3_real o25 = F2 - x7;
+            res[25 * W + j] = o25;
+            const rp3_real o26 = F3 - S3_x;
+            res[26 * W + j] = o26;
+            bad[j] = rp3_batch_expbits(o0) | rp3_batch_expbits(o1) | rp3_batch_expbits(o2) | rp3_batch_expbits(o3) | rp3_batch_expbits(o4) | rp3_batch_expbits(o5) | rp3_batch_expbits(o6) | rp3_batch_expbits(o7) | rp3_batch_expbits(o8) | rp3_batch_expbits(o9) | rp3_batch_expbits(o10) | rp3_batch_expbits(o11) | rp3_batch_expbits(o12) | rp3_batch_expbits(o13) | rp3_batch_expbits(o15) | rp3_batch_expbits(o16) | rp3_batch_expbits(o17) | rp3_batch_expbits(o18) | rp3_batch_expbits(o19) | rp3_batch_expbits(o20) | rp3_batch_expbits(o21) | rp3_batch_expbits(o22) | rp3_batch_expbits(o23) | rp3_batch_expbits(o24) | rp3_batch_expbits(o25) | rp3_batch_expbits(o26);
+        }
+        for (j = 0; j < w; ++j) {
+            int s = rp3_OK;
+            k = k0 + j;
+            if ((bad[j] >> 63) || params_bad) s = rp3_ERR_NONFINITE;
+            status[k] = s;
+            failed += s != rp3_OK;
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 0] = res[0 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 1] = res[1 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 6] = res[1 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 2] = res[2 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 12] = res[2 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 3] = res[3 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 18] = res[3 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 4] = res[4 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 24] = res[4 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 5] = res[5 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 30] = res[5 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 7] = res[6 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 8] = res[7 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 13] = res[7 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 9] = res[8 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 19] = res[8 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 10] = res[9 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 25] = res[9 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 11] = res[10 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 31] = res[10 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 14] = res[11 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 15] = res[12 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 20] = res[12 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 16] = res[13 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 26] = res[13 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 17] = res[14 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 32] = res[14 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 21] = res[15 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 22] = res[16 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 27] = res[16 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 23] = res[17 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 33] = res[17 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 28] = res[18 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 29] = res[19 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 34] = res[19 * W + j];
+            inertia[k * (rp3_NDOF * rp3_NDOF) + 35] = res[20 * W + j];
+            Re[k * (rp3_NDOF) + 0] = res[21 * W + j];
+            Re[k * (rp3_NDOF) + 1] = res[22 * W + j];
+            Re[k * (rp3_NDOF) + 2] = res[23 * W + j];
+            Re[k * (rp3_NDOF) + 3] = res[24 * W + j];
+            Re[k * (rp3_NDOF) + 4] = res[25 * W + j];
+            Re[k * (rp3_NDOF) + 5] = res[26 * W + j];
+        }
+    }
+    return failed;
 }

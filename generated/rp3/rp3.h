@@ -16,6 +16,9 @@
  * rp3_energy: 40 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_gravity: 23 adds, 37 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
+ * rp3_forward_dynamics_batch: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
+ * rp3_inverse_dynamics_batch: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_dynamics_batch: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
  * Arithmetic of rp3_mass_matrix + rp3_rhs: 180; the seed's algorithm: 2088
  */
 #ifndef GEN_RP_H_rp3
@@ -93,6 +96,25 @@ int rp3_energy(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 /* u = dV/dtheta: the torques and forces that hold the arm still (inverse dynamics at rest). */
 int rp3_gravity(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         rp3_real u[rp3_NDOF]);
+
+/*
+ * Batches (docs/c-api.md): count states in one call, each as by the single function.
+ * Arrays are state-major, as a caller holds them: theta is rp3_real theta[count][NDOF]
+ * passed as &theta[0][0] (state k at theta + k * NDOF), likewise dtheta, u, ddtheta, Re;
+ * inertia is [count][NDOF * NDOF] and status [count].  status[k] is the single call's
+ * return code for state k, and the outputs of a state that fails are left untouched, as
+ * the single call leaves them.  rp3_dynamics_batch writes I and Re of every state, as
+ * rp3_dynamics does, and sets status[k] to rp3_ERR_NONFINITE when an input it reads, a parameter
+ * or a result of state k is not finite.  Each returns the number of states whose status is
+ * not rp3_OK (count <= 0: none).  No allocation; the sines and cosines of a block of states go through the
+ * vector hook rp3_SINCOS_V (see the .c file).
+ */
+long rp3_forward_dynamics_batch(const rp3_params *p, long count,
+        const rp3_real *theta, const rp3_real *dtheta, const rp3_real *u, rp3_real *ddtheta, int *status);
+long rp3_inverse_dynamics_batch(const rp3_params *p, long count,
+        const rp3_real *theta, const rp3_real *dtheta, const rp3_real *ddtheta, rp3_real *u, int *status);
+long rp3_dynamics_batch(const rp3_params *p, long count,
+        const rp3_real *theta, const rp3_real *dtheta, const rp3_real *u, rp3_real *inertia, rp3_real *Re, int *status);
 
 #ifdef __cplusplus
 }

@@ -17,6 +17,7 @@ whether an input, a parameter or a result of the state is not finite.
 """
 from __future__ import annotations
 
+import textwrap
 from dataclasses import replace
 
 import sympy as sp
@@ -39,8 +40,15 @@ def batch_values(c, fns: dict) -> dict:
     return dict(batch=out)
 
 
+# the batch functions' own names; the IR's (s1, l1, x0, B0_1, ...) never take these
+LOCALS = {"W", "ang", "sn", "cs", "xin", "res", "bad", "pivots", "k0", "k", "j", "i", "w", "at", "s", "v",
+          "failed", "params_bad", "count", "status", "p"}
+
+
 def _one(c, single: str, fn: Function) -> dict:
     P, t, pr = c.P, c.ctype, c.printer
+    clash = LOCALS & {sym.name for sym, _ in fn.reads + fn.temporaries}
+    assert not clash, f"{single}: names {sorted(clash)} of the IR are locals of the batch function"
     ins = [a for a in fn.args if a != "p" and a not in {s.arg for s, _ in fn.outputs}]
     outs = [a for a in fn.args if a in {s.arg for s, _ in fn.outputs}]
     read_args = {src.arg for _, src in fn.reads}
@@ -96,27 +104,37 @@ def _one(c, single: str, fn: Function) -> dict:
             state_reads.append(where)
     inputs_bad = _any(bits, state_reads)
 
-    store = []
-    for m, (slot, _) in enumerate(fn.outputs):
-        lhs = " = ".join(_shift(v, slot.arg, P) for v in c.lvalues(slot))
-        store.append(f"{lhs} = res[{m} * W + j];")
-
+    store, tables = _stores(c, fn)
     return dict(name=f"{single}_batch", single=single, ins=ins, outs=outs, state_in=state_in,
                 unused=[a for a in ins if a not in read_args] + (["p"] if not params else []),
                 params=param_lines, param_check=param_check, angles=angles, gather=gather, nin=len(slot_in), lane=lane,
-                spd=bool(fn.checks), inputs_bad=inputs_bad, store=store, nres=len(fn.outputs),
-                plain=single == "dynamics", size={a: _size(a, P) for a in outs})
+                spd=bool(fn.checks), inputs_bad=inputs_bad, store=store, tables=tables, nres=len(fn.outputs),
+                plain=single == "dynamics")
 
 
-def _size(arg: str, P: str) -> str:
-    return f"{P}_NDOF * {P}_NDOF" if arg == "inertia" else f"{P}_NDOF"
+STRAIGHT_MAX = 128  # stores per state copied line by line; more go through an index table
 
 
-def _shift(lvalue: str, arg: str, P: str) -> str:
-    """inertia[7] -> inertia[k * (NDOF * NDOF) + 7]: the same slot in state k's block."""
-    name, index = lvalue[:-1].split("[", 1)
-    assert name == arg, lvalue
-    return f"{name}[k * ({_size(arg, P)}) + {index}]"
+def _stores(c, fn: Function):
+    """The copy of state k's results (lane j of res[m * W + j]) to the caller's arrays, and
+    the index tables it reads.  Line by line up to STRAIGHT_MAX stores; beyond, one loop per
+    output argument through a table (entry -> slot): 420 stores in one loop (I and Re at
+    n = 10) cost gcc's induction-variable pass seconds, and are no faster."""
+    P, lines, tables = c.P, [], []
+    targets = [(m, slot.arg, v[len(slot.arg) + 1:-1]) for m, (slot, _) in enumerate(fn.outputs)
+               for v in c.lvalues(slot)]
+    size = {a: f"{P}_NDOF * {P}_NDOF" if a == "inertia" else f"{P}_NDOF" for _, a, _ in targets}
+    if len(targets) <= STRAIGHT_MAX:
+        return [f"{a}[k * ({size[a]}) + {e}] = res[{m} * W + j];" for m, a, e in targets], []
+    for arg in dict.fromkeys(a for _, a, _ in targets):
+        source = {int(e): m for m, a, e in targets if a == arg}
+        assert sorted(source) == list(range(len(source))), arg  # every entry written once
+        name = f"{P}_{fn.name}_batch_{arg}"
+        rows = textwrap.wrap(", ".join(str(source[e]) for e in range(len(source))), 88)
+        tables.append("\n".join([f"static const int {name}[{len(source)}] = {{  /* entry -> result */"]
+                                 + [f"    {row}" for row in rows] + ["};"]))
+        lines.append(f"for (i = 0; i < {len(source)}; ++i) {arg}[k * ({size[arg]}) + i] = res[{name}[i] * W + j];")
+    return lines, tables
 
 
 def _any(bits: str, values: list):
