@@ -21,6 +21,7 @@ import json
 import os
 import re
 import subprocess
+import textwrap
 import sys
 from pathlib import Path
 
@@ -158,17 +159,27 @@ def table(header, rows) -> str:
     return "\n".join([line(header), "|" + "|".join("-" * (w + 2) for w in widths) + "|"] + [line(r) for r in rows])
 
 
+def loop_libm(rows, n, flags, fn) -> float:
+    """The loop of single calls with libm: the libm and the poly builds run the same code
+    (the polynomial binds only the vector hook); the best of the two measurements."""
+    return min(r["single"] for r in rows if r["n"] == n and r["flags"] == flags and r["function"] == fn
+               and r["hook"] in ("libm", "poly"))
+
+
 def report(m, rows, cost, kinds) -> str:
     f = lambda x: f"{x:.1f}" if x < 100 else f"{x:.0f}"  # noqa: E731
     text = [f"One run of `python bench/batch.py` on this project's machine, {m['date']}: {m['cpu']} "
             f"({m['cores']} logical cores, AVX2 {'yes' if m['avx2'] else 'no'}, FMA {'yes' if m['fma'] else 'no'}, "
-            f"AVX-512 {'yes' if m['avx512f'] else 'no'}; a shared VM, so figures vary by +-20% between runs), "
-            f"{m['cc']}, `-std=c99` and the flags of each row for the generated C and the driver.",
+            f"AVX-512 {'yes' if m['avx512f'] else 'no'}; a shared VM, so figures vary by +-20% between runs, "
+            f"more when other jobs run), {m['cc']}, `-std=c99` and the flags of each row for the generated C "
+            "and the driver.",
+            "",
             "ns per state at count = 1024 (the seed's chain rp<n>, random states): `loop` is 1024 single calls, "
             "`batch` one call of the batch function over the same states.  Hooks: libm (the default, both ways), "
             "SLEEF (Sleef_sincos_u10 for the loop, Sleef_sincosd4_u10avx2 / d2_u10sse2 for the batch, both within "
             "1 ulp) and the polynomial of bench/c/poly_sincos_v.h (batch only; within 1 ulp of libm for |x| <= 100). "
-            "`x`: the loop with libm over the batch with that hook, measured in the same run.", ""]
+            "`x`: the loop with libm over the batch with that hook, measured in the same run (the loop with libm: "
+            "the better of its two builds, libm's and the polynomial's, which run the same single calls).", ""]
     for n in sorted({r["n"] for r in rows}):
         header = ["flags", "function", "loop libm", "batch libm", "x"]
         for k in kinds[1:]:
@@ -176,26 +187,38 @@ def report(m, rows, cost, kinds) -> str:
         out = []
         for flags in dict.fromkeys(r["flags"] for r in rows if r["n"] == n):
             for fn in FUNCTIONS:
-                base = _get(rows, n=n, flags=flags, function=fn, hook="libm")
-                cells = [flags, fn, f(base["single"]), f(base["batch"]), f"{base['single'] / base['batch']:.2f}x"]
+                base = loop_libm(rows, n, flags, fn)
+                mine = _get(rows, n=n, flags=flags, function=fn, hook="libm")
+                cells = [flags, fn, f(base), f(mine["batch"]), f"{base / mine['batch']:.2f}x"]
                 for k in kinds[1:]:
                     r = _get(rows, n=n, flags=flags, function=fn, hook=k)
-                    cells += ([f(r["single"])] if k == "sleef" else []) + [f(r["batch"]), f"{base['single'] / r['batch']:.2f}x"]
+                    cells += ([f(r["single"])] if k == "sleef" else []) + [f(r["batch"]), f"{base / r['batch']:.2f}x"]
                 out.append(cells)
         text += [f"n = {n} ({2 * n} coordinates):", "", table(header, out), ""]
+    sizes = sorted({r["n"] for r in rows})
+    text += ["P_dynamics writes I with both triangles: (N^2 + N) * 8 bytes per state, "
+             + ", ".join(f"{(4 * n * n + 2 * n) * 8 * 1024 / 2**20:.2f} MB per 1024 states at n = {n}" for n in sizes)
+             + "; past the L2 cache the stores bound the loop and the batch alike, and the batch has only the "
+             "arithmetic and the trigonometry to win.", ""]
     exact = all(r["bitwise"] for r in rows if r["hook"] == "libm")
     text += [f"With libm both ways the batch results equal the single calls' to the bit in every row: "
              f"{'yes' if exact else 'NO'}.", ""]
     text.append(f"Goals of issue 19 (batch >= {GOALS[3]:.0f}x a loop of single calls at n = 3, >= {GOALS[10]:.0f}x "
-                "at n = 10, on an AVX2 machine), best hook, -march=native rows:")
+                "at n = 10, on an AVX2 machine), the -march=native rows, by hook:")
     text.append("")
     for n, goal in GOALS.items():
         for fn in FUNCTIONS:
-            cands = [(r["hook"], r["flags"], _get(rows, n=n, flags=r["flags"], function=fn, hook="libm")["single"] / r["batch"])
-                     for r in rows if r["n"] == n and r["function"] == fn and "native" in r["flags"]]
-            if cands:
-                hook, flags, x = max(cands, key=lambda c: c[2])
-                text.append(f"- n = {n}, {fn}: {x:.2f}x ({hook}, {flags}), {'met' if x >= goal else 'NOT met'}")
+            cells = []
+            for flags in ("-O2 -march=native", "-O3 -march=native"):
+                xs = {k: loop_libm(rows, n, flags, fn) / _get(rows, n=n, flags=flags, function=fn, hook=k)["batch"]
+                      for k in kinds if _get(rows, n=n, flags=flags, function=fn, hook=k)}
+                if xs:
+                    cells.append(f"{flags}: " + ", ".join(f"{k} {x:.2f}x" for k, x in xs.items()))
+            met = sorted({k for c in cells for k in kinds if f"{k} " in c and
+                          float(c.split(f"{k} ")[1].split("x")[0]) >= goal})
+            if cells:
+                text.append(f"- n = {n}, {fn}: {'; '.join(cells)}: "
+                            + (f"met with {', '.join(met)}" if met else "NOT met"))
     text += ["", "The finiteness tests (issue 19, fixed cost per call): ns per call of P_inverse_dynamics at "
              "n = 3, a loop over the same 1024 states, libm, best of 3:", ""]
     out = []
@@ -206,7 +229,8 @@ def report(m, rows, cost, kinds) -> str:
         out.append([flags, f(old), f(now), f(none), f"{old - none:.1f}", f"{now - none:.1f}"])
     text += [table(["flags", "every input tested (before)", "as generated (after)", "no test",
                     "tests before", "tests after"], out), ""]
-    return "\n".join(text)
+    wrap = lambda t: t if t.startswith(("|", "- ")) or not t else "\n".join(textwrap.wrap(t, 92))  # noqa: E731
+    return "\n".join(wrap(t) for t in text)
 
 
 def write_doc(block: str):
@@ -216,7 +240,7 @@ def write_doc(block: str):
         doc = doc[:doc.index(begin) + len(begin)] + "\n" + block + "\n" + doc[doc.index(end):]
     else:
         doc = doc.rstrip("\n") + "\n\n## Batches and the cost of the checks (issue 19)\n\nWritten by " \
-              "`python bench/batch.py` (bench/c/bench_batch.c); rerun it rather than edit the figures.\n\n" \
+              "`python bench/batch.py`: rerun it rather than edit the figures.\n\n" \
               f"{begin}\n{block}\n{end}\n"
     DOC.write_text(doc)
 
@@ -224,7 +248,15 @@ def write_doc(block: str):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="n = 3 only, -O2 with and without -march=native, no doc")
+    ap.add_argument("--report", action="store_true", help="rewrite the doc from out/bench_batch/results.json")
     args = ap.parse_args(argv)
+    if args.report:
+        saved = json.loads((OUT / "results.json").read_text())
+        kinds = list(dict.fromkeys(r["hook"] for r in saved["speed"]))
+        block = report(saved["machine"], saved["speed"], saved["check_cost"], kinds)
+        print(block)
+        write_doc(block)
+        return
     m = machine()
     print(f"{m['cpu']}, {m['cores']} cores, AVX2 {m['avx2']}; {m['cc']}", flush=True)
     kinds = ["libm"] + (["sleef"] if sleef_available() else []) + ["poly"]
