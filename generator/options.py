@@ -39,6 +39,7 @@ FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dyna
 NEEDS = {"forward_dynamics_ldlt": ("dynamics",),
          "forward_dynamics_derivatives": ("forward_dynamics", "inverse_dynamics_derivatives", "mass_matrix"),
          "rk4_step": ("forward_dynamics", "forward_dynamics_derivatives")}
+FUNCTIONS += ("forward_dynamics_batch", "inverse_dynamics_batch", "dynamics_batch")  # P_<single>_batch: many states
 METHODS = ("gibbs-appell",)
 # What P_sim.c calls (templates/c/sim.c.jinja): P_forward_dynamics while nothing is held,
 # P_dynamics for the held set, P_mass_matrix for the impulse at a contact.
@@ -132,12 +133,14 @@ class Options:
     def wanted(self) -> tuple:
         """The functions emitted, in FUNCTIONS order: those asked for, what they call (NEEDS,
         transitively: the LDL^T route calls P_dynamics), and with sim what P_sim.c calls
-        (SIM_NEEDS), with casadi what P_casadi.c calls (CASADI_NEEDS)."""
+        (SIM_NEEDS), with casadi what P_casadi.c calls (CASADI_NEEDS), and the single function
+        of a batch one."""
         want = set(self.functions)
         if self.sim:
             want |= set(SIM_NEEDS)
         if self.casadi:
             want |= set(CASADI_NEEDS)
+        want |= {f[:-len("_batch")] for f in want if f.endswith("_batch")}  # lowered from the single's IR
         while True:
             more = {f for w in want for f in NEEDS.get(w, ())} - want
             if not more:

@@ -15,7 +15,10 @@ The counting model, stated once (the one cse.count_ops and ldlt.py follow):
   - index arithmetic inside [...] and loop control are integer work, not counted; a loop
     body counts once per trip (the trips found by running the loop headers);
   - the finiteness tests (lines with P_expbits) are integer bit tests of values the stores
-    compute anyway, not counted.
+    compute anyway, not counted; so are P_batch_notpos (the bits of a pivot) and
+    P_<name>_refused (the input test of a refused pivot, after the work is given up);
+  - a batch function (P_<name>_batch) is counted per state: its loop over the lanes once,
+    and a sine and a cosine for each angle its vector hook is given.
 """
 import re
 from pathlib import Path
@@ -117,8 +120,9 @@ def count_statement(text, P, known):
     """Operations of one C statement (no loop header)."""
     toks = tokens(text)
     c = OpCount()
-    if re.match(rf"if \(.*\) return {P}_\w+\(", text):
-        return c
+    early = re.match(rf"if (\(.*\)) return {P}_\w+\(", text)
+    if early:  # the test is work on the full path; the cheaper path it returns into is not
+        return count_statement(early.group(1) + ";", P, known)
     if toks and toks[0] == ("id", f"{P}_SINCOS"):
         names = [v for k, v in toks if k == "id"][2:]  # SINCOS, theta, s, c
         return OpCount(calls=sum(1 for v in names if "_unused" not in v))
@@ -182,7 +186,7 @@ def bodies(c_text, P, static=False):
     """name -> the lines of each function body of P.c (with static=True, of its static
     helpers, which return void or int)."""
     out = {}
-    head = r"static (?:void|int)" if static else r"(?:void|int)"
+    head = r"static (?:void|int|long)" if static else r"(?:void|int|long)"
     for m in re.finditer(rf"^{head} {P}_(\w+)\(.*?\n\{{\n(.*?)\n\}}\n", c_text, re.S | re.M):
         out[m.group(1)] = m.group(2).splitlines()
     return out
@@ -190,17 +194,32 @@ def bodies(c_text, P, static=False):
 
 def printed_counts(gen, P):
     """The independent count of every generated function of P.c (helpers counted as
-    they are called, in file order, before their callers)."""
+    they are called, in file order, before their callers; a batch function per state)."""
     text = gen.files[f"{P}.c"]
     found, helpers = bodies(text, P), bodies(text, P, static=True)
+    known, out = {f"{P}_batch_notpos": OpCount(), f"{P}_forward_dynamics_refused": OpCount()}, {}
+    batches = {name: found.pop(name) for name in [f for f in found if f.endswith("_batch")]}
+    helpers = {f: b for f, b in helpers.items() if not f.startswith("batch_") and f != "sincos_v"}  # count_batch's
     order = sorted(found.keys() | helpers.keys(), key=lambda f: text.index(f" {P}_{f}("))
-    known, out = {}, {}
     callers = ("forward_dynamics_ldlt",)  # after their callees
     for name in [f for f in order if f not in callers + ("default_params",)] + [f for f in callers if f in found]:
         count = known[f"{P}_{name}"] = count_body(found.get(name) or helpers[name], P, known)
         if name in found:
             out[name] = count
+    for name, lines in batches.items():
+        out[name] = count_batch(lines, P, known)
     return out
+
+
+def count_batch(lines, P, known):
+    """Per state: the body of the loop over the lanes, and sin + cos of each gathered angle."""
+    start = next(i for i, line in enumerate(lines) if "straight-line per state" in line) + 1
+    depth, end = 1, start
+    while depth:
+        depth += lines[end].count("{") - lines[end].count("}")
+        end += 1
+    angles = sum(1 for line in lines if line.strip().startswith("ang["))
+    return count_body(lines[start:end - 1], P, known) + OpCount(calls=2 * angles)
 
 
 def _chain13():
