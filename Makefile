@@ -40,12 +40,15 @@ run: $(BIN)/gen-rp
 
 # Everything CI checks: the pytest suite (which also builds and runs tests/c) and ctest,
 # one pytest worker per core (pytest-xdist; compiled modules are shared through the cache).
+# loadgroup keeps each xdist_group (one shared build) on one worker; the order is
+# tests/conftest.py's, longest work first.
+XDIST := -n auto --dist loadgroup --no-loadscope-reorder
 test: $(BIN)/gen-rp ctest embedded-deps
-	$(BIN)/pytest -q -n auto
+	$(BIN)/pytest -q $(XDIST)
 
 # The edit loop: everything not marked slow (docs/development.md).
 test-fast: $(BIN)/gen-rp
-	$(BIN)/pytest -q -n auto -m "not slow"
+	$(BIN)/pytest -q $(XDIST) -m "not slow"
 
 # The generated C on Cortex-M4F (float) and Cortex-M3 (double) under QEMU: sizes, stack,
 # undefined symbols, errors against the host's double, instructions per call (embedded/).

@@ -1,8 +1,12 @@
+import contextlib
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 from gen_rp.description import Robot
-from gen_rp.params import Params
 
 SEED_THETA = np.array([0.0, 0.0, np.pi / 2, 0.4, 0.25, 0.25])
 SEED_DTHETA = np.array([0.5, -0.3, 0.8, 0.1, -0.2, 0.3])
@@ -18,23 +22,27 @@ SEED_RE_REST = np.array([-13.0, 1, 1, 1, 1, -19])
 SEED_RE_MOVING = np.array([-12.982, 1.23, 1.355, 2.55, 2.6, -19.54])
 
 
-def random_case(rng, n, twist=True, planar_gravity=False):
-    """A robot with random twists, lengths, densities, anisotropic J and gravity."""
-    alpha = rng.uniform(-1.2, 1.2, n) if twist else np.zeros(n)
-    A = rng.normal(size=(n, 3, 3)) * 0.1
-    J = A @ np.swapaxes(A, 1, 2) + 1e-3 * np.eye(3)
-    p = Params(rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 3.0, n), J, rng.normal(size=3) * 5, alpha)
-    return Robot(n, tuple(float(a) for a in alpha)), p
+
+def slow_from(values, first_slow):
+    """values for parametrize, those >= first_slow marked slow: make test-fast leaves them
+    out, make test runs them all."""
+    return [pytest.param(v, marks=pytest.mark.slow) if v >= first_slow else v for v in values]
 
 
-def random_states(rng, p, count):
-    n = p.n
-    theta = np.concatenate([rng.uniform(-np.pi, np.pi, (count, n)),
-                            rng.uniform(0, 1, (count, n)) * p.L], axis=1)
-    dtheta = rng.normal(size=(count, 2 * n))
-    u = rng.normal(size=(count, 2 * n))
-    return theta, dtheta, u
+def pytest_collection_modifyitems(config, items):
+    """Under pytest -n (a worker's collection is the order in which make test hands tests
+    out): the embedded build first, the tests marked slow next, then the rest, so that the
+    longest work starts first and the short tests fill the workers up at the end."""
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return
 
+    def rank(item):
+        group = item.get_closest_marker("xdist_group")
+        if group and group.args == ("embedded",):
+            return 0
+        return 1 if item.get_closest_marker("slow") else 2
+
+    items.sort(key=rank)
 
 def rel_err(a, b):
     """Largest entry error relative to the largest entry, per state; the worst state."""
@@ -48,9 +56,16 @@ def rng():
     return np.random.default_rng(20261212)
 
 
-def random_robot(rng, n, joints=None, payload=True):
-    """A description.Robot with random joints (RP, R, P), twists, numbers, anisotropic J,
-    tip masses and gravity in any direction."""
+def random_robot(rng, n, joints=None, twist=True, payload=True, name=None):
+    """The one random robot of the suite: a description.Robot of n links, its numbers drawn
+    (robot.params() gives them as Params).
+
+    joints: one of RP, R, P per link (drawn, RP twice as often, unless given); twist: each
+    link's twist exactly 0 or pi/2 a quarter of the time each, else in [-1.6, 1.6], never all
+    0 (twist=False: planar); lengths, densities, anisotropic J, a fixed extension (R) or
+    angle (P); tip masses on the last link and about half the others (payload=False: none);
+    gravity in any direction.  joints=("RP",) * n, payload=False is the seed's chain with
+    random numbers: load(n) runs it when planar, with model.params = robot.params()."""
     from gen_rp.description import Link
 
     links = []
@@ -59,16 +74,21 @@ def random_robot(rng, n, joints=None, payload=True):
         A = rng.normal(size=(3, 3)) * 0.1
         J = A @ A.T + 1e-3 * np.eye(3)
         L = float(rng.uniform(0.5, 2.0))
-        kw = {}
-        if joint == "R":
-            kw["extension"] = float(rng.uniform(0, L))
-        if joint == "P":
-            kw["angle"] = float(rng.uniform(-3, 3))
-        links.append(Link(joint=joint, twist=float(rng.uniform(-1.6, 1.6)), L=L,
-                          mu=float(rng.uniform(0.5, 3.0)), J=J.tolist(),
-                          tip_mass=float(rng.uniform(0, 1)) if payload else 0.0, **kw))
-    return Robot(links=links, gravity=tuple(rng.normal(size=3) * 5), name=f"rand{n}",
-                 payload=payload)
+        pick, angle = int(rng.integers(4)), float(rng.uniform(-1.6, 1.6))
+        alpha = (0, "pi/2", angle, angle)[pick] if twist else 0
+        if twist and i == n - 1 and all(ln.twist == 0 for ln in links) and alpha == 0:
+            alpha = float(rng.uniform(-1.6, 1.6))  # twisted means at least one twist
+        tip = float(rng.uniform(0, 2)) if payload and (i == n - 1 or rng.random() < 0.5) else 0.0
+        links.append(Link(joint=joint, twist=alpha, L=L, mu=float(rng.uniform(0.5, 3.0)), J=J.tolist(),
+                          tip_mass=tip, angle=float(rng.uniform(-np.pi, np.pi)) if joint == "P" else None,
+                          extension=float(rng.uniform(0, L)) if joint == "R" else None))
+    return Robot(links=links, gravity=tuple(rng.normal(size=3) * 5), name=name or f"rand{n}", payload=payload)
+
+
+def random_chain(rng, n, twist=True):
+    """random_robot's seed chain (all RP, no tip masses) and its Params."""
+    robot = random_robot(rng, n, joints=("RP",) * n, twist=twist, payload=False)
+    return robot, robot.params()
 
 
 def robot_states(rng, robot, count):
@@ -76,3 +96,37 @@ def robot_states(rng, robot, count):
     theta = np.array([[rng.uniform(-np.pi, np.pi) if c.kind == "q" else rng.uniform(0, robot.links[c.link].L)
                        for c in robot.coords] for _ in range(count)])
     return theta, rng.normal(size=theta.shape), rng.normal(size=theta.shape)
+
+
+# --- the command lines ---------------------------------------------------------------------
+
+def run_cli(argv):
+    """gen_rp.cli.main in this process, as the gen-rp script calls it: the exit status."""
+    from gen_rp import cli
+
+    try:
+        return cli.main(argv)
+    except SystemExit as exc:  # argparse's own exits (parser.error, parser.exit)
+        return exc.code
+
+
+def gen_rp(*args, cwd=None, env=None, module="gen_rp.cli", **popen):
+    """gen-rp in a fresh interpreter (python -m module): the CompletedProcess, as text."""
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, cwd=cwd,
+                          env=env, **popen)
+
+
+def gen_rp_here(capsys, *args, cwd=None):
+    """gen-rp in this process (run_cli, in cwd): a CompletedProcess like gen_rp()'s."""
+    capsys.readouterr()
+    with contextlib.chdir(cwd or os.getcwd()):
+        status = run_cli(list(args))
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(list(args), status, out, err)
+
+
+def one_line(err: str) -> str:
+    """The one line of an error message, and no traceback."""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]

@@ -7,37 +7,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from conftest import rel_err
+from conftest import random_robot, rel_err, robot_states, slow_from
 from gen_rp.checks import reference
 from gen_rp.derive.aba import derive_forward
 from gen_rp.description import Link, Robot
 from gen_rp.checks.evaluate import evaluator, recursion_evaluator
 from gen_rp.derive.gibbs_appell import Recursion, derive, derive_inverse
-
-
-def random_robot(rng, n, joints=None, payload=True):
-    """Random twists (some exact: 0, pi/2), lengths, densities, anisotropic J, gravity,
-    joint kinds and tip masses (about half the links)."""
-    links = []
-    for i in range(n):
-        joint = joints[i] if joints else str(rng.choice(["RP", "RP", "R", "P"]))
-        A = rng.normal(size=(3, 3)) * 0.1
-        J = A @ A.T + 1e-3 * np.eye(3)
-        L = float(rng.uniform(0.5, 2.0))
-        twist = ["pi/2", 0, float(rng.uniform(-1.2, 1.2))][int(rng.integers(3))]
-        links.append(Link(joint=joint, twist=twist, L=L, mu=float(rng.uniform(0.5, 3.0)),
-                          J=J.tolist(), tip_mass=float(rng.uniform(0, 2)) if payload and rng.random() < 0.5 else 0.0,
-                          angle=float(rng.uniform(-np.pi, np.pi)) if joint == "P" else None,
-                          extension=float(rng.uniform(0, L)) if joint == "R" else None))
-    return Robot(links=links, gravity=tuple(rng.normal(size=3) * 5), name=f"r{n}")
-
-
-def states(rng, robot, count):
-    lo = [0.0 if c.kind == "l" else -np.pi for c in robot.coords]
-    hi = [robot.links[c.link].L if c.kind == "l" else np.pi for c in robot.coords]
-    N = robot.ndof
-    theta = rng.uniform(lo, hi, (count, N))
-    return theta, rng.normal(size=(count, N)), rng.normal(size=(count, N))
 
 
 @lru_cache(maxsize=None)
@@ -50,7 +25,8 @@ def case(n, seed):
                                                                                  ga.inertia, ga.rhs)
 
 
-SIZES = list(range(1, 11))
+SIZES = slow_from(range(1, 11), 6)
+pytestmark = pytest.mark.xdist_group("aba")  # case() derives once per worker
 
 
 @pytest.mark.parametrize("n", SIZES)
@@ -58,7 +34,7 @@ def test_forward_dynamics_equals_solve_of_newton_euler(n):
     robot, fd, _, ga = case(n, 100 + n)
     p = robot.params()
     rng = np.random.default_rng(n)
-    theta, dtheta, u = states(rng, robot, 100)
+    theta, dtheta, u = robot_states(rng, robot, 100)
     dd, pivots = fd(p, theta, dtheta, u)
     I_ref = reference.mass_matrix(p, theta)
     expect = np.linalg.solve(I_ref, reference.rhs(p, theta, dtheta, u)[..., None])[..., 0]
@@ -73,7 +49,7 @@ def test_inverse_dynamics_inverts_forward_and_equals_I_ddtheta_minus_Re(n):
     robot, fd, inv, ga = case(n, 100 + n)
     p = robot.params()
     rng = np.random.default_rng(50 + n)
-    theta, dtheta, u = states(rng, robot, 100)
+    theta, dtheta, u = robot_states(rng, robot, 100)
     dd, _ = fd(p, theta, dtheta, u)
     back, _ = inv(p, theta, dtheta, dd)
     assert rel_err(back, u) <= 1e-10
@@ -94,13 +70,14 @@ def _determinant_pivots(robot):
     return out
 
 
+@pytest.mark.slow
 def test_pivots_factor_the_determinant_of_I():
     """The ABA is a block LDL^T of I from the tip: det I = prod det D_i.  A pivot list
     that is not that (a wrong D, a missing joint) fails here."""
     for n in (1, 4, 7):
         robot, fd, _, ga = case(n, 100 + n)
         p = robot.params()
-        theta, dtheta, u = states(np.random.default_rng(n), robot, 30)
+        theta, dtheta, u = robot_states(np.random.default_rng(n), robot, 30)
         _, pivots = fd(p, theta, dtheta, u)
         I, _ = ga(p, theta, dtheta, u)
         det = np.prod(pivots[:, _determinant_pivots(robot)], axis=1)
@@ -127,7 +104,7 @@ def test_pinocchio_rnea_and_aba_agree(n, joints):
     model = build_model(p)
     data = model.createData()
     k = order(p)
-    theta, dtheta, u = states(rng, robot, 20)
+    theta, dtheta, u = robot_states(rng, robot, 20)
     dd, _ = fd(p, theta, dtheta, u)
     ddtheta = rng.normal(size=theta.shape)
     tau, _ = inv(p, theta, dtheta, ddtheta)
@@ -150,7 +127,7 @@ def test_a_dropped_coriolis_term_is_caught():
     ABA's velocity term c_2 and out of the inverse dynamics' a_S of link 2."""
     robot = random_robot(np.random.default_rng(3), 3, ("RP", "RP", "RP"))
     p = robot.params()
-    theta, dtheta, u = states(np.random.default_rng(4), robot, 50)
+    theta, dtheta, u = robot_states(np.random.default_rng(4), robot, 50)
     dl2 = robot.dl[1]
     fd = derive_forward(robot)
     wrong_fd = recursion_evaluator(_planted(fd, "c2_4", dl2))(p, theta, dtheta, u)[0]
@@ -163,6 +140,7 @@ def test_a_dropped_coriolis_term_is_caught():
     assert rel_err(wrong_id, u) > 1e-6
 
 
+@pytest.mark.slow
 def test_intermediates_keep_expressions_small():
     robot = Robot(12, alpha=(0.3,) * 12)
     for rec in (derive_forward(robot), derive_inverse(robot)):

@@ -1,28 +1,43 @@
-"""Bad input to gen-rp, gen-rp simulate and the Python API: one line, the documented status
-(2 bad input, 1 environment failure) or exception, and nothing written or replaced.
+"""Bad input, one table per entry point: gen-rp, gen-rp in a fresh interpreter, robot files,
+gen-rp simulate, gen-rp compare and the Python API (load, the model's calls, its params,
+options, generate, descriptions, twists, prefixes, stops).  Each gives one line, the
+documented status (2 bad input, 1 environment failure) or exception, and nothing written or
+replaced.
 
 The command lines run in-process (gen_rp.cli.main, as the `gen-rp` script calls it) so that
-the suite stays quick; the failures that need a fresh interpreter (no C compiler, an
-unwritable cache) run as subprocesses. Every case snapshots the whole temporary folder
-(names, bytes, modification times, hidden temporary files included) before and after.
+the suite stays quick; the fresh-interpreter tables and the failures that need one (no C
+compiler, an unwritable cache) run as subprocesses.  The in-process cases snapshot the whole
+temporary folder (names, bytes, modification times, hidden temporary files included) before
+and after.
 """
+import math
 import os
 import socket
 import stat
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import sympy as sp
 
-from gen_rp import cli
-from gen_rp.description import DescriptionError, Link, Robot
+from conftest import gen_rp, one_line, run_cli
+from gen_rp import angles
+from gen_rp import ffi
+from gen_rp.backends.c.cdef import cdef
+from gen_rp.backends.c.sim import generate_sim
+from gen_rp.cli import main
+from gen_rp.compare.report import BEGIN, END
+from gen_rp.derive.methods import deriver
+from gen_rp.description import DescriptionError, Link, Robot, parse_angle
 from gen_rp.ffi import load
-from gen_rp.options import Options
+from gen_rp.options import Options, check_prefix
 from gen_rp.params import Params
+from gen_rp.pipeline import generate
+from gen_rp.robot_file import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
+C99_HEADERS = ("assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp "
+               "signal stdarg stdbool stddef stdint stdio stdlib string tgmath time wchar wctype").split()
 
 
 def snapshot(root: Path) -> dict:
@@ -80,18 +95,18 @@ def place(tmp_path, monkeypatch):
     return tmp_path
 
 
-def run_cli(argv):
-    try:
-        return cli.main(argv)
-    except SystemExit as exc:  # argparse's own exits (parser.error, parser.exit)
-        return exc.code
+
+def refused(place, capsys, argv, status, words, head="gen-rp: error: "):
+    """gen-rp argv in-process: the status, one line starting with head and holding every
+    word, and the folder as it was."""
+    before = snapshot(place)
+    assert run_cli(argv) == status
+    line = one_line(capsys.readouterr().err)
+    assert line.startswith(head) and all(w in line for w in words), line
+    assert snapshot(place) == before
 
 
-def one_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    return lines[0]
+# --- gen-rp ------------------------------------------------------------------------------------
 
 
 LONG_SPACES = "0" + " " * 40000 + "1,0"  # quadratic in the old parser: 29 s
@@ -159,12 +174,7 @@ GEN_RP = [  # (argv, exit status, a word of the message)
 def test_gen_rp_bad_input(place, capsys, argv, status, word):
     if "--out" not in argv and "--robot" not in argv and argv[:1] == ["--links"]:
         argv = argv + ["--out", "out"]  # a folder that holds earlier files
-    before = snapshot(place)
-    assert run_cli(argv) == status
-    out, err = capsys.readouterr()
-    line = one_line(err)
-    assert line.startswith("gen-rp: error: ") and word in line, line
-    assert snapshot(place) == before
+    refused(place, capsys, argv, status, [word])
 
 
 # A write that fails after the files are staged: nothing under a final name changes, and no
@@ -183,6 +193,102 @@ def test_gen_rp_failed_write(place, capsys, argv, status, word, folder):
     after = snapshot(place)
     assert after[folder][:2] == before[folder][:2]
     assert {k: v for k, v in after.items() if k != folder} == {k: v for k, v in before.items() if k != folder}
+
+
+
+FRESH = [  # (argv, a word of the message): gen-rp in a fresh interpreter, exit 2, no --out made
+    (["--links", "0"], "--links"),
+    (["--links", "x"], "--links"),
+    (["--links", "99"], "--links"),
+    ([], "--links"),
+    (["--links", "2", "--prefix", "2bad"], "prefix"),
+    (["--links", "2", "--prefix", "a;system(1)"], "prefix"),
+    (["--links", "2", "--prefix", "int"], "reserved"),
+    (["--links", "2", "--real", "half"], "--real"),
+    (["--links", "2", "--alpha", "0"], "twists"),
+    (["--links", "2", "--alpha", "0,__import__('os')"], "alpha"),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args,word", FRESH, ids=[" ".join(a)[:40] or "none" for a, _ in FRESH])
+def test_gen_rp_bad_input_in_a_fresh_interpreter(tmp_path, args, word):
+    res = gen_rp(*args, "--out", str(tmp_path / "out"), cwd=tmp_path)
+    assert res.returncode == 2
+    assert word in one_line(res.stderr), res.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args,word", [(["--bake"], "overflows a double"),
+                                       (["--real", "float"], "float")])
+def test_numbers_the_real_type_cannot_hold_are_bad_input(tmp_path, args, word):
+    """issue 18 item 3, last line of defence: never `inf.0` or `1e+300F` in the C."""
+    robot = tmp_path / "big.toml"
+    robot.write_text('name = "big"\n[[link]]\njoint = "RP"\nL = 1e300\nmu = 1e300\nJ = 1e300\n')
+    res = gen_rp("--robot", str(robot), *args, "--out", str(tmp_path / "out"))
+    assert res.returncode == 2 and word in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "internal error" not in res.stderr and not (tmp_path / "out").exists()
+
+
+# --- robot files ---------------------------------------------------------------------------------
+
+GOOD = '''name = "arm"
+gravity = [0.0, 0.0, -9.81]
+[[link]]
+L = 1.0
+mu = 2.0
+'''
+BAD_FILES = [
+    ("not toml", "name = = 3", "not valid TOML"),
+    ("unknown top key", GOOD + "colour = 1\n", "unknown key 'colour'"),
+    ("unknown link key", GOOD + "mass = 3\n", "link 1: unknown key 'mass'"),
+    ("wrong type", GOOD.replace("L = 1.0", 'L = "long"'), "key 'L' must be a finite number"),
+    ("bool", GOOD.replace("mu = 2.0", "mu = true"), "key 'mu' must be a finite number"),
+    ("J not symmetric", GOOD + "J = [[1, 2, 0], [0, 1, 0], [0, 0, 1]]\n", "J must be symmetric"),
+    ("J not PSD", GOOD + "J = [[1, 0, 0], [0, -1, 0], [0, 0, 1]]\n", "positive semi-definite"),
+    ("J wrong shape", GOOD + "J = [1, 2]\n", "key 'J' must be"),
+    ("negative mass", GOOD.replace("mu = 2.0", "mu = -2.0"), "must not be negative"),
+    ("negative length", GOOD.replace("L = 1.0", "L = -1.0"), "L must be positive"),
+    ("negative tip mass", GOOD + "tip_mass = -1\n", "must not be negative"),
+    ("keyword name", GOOD.replace('"arm"', '"while"'), "reserved word"),
+    ("bad identifier", GOOD.replace('"arm"', '"3arm"'), "not a C identifier"),
+    ("no links", 'name = "arm"\n', "at least one link"),
+    ("too many links", 'name = "arm"\n' + "[[link]]\nL = 1.0\nmu = 1.0\n" * 41, "at most 40"),
+    ("missing L", 'name = "arm"\n[[link]]\nmu = 1.0\n', "missing key 'L'"),
+    ("bad joint", GOOD + 'joint = "X"\n', "joint must be one of"),
+    ("R without extension", GOOD + 'joint = "R"\n', "needs a finite extension"),
+    ("extension beyond L", GOOD + 'joint = "R"\nextension = 2.0\n', "must lie in [0, L"),
+    ("P without angle", GOOD + 'joint = "P"\n', "needs its fixed angle"),
+    ("angle on RP", GOOD + "angle = 0.3\n", "only for a P joint"),
+    ("bad twist", GOOD + 'twist = "import os"\n', "is not a number such as"),
+    ("bad stops", GOOD + "extension_stops = [0.5, 0.1]\n", "lower < upper"),
+    ("bad gravity", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 1.0]"), "gravity' must be 3 finite numbers"),
+    # numbers that do not fit the C's double (params.check_numbers): file, link and key
+    ("subnormal J", GOOD + "J = 1e-310\n", "link 1: J xx = 1e-310 is below the smallest normal double"),
+    ("subnormal tip mass", GOOD + "tip_mass = 4e-320\n", "link 1: tip_mass = 4e-320 is below"),
+    ("overflowing inertia", GOOD.replace("mu = 2.0", "mu = 1e200"), "link 1: mu = 1e+200: the inertia scale"),
+    ("overflowing torque", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 0.0, -1e308]"), "gravity torque scale"),
+]
+
+
+@pytest.mark.parametrize("label,text,message", BAD_FILES, ids=[b[0] for b in BAD_FILES])
+def test_bad_robot_files_get_one_line_and_write_nothing(tmp_path, capsys, label, text, message):
+    f = tmp_path / "arm.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    assert run_cli(["--robot", str(f), "--out", str(out)]) == 2, label
+    res = capsys.readouterr()
+    assert res.err.count("\n") == 1 and message in res.err and str(f) in res.err, res.err
+    assert res.out == "" and not out.exists()
+
+
+def test_missing_robot_file(tmp_path):
+    with pytest.raises(DescriptionError, match="cannot read"):
+        load_robot(tmp_path / "nope.toml")
+
+
+# --- gen-rp simulate -----------------------------------------------------------------------------
 
 
 SIM_FILES = ["--csv", "s.csv", "--png", "s.png"]
@@ -242,19 +348,75 @@ SIMULATE = [
                          ids=[" ".join((r.values[0] if hasattr(r, "values") else r[0]))[:40] for r in SIMULATE])
 def test_simulate_bad_input(place, capsys, argv, status, word):
     files = [] if "--csv" in argv or "--png" in argv else SIM_FILES
+    refused(place, capsys, ["simulate", *argv, *files], status, [word], "gen-rp simulate: error: ")
+
+
+SIMULATE_FRESH = [  # (argv, exit status, words): a fresh interpreter, an earlier s.csv and s.png kept
+    (["--links", "3", "--dt", "0"], 2, ["--dt"]),
+    (["--links", "3", "--dt", "nan"], 2, ["--dt"]),
+    (["--links", "3", "--u", "1,2"], 2, ["--u"]),
+    (["--links", "3", "--theta0", "0,0,0,2,0,0"], 2, ["--theta0"]),
+    (["--links", "3", "--L", "1,-1,1"], 2, ["--L"]),
+    (["--links", "3", "--J", "1,2"], 2, ["--J"]),
+    (["--links", "3", "--gravity", "0,x,0"], 2, ["--gravity"]),
+    (["--dt", "4"], 2, ["--dt", "longer than --duration"]),                  # was an IndexError
+    (["--duration", "1e-9"], 2, ["--dt", "longer than --duration"]),         # zero steps
+    (["--dt", "2", "--duration", "1.5"], 2, ["longer than --duration"]),     # said "simulated 2 s"
+    (["--duration", "1e9"], 2, ["1000000 steps"]),                           # planned 1e12 steps
+    (["--duration", "-1"], 2, ["--duration"]),
+    (["--dt", "inf"], 2, ["--dt"]),
+    (["--J", "1,0,0,-1,0,1"], 2, ["--J", "positive semi-definite"]),
+    (["--J", "-0.1"], 2, ["--J", "positive semi-definite"]),
+    (["--csv", "s.csv", "--png", "s.csv/x.png"], 2, ["--png", "cannot write"]),  # refused before the run
+    # spatial.toml has extension_stops [0.1, 0.7] on link 1: --L 0.3 would let l1 reach 0.7
+    (["--robot", str(ROOT / "examples" / "spatial.toml"), "--L", "0.3", "--duration", "0.01"], 2,
+     ["link 1: extension_stops", "L = 0.3", "--L"]),
+    # /proc takes no new folder, even for root: the environment's failure, 1
+    (["--duration", "0.01", "--csv", "/proc/gen-rp-nope/s.csv", "--no-plot"], 1,
+     ["gen-rp simulate: error:", "/proc/gen-rp-nope"]),
+]
+
+
+@pytest.fixture
+def earlier(tmp_path):
+    """An earlier run's s.csv and s.png, which a bad run must leave as they are."""
+    (tmp_path / "s.csv").write_bytes(b"old csv\n")
+    (tmp_path / "s.png").write_bytes(b"old png\n")
+    return tmp_path
+
+
+def simulate_fresh(place, args, status, words):
+    files = [] if "--csv" in args else SIM_FILES
     before = snapshot(place)
-    assert run_cli(["simulate", *argv, *files]) == status
-    out, err = capsys.readouterr()
-    line = one_line(err)
-    assert line.startswith("gen-rp simulate: error: ") and word in line, line
+    res = gen_rp("simulate", *args, *files, cwd=place)
+    assert res.returncode == status
+    line = one_line(res.stderr)
+    assert all(w in line for w in words), line
     assert snapshot(place) == before
 
 
-def _subprocess(args, env, cwd):
-    return subprocess.run([sys.executable, "-m", "gen_rp", *args], capture_output=True, text=True,
-                          env=dict(os.environ, **env), cwd=cwd)
+@pytest.mark.slow
+@pytest.mark.parametrize("args,status,words", SIMULATE_FRESH,
+                         ids=[" ".join(a)[-40:] for a, _, _ in SIMULATE_FRESH])
+def test_simulate_bad_input_in_a_fresh_interpreter(earlier, args, status, words):
+    simulate_fresh(earlier, args, status, words)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("link,key", [
+    ("extension_stops = [2.0, 3.0]", "extension_stops"),
+    ("extension_stops = [0.0, inf]", "extension_stops"),
+    ("extension_stops = [-inf, 0.5]", "extension_stops"),
+    ("angle_stops = [nan, 1.0]", "angle_stops"),
+    ('joint = "R"\nextension = 0.3\nextension_stops = [0.1, 0.5]', "extension_stops"),
+    ('joint = "P"\nangle = 0.3\nangle_stops = [0.1, 0.5]', "angle_stops"),
+])
+def test_robot_file_stops_that_disagree_with_the_model_exit_2(earlier, tmp_path_factory, link, key):
+    robot = tmp_path_factory.mktemp("robot") / "stops.toml"
+    robot.write_text(f'name = "stops1"\n[[link]]\nL = 1.0\nmu = 2.0\n{link}\n')
+    simulate_fresh(earlier, ["--robot", str(robot), "--duration", "0.01"], 2, [key, "link 1"])
+
+@pytest.mark.slow
 @pytest.mark.parametrize("env,word", [
     (dict(GEN_RP_CACHE="/proc/gen-rp-nope"), "GEN_RP_CACHE"),
     (dict(CC="false"), "C compiler"),
@@ -264,7 +426,8 @@ def test_environment_failures_one_line_exit_1(place, env, word):
     """A fresh interpreter and a fresh cache, so that the C really is compiled."""
     env = dict(dict(GEN_RP_CACHE=str(place / "cache")), **env)
     before = {k: v for k, v in snapshot(place).items()}
-    res = _subprocess(["simulate", "--links", "2", "--duration", "0.01", *SIM_FILES], env, place)
+    res = gen_rp("simulate", "--links", "2", "--duration", "0.01", *SIM_FILES, env=dict(os.environ, **env),
+                 cwd=place, module="gen_rp")
     assert res.returncode == 1
     line = one_line(res.stderr)
     assert line.startswith("gen-rp simulate: error: ") and word in line, line
@@ -273,7 +436,65 @@ def test_environment_failures_one_line_exit_1(place, env, word):
     assert {k: v for k, v in after.items() if not k.startswith("cache")} == before
 
 
+# --- gen-rp compare ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args,word", [
+    (["--links", "0..2"], "--links"),
+    (["--links", "3..1"], "--links"),
+    (["--links", "x"], "--links"),
+    (["--links", "1..99"], "--links"),
+    ([], "--links"),
+    (["--links", "2", "--budget", "-1"], "--budget"),
+    (["--links", "2", "--budget", "nan"], "--budget"),
+    (["--links", "2", "--methods", "newton"], "--methods"),
+    (["--links", "2", "--twist", "__import__('os')"], "--twist"),
+    (["--links", "2", "--states", "0"], "--states"),
+])
+def test_compare_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args, word):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exc:
+        main(["compare", *args, "--out", str(out)])
+    assert exc.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0], lines
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("page,word", [
+    (None, "does not exist"),
+    ("no markers here\n", BEGIN),
+    (f"{END}\nx\n{BEGIN}\n", BEGIN),
+    (f"{BEGIN}\n{END}\n{BEGIN}\n{END}\n", BEGIN),
+    (f"{BEGIN}\nno end\n", END),
+])
+def test_markdown_without_one_block_exit_2_nothing_written(tmp_path, capsys, page, word):
+    md, out = tmp_path / "page.md", tmp_path / "out"
+    if page is not None:
+        md.write_text(page)
+    with pytest.raises(SystemExit) as exc:
+        main(["compare", "--links", "1", "--out", str(out), "--markdown", str(md)])
+    assert exc.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "--markdown" in lines[0] and word in lines[0], lines
+    assert not out.exists() and (page is None or md.read_text() == page)
+
+
+def test_out_naming_a_file_exit_2_like_gen_rp(tmp_path, capsys):
+    """Issue 18 item 7: the same mistake as `gen-rp --out FILE`, the same status, one line."""
+    target = tmp_path / "a-file"
+    target.write_text("kept\n")
+    codes = []
+    for args in (["compare", "--links", "1"], ["--links", "1"]):
+        with pytest.raises(SystemExit) as exc:
+            main([*args, "--out", str(target)])
+        codes.append(exc.value.code)
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and "--out" in lines[0] and "not a folder" in lines[0], lines
+    assert codes == [2, 2] and target.read_text() == "kept\n"
+
+
 # --- the Python API ---------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def model():
@@ -333,6 +554,21 @@ API = [  # (call on the model, words of the ValueError)
     (lambda m: setattr(m, "params", _params(J=np.eye(3))), ["J", "(3, 3)", "(3, 3, 3)"]),
     (lambda m: setattr(m, "params", _params(gravity=np.zeros(3, complex))), ["gravity", "complex"]),
     (lambda m: setattr(m, "params", object()), ["gravity", "missing"]),
+
+    # the kinematic functions (issue 16): shapes and dtypes of theta, dtheta and out
+    (lambda m: m.tip_pose(np.zeros(7)), ["theta", "(7,)"]),
+    (lambda m: m.tip_jacobian(np.zeros((2, 6, 1))), ["theta"]),
+    (lambda m: m.gravity(np.zeros(6, complex)), ["theta", "complex"]),
+    (lambda m: m.frame_origins([[0.0] * 6, [0.0]]), []),  # numpy's words: it does not name theta
+    (lambda m: m.tip_bias(np.zeros(6), np.zeros((1, 6))), ["dtheta"]),
+    (lambda m: m.energy(np.zeros(6), None), ["dtheta"]),
+    (lambda m: m.gravity(np.zeros(6), out=np.zeros(7)), ["out", "(7,)"]),
+    (lambda m: m.gravity(np.zeros(6), out=np.zeros(6, np.float32)), ["out", "float32"]),
+    (lambda m: m.gravity(np.zeros(6), out=np.zeros(6).tolist()), ["out"]),
+    (lambda m: m.tip_pose(np.zeros(6), out=np.zeros(3)), ["out"]),
+    (lambda m: m.tip_pose(np.zeros(6), out=(np.zeros(3),)), ["out"]),
+    (lambda m: m.tip_pose(np.zeros((2, 6)), out=(np.zeros((2, 3)), np.zeros((3, 3)))), ["out"]),
+    (lambda m: m.energy(np.zeros(6), np.zeros(6), out=(np.zeros(()), np.zeros(1))), ["out"]),
 ]
 
 
@@ -356,6 +592,27 @@ def test_api_out_untouched_when_refused(model):
     with pytest.raises(ValueError):
         model.forward_dynamics(np.full(6, 0.3), Z, ONE, out=out)
     assert (out == 7.0).all()
+
+
+def test_a_bad_out_writes_nothing(model):
+    N = model.N
+    keep = np.full((2, 3), 7.0)
+    with pytest.raises(ValueError, match=r"out\[1\] has shape"):
+        model.tip_pose(np.zeros((2, N)), out=(keep, np.zeros((3, 3))))
+    assert (keep == 7).all()
+    frozen = np.zeros(N)
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="read-only"):
+        model.gravity(np.zeros(N), out=frozen)
+
+
+def test_params_of_the_wrong_shape_leave_the_struct_alone(model):
+    p = Params.seed(3)
+    p.L = np.array([1.0, 2.0, 3.0, 4.0])  # one too many: once silently cut to 3
+    before = model.params.L.copy()
+    with pytest.raises(ValueError, match=r"L has shape \(4,\); expected \(3,\)"):
+        model.params = p
+    np.testing.assert_array_equal(model.params.L, before)
 
 
 PARAMS_RULES = [  # the API refuses what a robot file and an option refuse (params.check_params)
@@ -413,6 +670,165 @@ def test_load_bad_input(tmp_path, call, error, word):
         call(tmp_path)
     assert word in str(info.value) and "\n" not in str(info.value), str(info.value)
     assert snapshot(tmp_path) == before
+
+
+# --- options, generate, cdef, build, load: one way in, (robot, options) ---------------------
+
+@pytest.mark.parametrize("call,error,word", [
+    (lambda: generate(Robot(2), prefix="arm"), TypeError, "prefix"),
+    (lambda: generate(Robot(2), real="float"), TypeError, "real"),
+    (lambda: generate(Robot(2), "float"), TypeError, "options must be an options.Options"),
+    (lambda: generate(2), TypeError, "robot must be a description.Robot"),
+    (lambda: cdef(Robot(2), "rp2"), TypeError, "options must be"),
+    (lambda: ffi.build(ROOT / "generated" / "rp2", Robot(2), "rp2"), TypeError, "options must be"),
+    (lambda: ffi.load(2, sim=True), TypeError, "sim"),
+    (lambda: ffi.load(2, Options(), directory=ROOT), TypeError, "directory"),
+])
+def test_loose_arguments_are_refused(call, error, word):
+    with pytest.raises(error, match=word):
+        call()
+
+
+@pytest.mark.parametrize("kwargs,word", [
+    (dict(prefix="math"), "<math.h>"), (dict(prefix="int"), "reserved"), (dict(prefix="3arm"), "C identifier"),
+    (dict(prefix=3), "prefix must be a string"), (dict(real="half"), "half"),
+    (dict(functions=("rhs", "jacobian")), "unknown function"), (dict(functions="rhs"), "tuple of names"),
+    (dict(functions=()), "empty"), (dict(functions=None), "tuple of names"),
+    (dict(bake="yes"), "bake must be True or False"), (dict(sim=1), "sim must be True or False"),
+    (dict(command=["gen-rp"]), "command must be a string"),
+])
+def test_options_validation(kwargs, word):
+    with pytest.raises(ValueError, match=word) as info:
+        Options(**kwargs)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("stem", C99_HEADERS)
+def test_prefixes_that_shadow_a_c99_header_are_refused(stem):
+    for prefix in (stem, stem.upper(), stem.capitalize()):  # case-insensitive file systems too
+        with pytest.raises(ValueError, match="shadows the standard header|reserved word"):
+            check_prefix(prefix)
+    check_prefix(stem + "_arm")
+
+
+def test_unknown_method():
+    with pytest.raises(ValueError, match="method must be one of"):
+        deriver("newton")
+
+
+# --- descriptions and twists -----------------------------------------------------------------
+
+@pytest.mark.parametrize("bad", [0, -1, 41, 2.5, "3", True])
+def test_bad_link_count(bad):
+    with pytest.raises(DescriptionError):
+        Robot(bad)
+
+
+def test_bad_twist():
+    with pytest.raises(DescriptionError):
+        Robot(2, (0, "x"))
+    with pytest.raises(DescriptionError):
+        Robot(2, (0,))
+
+
+def test_twist_overflow_is_refused_as_inf_is():
+    for text in ("1e400", "-1e400", "1e300/1e-300", "1e999999999*pi"):
+        with pytest.raises(DescriptionError, match="double"):
+            parse_angle(text)
+    with pytest.raises(DescriptionError):
+        Robot(1, (sp.Float("1e400"),))
+
+
+def test_long_twists_never_reach_the_pattern(monkeypatch):
+    """Linear time: the pattern sees the stripped text, at most MAX_ANGLE_TEXT characters
+    (the old one, with \\s* on both sides of an optional sign, took 29 s on 40000 spaces)."""
+    class Trap:
+        def match(self, text):
+            raise AssertionError(f"pattern run on {len(text)} characters")
+
+    monkeypatch.setattr(angles, "_ANGLE", Trap())  # parse_angle lives in angles.py
+    for text in (" " * 40000, " " * 40000 + "x", "1" + " " * 40000 + "2"):
+        with pytest.raises(DescriptionError, match="longer than"):
+            parse_angle(text)
+
+
+# --- stops: by the description, or stops.check_stops (the model's rules) ----------------------
+
+@pytest.mark.parametrize("lower,upper,word", [
+    ([None, 0.0], [None, 0.0], "lower < upper"),
+    ([None, 0.0], [None, math.nan], "None for no stop"),
+    ([None, 0.0], [None, -math.inf], "None for no stop"),
+    ([math.inf, 0.0], [None, 1.0], "None for no stop"),
+    ([None], [None], "need 2"),
+])
+def test_generate_sim_refuses_bad_stops(lower, upper, word):
+    with pytest.raises(ValueError, match=word):
+        generate_sim(Robot(1), Options(), lower=lower, upper=upper)
+
+
+BAD_LINK_STOPS = [  # (fields of one link, L = 1; the key the message must name)
+    (dict(extension_stops=(2.0, 3.0)), "extension_stops"),        # simulated with l in [2, 3]
+    (dict(extension_stops=(0.0, math.inf)), "extension_stops"),   # started at l = inf
+    (dict(extension_stops=(-math.inf, 0.5)), "extension_stops"),  # a numpy warning, then --theta0
+    (dict(extension_stops=(-0.1, 0.5)), "extension_stops"),
+    (dict(extension_stops=(0.2, 1.5)), "extension_stops"),
+    (dict(angle_stops=(math.inf, math.inf)), "angle_stops"),
+    (dict(angle_stops=(math.nan, 1.0)), "angle_stops"),
+    (dict(joint="R", extension=0.3, extension_stops=(0.1, 0.5)), "extension_stops"),  # fixed l
+    (dict(joint="P", angle=0.3, angle_stops=(0.1, 0.5)), "angle_stops"),              # fixed q
+]
+
+
+def _one_link(fields):
+    """A robot of one link (L = 1) with these fields, or the DescriptionError of the link."""
+    from gen_rp.description import DescriptionError
+
+    try:
+        return Robot(links=[Link(**dict(dict(L=1.0, mu=2.0), **fields))], name="stop1")
+    except DescriptionError as exc:
+        return exc
+
+
+@pytest.mark.parametrize("fields,key", BAD_LINK_STOPS, ids=[str(f) for f, _ in BAD_LINK_STOPS])
+def test_bad_stops_of_a_link_are_refused_naming_the_key(fields, key):
+    """By the description (a NaN, lower >= upper) or by stops.check_stops (the model's
+    rules), in generate_sim and in simulate.run alike."""
+    from gen_rp.description import DescriptionError
+    from gen_rp.simulate import run
+    from gen_rp.stops import check_stops
+
+    robot = _one_link(fields)
+    if isinstance(robot, DescriptionError):
+        assert key in str(robot)
+        return
+    for refuse in (lambda: check_stops(robot), lambda: generate_sim(robot, Options()),
+                   lambda: run(robot, np.zeros(2 * robot.ndof), 0.0, 1e-3, 0.01)):
+        with pytest.raises(DescriptionError, match=key):
+            refuse()
+
+
+@pytest.mark.parametrize("k,lo,hi,word", [
+    (1, 0.0, 1.5, "within [0, L = 1]"), (1, -0.1, 0.5, "within [0, L = 1]"),
+    (1, 0.0, math.inf, "finite"), (1, -math.inf, 0.5, "finite"),
+    (0, math.inf, math.inf, "angle stop"), (0, -1.0, -math.inf, "angle stop"),
+    (0, math.nan, 1.0, "not a number"), (1, 0.5, 0.5, "lower < upper"),
+])
+def test_bad_stops_given_per_coordinate_are_refused(k, lo, hi, word):
+    """lower / upper of the Python API (simulate.run, stops.check_stops): the message names
+    the coordinate and its index."""
+    from gen_rp.description import DescriptionError
+    from gen_rp.simulate import run
+    from gen_rp.stops import check_stops
+
+    robot = Robot(1)
+    lower, upper = np.array([-np.inf, 0.0]), np.array([np.inf, 1.0])
+    lower[k], upper[k] = lo, hi
+    name = robot.coords[k].name
+    with pytest.raises(DescriptionError, match=rf"{name} \(lower\[{k}\]") as exc:
+        check_stops(robot, lower, upper)
+    assert word in str(exc.value)
+    with pytest.raises(DescriptionError, match=name):
+        run(robot, np.array([0.0, 0.5, 0.0, 0.0]), 0.0, 1e-3, 0.01, lower=lower, upper=upper)
 
 
 def test_the_suite_is_large_enough():

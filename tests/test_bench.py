@@ -17,6 +17,8 @@ pytest.importorskip("casadi")
 import harness  # noqa: E402
 
 from gen_rp.description import Robot  # noqa: E402
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("bench")]  # one harness build
+
 
 
 @pytest.fixture(scope="module")

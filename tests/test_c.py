@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_THETA, random_case,
-                      random_states, rel_err)
+from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_THETA, random_chain,
+                      rel_err, robot_states, slow_from)
 from gen_rp.checks import reference
 from gen_rp.description import Robot
 from gen_rp.checks.evaluate import evaluator
@@ -30,7 +30,7 @@ def _write(tmp_path, n, real, alpha=None):
 
 
 @pytest.mark.parametrize("real", ["double", "float"])
-@pytest.mark.parametrize("n", [1, 3, 5])
+@pytest.mark.parametrize("n", slow_from([1, 3, 5], 3))
 def test_compiles_warning_free_as_c99_and_cxx(tmp_path, n, real):
     d = _write(tmp_path, n, real, alpha=(0.4,) * n if n == 5 else None)
     src = d / f"rp{n}.c"
@@ -48,15 +48,28 @@ def test_compiles_warning_free_as_c99_and_cxx(tmp_path, n, real):
         assert "double" not in text.replace("/* ", "")
 
 
+_LAGRANGE = {}
+
+
+def _lagrange(robot):
+    """Lagrange's I and Re in numpy, one per shape of robot (joints, twists, fixed
+    coordinates): its numbers come from the Params it is called with, so the double and the
+    float tests share it."""
+    key = (robot.joints, robot.alpha, robot.payload, tuple((ln.angle, ln.extension) for ln in robot.links))
+    if key not in _LAGRANGE:
+        la = derive_lagrange(robot)
+        _LAGRANGE[key] = evaluator(robot, [], la.inertia, la.rhs)
+    return _LAGRANGE[key]
+
+
 def _check_against_references(model, robot, p, count, rng, tol):
     model.params = p
-    theta, dtheta, u = random_states(rng, p, count)
+    theta, dtheta, u = robot_states(rng, robot, count)
     I = model.mass_matrix(theta)
     Re = model.rhs(theta, dtheta, u)
     assert rel_err(I, reference.mass_matrix(p, theta)) <= tol
     assert rel_err(Re, reference.rhs(p, theta, dtheta, u)) <= tol
-    la = derive_lagrange(robot)
-    I_la, Re_la = evaluator(robot, [], la.inertia, la.rhs)(p, theta, dtheta, u)
+    I_la, Re_la = _lagrange(robot)(p, theta, dtheta, u)
     assert rel_err(I, I_la) <= tol
     assert rel_err(Re, Re_la) <= tol
     I2, Re2 = model.dynamics(theta, dtheta, u)
@@ -67,23 +80,38 @@ def _check_against_references(model, robot, p, count, rng, tol):
     assert rel_err(dd, expect) <= tol * 100
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("n", slow_from([1, 2, 3, 4, 5], 5))
 def test_c_double_matches_reference_and_lagrange(rng, n):
-    robot, p = random_case(rng, n, twist=False)
+    robot, p = random_chain(rng, n, twist=False)
     _check_against_references(load(n), robot, p, 200, rng, 1e-12)
 
 
 def test_c_twisted_robot(rng):
-    robot, p = random_case(rng, 3, twist=True)
+    robot, p = random_chain(rng, 3, twist=True)
     _check_against_references(load(robot, Options(prefix="rp3t")), robot, p, 200, rng, 1e-12)
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("n", slow_from([1, 2, 3, 4, 5], 5))
 def test_c_float_matches_reference(rng, n):
-    robot, p = random_case(rng, n, twist=False)
+    robot, p = random_chain(rng, n, twist=False)
     model = load(n, Options(real="float"))
     assert model.mass_matrix(np.zeros(2 * n)).dtype == np.float32
     _check_against_references(model, robot, p, 200, rng, 1e-4)
+
+
+def test_slices_and_any_strides_give_the_contiguous_results():
+    model = load(3)
+    rng = np.random.default_rng(7)
+    big = rng.uniform(0.1, 0.9, (4, 12))
+    theta, dtheta, u = big[:, ::2], big[:, 1::2], np.asfortranarray(rng.normal(size=(4, 6)))
+    assert not theta.flags.c_contiguous
+    I = model.mass_matrix(theta)
+    np.testing.assert_array_equal(I, model.mass_matrix(theta.copy()))
+    np.testing.assert_array_equal(model.rhs(theta, dtheta, u), model.rhs(theta.copy(), dtheta.copy(), u.copy()))
+    out = np.zeros((6, 4)).T  # a non-contiguous out
+    status, res = model.forward_dynamics(theta, dtheta, u, out=out)
+    assert res is out and (status == 0).all()
+    np.testing.assert_array_equal(out, model.forward_dynamics(theta.copy(), dtheta.copy(), u.copy())[1])
 
 
 def test_checked_in_c_gives_seed_values():
@@ -128,16 +156,16 @@ def test_plain_c_seed_example(tmp_path):
     assert "1 passed, 0 failed" in res.stdout
 
 
-@pytest.mark.parametrize("n,twist", [(3, False), (4, True)])
+@pytest.mark.parametrize("n,twist", [(3, False), pytest.param(4, True, marks=pytest.mark.slow)])
 def test_c_matches_pinocchio(rng, n, twist):
     """An established library, modelled apart (revolute + prismatic joint per link)."""
     pytest.importorskip("pinocchio")
     from gen_rp.checks.pinocchio import dynamics
 
-    robot, p = random_case(rng, n, twist=twist)
+    robot, p = random_chain(rng, n, twist=twist)
     model = load(robot, Options(prefix=f"rp{n}pin"))
     model.params = p
-    theta, dtheta, u = random_states(rng, p, 50)
+    theta, dtheta, u = robot_states(rng, robot, 50)
     for k in range(len(theta)):
         I_pin, Re_pin = dynamics(p, theta[k], dtheta[k], u[k])
         assert rel_err(model.mass_matrix(theta[k])[None], I_pin[None]) <= 1e-12

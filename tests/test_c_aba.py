@@ -4,9 +4,10 @@ the symbolic recursions and Pinocchio."""
 import numpy as np
 import pytest
 
-from conftest import random_case, random_robot, random_states, rel_err, robot_states
+from conftest import random_chain, random_robot, rel_err, robot_states, slow_from
 from gen_rp.checks import reference
 from gen_rp.checks.evaluate import recursion_evaluator
+from gen_rp.description import Robot
 from gen_rp.ffi import load
 from gen_rp.derive.gibbs_appell import derive_inverse
 from gen_rp.params import Params
@@ -31,19 +32,19 @@ def _check(model, p, states, tol):
     return ddtheta, tau
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 4, 6])
+@pytest.mark.parametrize("n", slow_from([1, 2, 3, 4, 6], 4))
 def test_c_double_seed_chains(rng, n):
-    robot, p = random_case(rng, n, twist=n % 2 == 0)
+    robot, p = random_chain(rng, n, twist=n % 2 == 0)
     model = load(robot, Options(prefix=f"rp{n}f"))
     model.params = p
-    states = random_states(rng, p, 100)
+    states = robot_states(rng, robot, 100)
     ddtheta, tau = _check(model, p, states, 1e-12)
     # the C is its own symbolic recursion, printed and compiled
     sym = recursion_evaluator(derive_inverse(model.robot))
     assert rel_err(tau, sym(p, states[0], states[1], ddtheta)[0]) <= 1e-13
 
 
-@pytest.mark.parametrize("n,seed", [(3, 1), (5, 2), (7, 3)])
+@pytest.mark.parametrize("n,seed", [(3, 1)] + [pytest.param(n, s, marks=pytest.mark.slow) for n, s in ((5, 2), (7, 3))])
 def test_c_double_mixed_joints_and_tip_masses(n, seed):
     rng = np.random.default_rng(seed)
     robot = random_robot(rng, n)
@@ -51,13 +52,13 @@ def test_c_double_mixed_joints_and_tip_masses(n, seed):
     _check(model, robot.params(), robot_states(rng, robot, 60), 1e-12)
 
 
-@pytest.mark.parametrize("n", [1, 3, 5])
+@pytest.mark.parametrize("n", slow_from([1, 3, 5], 5))
 def test_c_float(rng, n):
-    robot, p = random_case(rng, n, twist=n != 3)
+    robot, p = random_chain(rng, n, twist=n != 3)
     model = load(robot, Options(real="float", prefix=f"rp{n}f"))
     model.params = p
     assert model.inverse_dynamics(np.zeros(2 * n), np.zeros(2 * n), np.zeros(2 * n))[1].dtype == np.float32
-    _check(model, p, random_states(rng, p, 100), 1e-4)
+    _check(model, p, robot_states(rng, robot, 100), 1e-4)
 
 
 def test_errors_leave_output_untouched():
@@ -116,11 +117,12 @@ def test_forward_dynamics_alone_needs_no_mass_matrix(tmp_path):
     model = load(3, options=Options(prefix="rp3only", functions=("forward_dynamics",)))
     assert not hasattr(model.lib, "rp3only_dynamics")
     p = Params.seed(3)
-    theta, dtheta, u = random_states(np.random.default_rng(0), p, 20)
+    theta, dtheta, u = robot_states(np.random.default_rng(0), Robot(3), 20)
     status, dd = model.forward_dynamics(theta, dtheta, u)
     assert (status == 0).all() and rel_err(dd, reference.forward_dynamics(p, theta, dtheta, u)) <= 1e-12
 
 
+@pytest.mark.slow
 def test_c_matches_pinocchio(rng):
     pin = pytest.importorskip("pinocchio")
     from gen_rp.checks.pinocchio import build_model, order
@@ -142,12 +144,12 @@ def test_c_matches_pinocchio(rng):
         assert rel_err(tau[b][None], pin.rnea(pm, data, q, v, a)[k][None]) <= 1e-12
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
     """N > LDLT_UNROLL_MAX: the LDL^T runs as loops; same answers, strict C and C++."""
     import subprocess
 
-    from gen_rp.description import Robot
     from gen_rp.backends.c.ldlt import LDLT_UNROLL_MAX
     from gen_rp.pipeline import generate
     from gen_rp.files import write_files
@@ -162,9 +164,9 @@ def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
                               "-Wdouble-promotion", "-Wfloat-equal", "-Werror", "-c", str(tmp_path / f"rp{n}.c"),
                               "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
         assert res.returncode == 0, res.stderr
-    model = load(robot, Options(real=real))
+    model = load(robot, Options(real=real), out_dir=tmp_path)  # the files just compiled
     p = robot.params()
-    theta, dtheta, u = random_states(rng, p, 50)
+    theta, dtheta, u = robot_states(rng, robot, 50)
     s1, a = model.forward_dynamics_ldlt(theta, dtheta, u)
     s2, b = model.forward_dynamics(theta, dtheta, u)
     assert (s1 == 0).all() and (s2 == 0).all()

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import random_robot, robot_states
+from conftest import random_robot, robot_states, slow_from
 from gen_rp.checks import pinocchio as pin_ref
 from gen_rp.checks import reference
 from gen_rp.description import Robot
@@ -21,7 +21,8 @@ from gen_rp.robot_file import load_robot
 
 MIXED = Path(__file__).resolve().parents[1] / "examples" / "mixed.toml"
 KIN = ("tip_pose", "frame_origins", "tip_jacobian", "tip_bias", "energy", "gravity")
-SIZES = list(range(1, 9))
+SIZES = slow_from(range(1, 9), 4)
+pytestmark = pytest.mark.xdist_group("c_kinematics")  # model_of() builds once per worker
 STATES = 8
 
 
@@ -119,7 +120,7 @@ def test_c_gravity_energy_against_dynamics(n):
     assert np.max(np.abs(T - half) / half) <= 1e-12
 
 
-@pytest.mark.parametrize("n", [2, 5])
+@pytest.mark.parametrize("n", slow_from([2, 5], 5))
 def test_float_matches_double(n):
     single, double = model_of(n, real="float"), model_of(n)
     theta, dtheta = states_of(n)
@@ -283,42 +284,6 @@ def test_arrays_batches_and_out():
     wide[:, ::2] = theta
     assert np.array_equal(model.gravity(wide[:, ::2]), model.gravity(theta))
     model.gravity(np.arange(N))
-
-
-@pytest.mark.parametrize("call", [
-    lambda m, N: m.tip_pose(np.zeros(N + 1)),
-    lambda m, N: m.tip_jacobian(np.zeros((2, N, 1))),
-    lambda m, N: m.gravity(np.zeros(N, complex)),
-    lambda m, N: m.frame_origins([[0.0] * N, [0.0]]),
-    lambda m, N: m.tip_bias(np.zeros(N), np.zeros((1, N))),
-    lambda m, N: m.energy(np.zeros(N), None),
-    lambda m, N: m.gravity(np.zeros(N), out=np.zeros(N + 1)),
-    lambda m, N: m.gravity(np.zeros(N), out=np.zeros(N, np.float32)),
-    lambda m, N: m.gravity(np.zeros(N), out=np.zeros(N).tolist()),
-    lambda m, N: m.tip_pose(np.zeros(N), out=np.zeros(3)),
-    lambda m, N: m.tip_pose(np.zeros(N), out=(np.zeros(3),)),
-    lambda m, N: m.tip_pose(np.zeros((2, N)), out=(np.zeros((2, 3)), np.zeros((3, 3)))),
-    lambda m, N: m.energy(np.zeros(N), np.zeros(N), out=(np.zeros(()), np.zeros(1))),
-], ids=lambda _: "")
-def test_bad_arrays_are_refused_and_nothing_is_written(call):
-    model = model_of(3)
-    N = model.N
-    with pytest.raises(ValueError) as err:
-        call(model, N)
-    assert "\n" not in str(err.value)
-
-
-def test_a_bad_out_writes_nothing():
-    model = model_of(3)
-    N = model.N
-    keep = np.full((2, 3), 7.0)
-    with pytest.raises(ValueError, match=r"out\[1\] has shape"):
-        model.tip_pose(np.zeros((2, N)), out=(keep, np.zeros((3, 3))))
-    assert (keep == 7).all()
-    frozen = np.zeros(N)
-    frozen.flags.writeable = False
-    with pytest.raises(ValueError, match="read-only"):
-        model.gravity(np.zeros(N), out=frozen)
 
 
 def _energy_drift(model, x0, u, dt, t_end):

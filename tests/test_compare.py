@@ -19,6 +19,8 @@ COLUMNS = ["n", "method", "status", "derive_s", "to_inputs_s", "cse_s", "compile
 METHODS = ["gibbs-appell", "lagrange", "kane"]
 TWIST = "pi/2"  # a spatial chain whose exact twist keeps the symbolic check exact
 PAGE = "# Compare\n\nText before, kept.\n\n{block}\n\nText after, kept.\n"
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("compare")]  # one compare run
+
 
 
 def gen_rp(*args, cwd=None):
@@ -118,28 +120,6 @@ def test_tiny_budget_shows_over_budget_and_exits_0(tmp_path, capsys):
     assert (tmp_path / "compare.png").stat().st_size > 0
 
 
-@pytest.mark.parametrize("args,word", [
-    (["--links", "0..2"], "--links"),
-    (["--links", "3..1"], "--links"),
-    (["--links", "x"], "--links"),
-    (["--links", "1..99"], "--links"),
-    ([], "--links"),
-    (["--links", "2", "--budget", "-1"], "--budget"),
-    (["--links", "2", "--budget", "nan"], "--budget"),
-    (["--links", "2", "--methods", "newton"], "--methods"),
-    (["--links", "2", "--twist", "__import__('os')"], "--twist"),
-    (["--links", "2", "--states", "0"], "--states"),
-])
-def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args, word):
-    out = tmp_path / "out"
-    with pytest.raises(SystemExit) as exc:
-        main(["compare", *args, "--out", str(out)])
-    assert exc.value.code == 2
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1 and word in lines[0], lines
-    assert not out.exists()
-
-
 def test_markdown_block_is_rewritten_by_the_run(run):
     """--markdown FILE: the block between the markers is this run's table, with the command,
     date and CPU; the rest of FILE is kept byte for byte."""
@@ -156,36 +136,3 @@ def test_markdown_block_is_rewritten_by_the_run(run):
     assert (out / "compare.md").read_text() in block  # the same table and notes as compare.md
     assert block.count("\n| ") == 1 + len(rows)  # the head, then one line per row
     assert f"wrote {page}" in res.stdout
-
-
-@pytest.mark.parametrize("page,word", [
-    (None, "does not exist"),
-    ("no markers here\n", BEGIN),
-    (f"{END}\nx\n{BEGIN}\n", BEGIN),
-    (f"{BEGIN}\n{END}\n{BEGIN}\n{END}\n", BEGIN),
-    (f"{BEGIN}\nno end\n", END),
-])
-def test_markdown_without_one_block_exit_2_nothing_written(tmp_path, capsys, page, word):
-    md, out = tmp_path / "page.md", tmp_path / "out"
-    if page is not None:
-        md.write_text(page)
-    with pytest.raises(SystemExit) as exc:
-        main(["compare", "--links", "1", "--out", str(out), "--markdown", str(md)])
-    assert exc.value.code == 2
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1 and "--markdown" in lines[0] and word in lines[0], lines
-    assert not out.exists() and (page is None or md.read_text() == page)
-
-
-def test_out_naming_a_file_exit_2_like_gen_rp(tmp_path, capsys):
-    """Issue 18 item 7: the same mistake as `gen-rp --out FILE`, the same status, one line."""
-    target = tmp_path / "a-file"
-    target.write_text("kept\n")
-    codes = []
-    for args in (["compare", "--links", "1"], ["--links", "1"]):
-        with pytest.raises(SystemExit) as exc:
-            main([*args, "--out", str(target)])
-        codes.append(exc.value.code)
-        lines = capsys.readouterr().err.strip().splitlines()
-        assert len(lines) == 1 and "--out" in lines[0] and "not a folder" in lines[0], lines
-    assert codes == [2, 2] and target.read_text() == "kept\n"

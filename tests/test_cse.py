@@ -77,6 +77,7 @@ for o in block.outputs: print(o)
 """
 
 
+@pytest.mark.slow
 def test_output_does_not_depend_on_the_hash_seed():
     """Sets of symbols are iterated somewhere: the order must not follow Python's hashes."""
     here = os.path.dirname(os.path.abspath(__file__))

@@ -4,9 +4,9 @@ import pytest
 import sympy as sp
 
 from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_RE_REST, SEED_THETA,
-                      random_case, random_states, rel_err)
+                      random_chain, rel_err, robot_states)
 from gen_rp.checks import reference
-from gen_rp.description import DescriptionError, Robot
+from gen_rp.description import Robot
 from gen_rp.checks.evaluate import evaluator
 from gen_rp.derive.gibbs_appell import derive
 from gen_rp.derive.lagrange import derive_lagrange
@@ -42,8 +42,8 @@ def test_numbers_substituted_on_request():
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
 def test_gibbs_appell_equals_lagrange_numerically(rng, n):
-    robot, p = random_case(rng, n)
-    theta, dtheta, u = random_states(rng, p, 60)
+    robot, p = random_chain(rng, n)
+    theta, dtheta, u = robot_states(rng, robot, 60)
     I_ga, Re_ga = evaluate(derive(robot))(p, theta, dtheta, u)
     I_la, Re_la = evaluate(derive_lagrange(robot))(p, theta, dtheta, u)
     assert rel_err(I_ga, I_la) <= 1e-12
@@ -77,8 +77,8 @@ def test_symbolic_comparison_detects_a_wrong_term():
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
 def test_gibbs_appell_equals_numeric_reference(rng, n):
-    robot, p = random_case(rng, n, twist=n != 3)  # n = 3 planar, the others twisted
-    theta, dtheta, u = random_states(rng, p, 200)
+    robot, p = random_chain(rng, n, twist=n != 3)  # n = 3 planar, the others twisted
+    theta, dtheta, u = robot_states(rng, robot, 200)
     I, Re = evaluate(derive(robot))(p, theta, dtheta, u)
     assert rel_err(I, reference.mass_matrix(p, theta)) <= 1e-12
     assert rel_err(Re, reference.rhs(p, theta, dtheta, u)) <= 1e-12
@@ -86,8 +86,8 @@ def test_gibbs_appell_equals_numeric_reference(rng, n):
 
 def test_anisotropic_J_matters_in_space(rng):
     """With a twist and a full J the gyroscopic term changes Re: the check is not vacuous."""
-    robot, p = random_case(rng, 2)
-    theta, dtheta, u = random_states(rng, p, 20)
+    robot, p = random_chain(rng, 2)
+    theta, dtheta, u = robot_states(rng, robot, 20)
     _, Re = evaluate(derive(robot))(p, theta, dtheta, u)
     p_iso = Params(p.L, p.mu, np.tile(np.eye(3) * 1e-3, (2, 1, 1)), p.gravity, p.alpha)
     assert rel_err(Re, reference.rhs(p_iso, theta, dtheta, u)) > 1e-6
@@ -95,8 +95,8 @@ def test_anisotropic_J_matters_in_space(rng):
 
 @pytest.mark.parametrize("n", [2, 5])
 def test_inertia_symmetric_positive_definite(rng, n):
-    robot, p = random_case(rng, n)
-    theta, dtheta, u = random_states(rng, p, 300)
+    robot, p = random_chain(rng, n)
+    theta, dtheta, u = robot_states(rng, robot, 300)
     I, _ = evaluate(derive(robot))(p, theta, dtheta, u)
     np.testing.assert_array_equal(I, np.swapaxes(I, 1, 2))
     assert np.linalg.eigvalsh(I).min() > 0
@@ -105,17 +105,19 @@ def test_inertia_symmetric_positive_definite(rng, n):
 @pytest.mark.parametrize("n", [2, 4])
 def test_power_balance(rng, n):
     """d/dt (T + V) = u . Theta', with Theta'' from the derivation and T, V from the rods."""
-    robot, p = random_case(rng, n)
-    theta, dtheta, u = random_states(rng, p, 30)
+    robot, p = random_chain(rng, n)
+    theta, dtheta, u = robot_states(rng, robot, 30)
     I, Re = evaluate(derive(robot))(p, theta, dtheta, u)
     dd = np.linalg.solve(I, Re[..., None])[..., 0]
     h = 1e-5
 
-    def E(sign):
-        T, V = reference.energy(p, theta + sign * h * dtheta + h * h / 2 * dd, dtheta + sign * h * dd)
+    def E(t):  # T + V along Theta + t Theta' + t^2/2 Theta''
+        T, V = reference.energy(p, theta + t * dtheta + t * t / 2 * dd, dtheta + t * dd)
         return T + V
 
-    dE = (E(1) - E(-1)) / (2 * h)
+    # central differences at h and h/2, Richardson-extrapolated: their h^2 error (large when
+    # Theta'' is, ~1e-6 at |Theta''| = 50) cancels
+    dE = (4 * (E(h / 2) - E(-h / 2)) / h - (E(h) - E(-h)) / (2 * h)) / 3
     power = np.sum(u * dtheta, axis=1)
     np.testing.assert_allclose(dE, power, rtol=1e-6, atol=1e-6)
 
@@ -125,16 +127,3 @@ def test_intermediates_keep_expressions_small():
     d = derive(Robot(12))
     assert max(sp.count_ops(e) for _, e in d.definitions) < 60
     assert all(sp.count_ops(e) < 60 for e in list(d.inertia) + list(d.rhs))
-
-
-@pytest.mark.parametrize("bad", [0, -1, 41, 2.5, "3", True])
-def test_bad_link_count(bad):
-    with pytest.raises(DescriptionError):
-        Robot(bad)
-
-
-def test_bad_twist():
-    with pytest.raises(DescriptionError):
-        Robot(2, (0, "x"))
-    with pytest.raises(DescriptionError):
-        Robot(2, (0,))

@@ -1,15 +1,14 @@
 """Robot descriptions and files: every robot the format can say, checked against Pinocchio,
 Lagrange and the numpy reference; runtime and baked numbers; the errors of bad files."""
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import sympy as sp
 
-from conftest import random_robot, rel_err, robot_states
+from conftest import gen_rp_here, random_robot, rel_err, robot_states, slow_from
 from gen_rp.checks import pinocchio as pin_reference, reference
-from gen_rp.description import DescriptionError, Link, Robot
+from gen_rp.description import Link, Robot, parse_angle
 from gen_rp.checks.evaluate import evaluator
 from gen_rp.ffi import load
 from gen_rp.derive.lagrange import derive_lagrange
@@ -26,7 +25,7 @@ def _pinocchio(p, theta, dtheta, u):
     return np.array([I for I, _ in out]), np.array([Re for _, Re in out])
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
+@pytest.mark.parametrize("n", slow_from(range(1, 7), 3))
 def test_random_robots_match_pinocchio_and_lagrange_runtime_and_baked(n):
     rng = np.random.default_rng(100 + n)
     robot = random_robot(rng, n)
@@ -55,6 +54,7 @@ def test_mixed_joints_drop_the_fixed_coordinates():
     assert "theta[2] = l2 (m), u[2] = F2 (N)" in h
 
 
+@pytest.mark.slow
 def test_baked_code_needs_no_params_and_is_smaller():
     robot = load_robot(ROOT / "examples" / "spatial.toml")
     gen = generate(robot)
@@ -92,9 +92,8 @@ def test_model_params_are_the_description_numbers():
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
-def test_examples_generate_and_match_the_reference(path, tmp_path):
-    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--robot", str(path), "--out", str(tmp_path), "-q"],
-                         capture_output=True, text=True)
+def test_examples_generate_and_match_the_reference(path, tmp_path, capsys):
+    res = gen_rp_here(capsys, "--robot", str(path), "--out", str(tmp_path), "-q")
     assert res.returncode == 0, res.stderr
     robot = load_robot(path)
     model = load(robot, out_dir=tmp_path)
@@ -113,66 +112,10 @@ def test_seed_file_is_the_links_3_chain():
     assert [str(v) for v in ga.values()] == [str(v) for v in gb.values()]
 
 
-GOOD = '''name = "arm"
-gravity = [0.0, 0.0, -9.81]
-[[link]]
-L = 1.0
-mu = 2.0
-'''
-BAD_FILES = [
-    ("not toml", "name = = 3", "not valid TOML"),
-    ("unknown top key", GOOD + "colour = 1\n", "unknown key 'colour'"),
-    ("unknown link key", GOOD + "mass = 3\n", "link 1: unknown key 'mass'"),
-    ("wrong type", GOOD.replace("L = 1.0", 'L = "long"'), "key 'L' must be a finite number"),
-    ("bool", GOOD.replace("mu = 2.0", "mu = true"), "key 'mu' must be a finite number"),
-    ("J not symmetric", GOOD + "J = [[1, 2, 0], [0, 1, 0], [0, 0, 1]]\n", "J must be symmetric"),
-    ("J not PSD", GOOD + "J = [[1, 0, 0], [0, -1, 0], [0, 0, 1]]\n", "positive semi-definite"),
-    ("J wrong shape", GOOD + "J = [1, 2]\n", "key 'J' must be"),
-    ("negative mass", GOOD.replace("mu = 2.0", "mu = -2.0"), "must not be negative"),
-    ("negative length", GOOD.replace("L = 1.0", "L = -1.0"), "L must be positive"),
-    ("negative tip mass", GOOD + "tip_mass = -1\n", "must not be negative"),
-    ("keyword name", GOOD.replace('"arm"', '"while"'), "reserved word"),
-    ("bad identifier", GOOD.replace('"arm"', '"3arm"'), "not a C identifier"),
-    ("no links", 'name = "arm"\n', "at least one link"),
-    ("too many links", 'name = "arm"\n' + "[[link]]\nL = 1.0\nmu = 1.0\n" * 41, "at most 40"),
-    ("missing L", 'name = "arm"\n[[link]]\nmu = 1.0\n', "missing key 'L'"),
-    ("bad joint", GOOD + 'joint = "X"\n', "joint must be one of"),
-    ("R without extension", GOOD + 'joint = "R"\n', "needs a finite extension"),
-    ("extension beyond L", GOOD + 'joint = "R"\nextension = 2.0\n', "must lie in [0, L"),
-    ("P without angle", GOOD + 'joint = "P"\n', "needs its fixed angle"),
-    ("angle on RP", GOOD + "angle = 0.3\n", "only for a P joint"),
-    ("bad twist", GOOD + 'twist = "import os"\n', "is not a number such as"),
-    ("bad stops", GOOD + "extension_stops = [0.5, 0.1]\n", "lower < upper"),
-    ("bad gravity", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 1.0]"), "gravity' must be 3 finite numbers"),
-    # numbers that do not fit the C's double (params.check_numbers): file, link and key
-    ("subnormal J", GOOD + "J = 1e-310\n", "link 1: J xx = 1e-310 is below the smallest normal double"),
-    ("subnormal tip mass", GOOD + "tip_mass = 4e-320\n", "link 1: tip_mass = 4e-320 is below"),
-    ("overflowing inertia", GOOD.replace("mu = 2.0", "mu = 1e200"), "link 1: mu = 1e+200: the inertia scale"),
-    ("overflowing torque", GOOD.replace("[0.0, 0.0, -9.81]", "[0.0, 0.0, -1e308]"), "gravity torque scale"),
-]
-
-
-@pytest.mark.parametrize("label,text,message", BAD_FILES, ids=[b[0] for b in BAD_FILES])
-def test_bad_robot_files_get_one_line_and_write_nothing(tmp_path, label, text, message):
-    f = tmp_path / "arm.toml"
-    f.write_text(text)
-    out = tmp_path / "out"
-    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--robot", str(f), "--out", str(out)],
-                         capture_output=True, text=True)
-    assert res.returncode == 2, (label, res.stderr)
-    assert res.stderr.count("\n") == 1 and message in res.stderr and str(f) in res.stderr, res.stderr
-    assert res.stdout == "" and not out.exists()
-
-
-def test_missing_robot_file(tmp_path):
-    with pytest.raises(DescriptionError, match="cannot read"):
-        load_robot(tmp_path / "nope.toml")
-
-
-def test_simulate_a_robot_file_names_columns_by_its_coordinates(tmp_path):
+def test_simulate_a_robot_file_names_columns_by_its_coordinates(tmp_path, capsys):
     csv = tmp_path / "m.csv"
-    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "simulate", "--robot", str(ROOT / "examples" / "mixed.toml"),
-                          "--duration", "0.5", "--csv", str(csv), "--no-plot", "-q"], capture_output=True, text=True)
+    res = gen_rp_here(capsys, "simulate", "--robot", str(ROOT / "examples" / "mixed.toml"), "--duration", "0.5",
+                      "--csv", str(csv), "--no-plot", "-q")
     assert res.returncode == 0, res.stderr
     header = csv.read_text().splitlines()[0]
     assert header == "t,q1,q3,l2,l3,dq1,dq3,dl2,dl3"
@@ -200,9 +143,8 @@ def test_simulate_a_twisted_chain_follows_its_twists():
     assert np.abs(Z - X).max() > 1e-3
 
 
-def test_sim_header_records_the_command_that_made_it(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--links", "2", "--sim", "--prefix", "arm",
-                          "--out", str(tmp_path), "-q"], capture_output=True, text=True)
+def test_sim_header_records_the_command_that_made_it(tmp_path, capsys):
+    res = gen_rp_here(capsys, "--links", "2", "--sim", "--prefix", "arm", "--out", str(tmp_path), "-q")
     assert res.returncode == 0, res.stderr
     for name in ("arm.h", "arm_sim.h", "arm_sim.c"):
         assert "gen-rp --links 2 --prefix arm --sim" in (tmp_path / name).read_text(), name
@@ -221,3 +163,17 @@ def test_run_without_stops_uses_the_robot_files_stops():
     x0 = np.r_[0, 0, 0, 0, 0.15, 0.3, 0.25, 0.15, 0, 0, 0, 0, -2.0, 0, 0, 0]  # l1 heads for its stop
     _, X, stats, _ = run(robot, x0, np.zeros(8), 1e-3, 0.2)
     assert stats["contacts"] >= 1 and X[:, 4].min() >= 0.1 - 1e-12
+
+
+# --- twists as text -------------------------------------------------------------------------
+
+def test_decimal_multiples_of_pi_stay_exact():
+    assert parse_angle("0.5*pi") == sp.pi / 2 and parse_angle("pi/0.5") == 2 * sp.pi
+    assert sp.cos(parse_angle("1.5*pi/3")) == 0
+
+
+def test_twist_text_round_trips():
+    """The header records --alpha from alpha_text: it must parse back to the same twists."""
+    for text in ("-pi/2", "3/4", "0.3", "-2*pi/3", "1e-05", "0.5*pi", "12e-1*pi/6", "1e300"):
+        robot = Robot(1, (text,))
+        assert Robot(1, (robot.alpha_text(),)).alpha == robot.alpha

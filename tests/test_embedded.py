@@ -17,6 +17,8 @@ emb = importlib.util.module_from_spec(_spec)
 sys.modules["embedded_run"] = emb  # dataclasses look their module up
 _spec.loader.exec_module(emb)
 KINEMATICS = emb.emb_host.KINEMATICS  # issue 16's six functions
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("embedded")]  # one shared build, one worker
+
 
 
 @pytest.fixture(scope="module")

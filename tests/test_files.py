@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from gen_rp import cli, files
+from conftest import one_line, run_cli
+from gen_rp import files
 from gen_rp.files import FileError, check_output, write_files, write_paths
 
 # gen-rp simulate still stages through its own writer (simulate.py, helper "sim"); these
@@ -57,6 +58,29 @@ def unix_socket(path: Path):
     s = socket.socket(socket.AF_UNIX)
     s.bind(str(path))
     return s
+
+
+def make_node(path: Path, kind: str):
+    """Make path a node of this kind; a socket is returned, to be closed (its node stays)."""
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "socket":
+        return unix_socket(path)
+    elif kind == "block device":
+        mknod(path, stat.S_IFBLK, 7, 0)  # a loop device node, never opened
+    elif kind == "folder":
+        path.mkdir()
+    elif kind == "link to a fifo":
+        os.mkfifo(path.with_name("pipe"))
+        os.symlink("pipe", path)
+    elif kind == "loop":
+        os.symlink(path.name, path)
+    elif kind == "/dev/full":
+        os.symlink("/dev/full", path)
+    else:
+        assert kind == "full node", kind
+        mknod(path, stat.S_IFCHR, 1, 7)
+    return None
 
 
 def no_temporaries(*folders):
@@ -156,18 +180,7 @@ def test_dev_full_is_enospc_and_nothing_is_committed(tmp_path):
 @pytest.mark.parametrize("kind", ["fifo", "socket", "block device", "folder", "link to a fifo"])
 def test_fifos_sockets_block_devices_and_folders_are_refused(tmp_path, alarm, kind):
     path = tmp_path / "out.csv"
-    keep = None
-    if kind == "fifo":
-        os.mkfifo(path)
-    elif kind == "socket":
-        keep = unix_socket(path)
-    elif kind == "block device":
-        mknod(path, stat.S_IFBLK, 7, 0)  # a loop device node, never opened
-    elif kind == "folder":
-        path.mkdir()
-    else:
-        os.mkfifo(tmp_path / "pipe")
-        os.symlink("pipe", path)
+    keep = make_node(path, kind)
     (tmp_path / "other.txt").write_text("old\n")
     before = kinds(tmp_path)
     for check in (lambda: check_output(path), lambda: write_paths({tmp_path / "other.txt": "new", path: "x"})):
@@ -282,17 +295,7 @@ def test_write_files_makes_its_folder_and_follows_a_linked_folder(tmp_path):
 # --- through the command lines -----------------------------------------------------------------
 
 def gen_rp(argv, capsys):
-    try:
-        status = cli.main(argv)
-    except SystemExit as exc:
-        status = exc.code
-    return status, capsys.readouterr().err
-
-
-def one_line(err):
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
+    return run_cli(argv), capsys.readouterr().err
 
 
 @pytest.fixture
@@ -313,19 +316,7 @@ def out(tmp_path, monkeypatch):
 def test_gen_rp_out_refuses_or_fails_with_one_line_and_writes_nothing(out, capsys, alarm, kind, status, word):
     c = out / "rp2.c"
     c.unlink()
-    keep = None
-    if kind == "fifo":
-        os.mkfifo(c)
-    elif kind == "socket":
-        keep = unix_socket(c)
-    elif kind == "folder":
-        c.mkdir()
-    elif kind == "loop":
-        os.symlink("rp2.c", c)
-    elif kind == "/dev/full":
-        os.symlink("/dev/full", c)
-    else:
-        mknod(c, stat.S_IFCHR, 1, 7)
+    keep = make_node(c, kind)
     before = kinds(out.parent)
     code, err = gen_rp(["--links", "2", "--out", "out"], capsys)
     line = one_line(err)
@@ -375,13 +366,7 @@ def test_simulate_csv_to_a_character_device_keeps_the_device(tmp_path, capsys):
                                               ("full node", 1, "No space left on device")])
 def test_simulate_csv_refuses_or_fails_with_one_line(tmp_path, capsys, alarm, kind, status, word):
     path = tmp_path / "s.csv"
-    keep = None
-    if kind == "fifo":
-        os.mkfifo(path)
-    elif kind == "socket":
-        keep = unix_socket(path)
-    else:
-        mknod(path, stat.S_IFCHR, 1, 7)
+    keep = make_node(path, kind)
     before = kinds(tmp_path)
     code, err = _simulate(["--csv", str(path)], capsys)
     line = one_line(err)
@@ -400,6 +385,7 @@ def test_simulate_csv_through_a_symlink_keeps_the_link(tmp_path, capsys):
     no_temporaries(tmp_path, tmp_path / "data")
 
 
+@pytest.mark.slow
 def test_compare_out_with_a_fifo_is_refused_without_blocking(tmp_path):
     """gen-rp compare writes its table through write_files: a FIFO compare.csv stays a FIFO
     and no table is written.  (Its status is compare's: 1 today, 2 once it reads FileError.)"""

@@ -7,13 +7,14 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from conftest import random_robot, rel_err, robot_states
+from conftest import random_robot, rel_err, robot_states, slow_from
 from gen_rp.checks import pinocchio as pin_ref
 from gen_rp.checks import reference
 from gen_rp.checks.evaluate import outputs_evaluator
 from gen_rp.derive import kinematics
 
-SIZES = list(range(1, 9))
+SIZES = slow_from(range(1, 9), 7)
+pytestmark = pytest.mark.xdist_group("kinematics")  # case() derives once per worker
 STATES = 12
 
 

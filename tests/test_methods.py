@@ -2,7 +2,7 @@
 import pytest
 import sympy as sp
 
-from conftest import random_case, random_robot, random_states, rel_err, robot_states
+from conftest import random_chain, random_robot, rel_err, robot_states
 from gen_rp.checks import reference
 from gen_rp.cli import main
 from gen_rp.description import Robot
@@ -11,7 +11,7 @@ from gen_rp.ffi import Model, build
 from gen_rp.derive.gibbs_appell import Derivation, derive
 from gen_rp.ir import sources
 from gen_rp.derive.kane import derive_kane
-from gen_rp.derive.methods import METHODS, derive_with, deriver, for_generator
+from gen_rp.derive.methods import METHODS, derive_with, for_generator
 from gen_rp.options import Options
 from gen_rp.pipeline import generate
 from gen_rp.files import write_files
@@ -35,8 +35,8 @@ def test_kane_matches_gibbs_appell_and_reference(rng, n, joints):
 
 
 def test_kane_planar_seed_chain_without_payload(rng):
-    robot, p = random_case(rng, 2, twist=False)
-    theta, dtheta, u = random_states(rng, p, 40)
+    robot, p = random_chain(rng, 2, twist=False)
+    theta, dtheta, u = robot_states(rng, robot, 40)
     I_k, Re_k = evaluate(derive_kane(robot))(p, theta, dtheta, u)
     assert rel_err(I_k, reference.mass_matrix(p, theta)) <= 1e-12
     assert rel_err(Re_k, reference.rhs(p, theta, dtheta, u)) <= 1e-12
@@ -68,11 +68,6 @@ def test_for_generator_expands_sums_of_angles_and_refuses_other_arguments():
         for_generator(bad)
 
 
-def test_unknown_method():
-    with pytest.raises(ValueError, match="method must be one of"):
-        deriver("newton")
-
-
 def _model(tmp_path, robot, method):
     d = tmp_path / method
     write_files(generate(robot, Options(prefix="arm"), derivation=derive_with(robot, method)).files, d)
@@ -80,12 +75,13 @@ def _model(tmp_path, robot, method):
 
 
 @pytest.mark.parametrize("case", ["planar3", "mixed2"])
+@pytest.mark.slow
 def test_c_from_lagrange_and_kane_equals_gibbs_appell_c(tmp_path, rng, case):
     """Compiled through the same CSE, printer and flags; random states and parameters.
     (n = 1, 2 twisted are checked through `gen-rp compare` in test_compare.py.)"""
     if case == "planar3":
-        robot, p = random_case(rng, 3, twist=False)
-        theta, dtheta, u = random_states(rng, p, 100)
+        robot, p = random_chain(rng, 3, twist=False)
+        theta, dtheta, u = robot_states(rng, robot, 100)
     else:
         robot = random_robot(rng, 2, ["P", "R"])  # twisted, tip masses, fixed coordinates
         p = robot.params()

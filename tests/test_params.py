@@ -229,6 +229,7 @@ def _c_works(model, p, rng):
     return (s1 == 0).all() and (s2 == 0).all() and (s3 != 1).all() and np.isfinite(I).all() and np.isfinite(Re).all()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("real", ["float", "double"])
 def test_the_bound_accepts_only_what_the_c_computes_and_refuses_close_to_its_limit(real):
     """Scan each parameter over powers of ten upwards: every value check_params accepts runs

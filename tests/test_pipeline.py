@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import gen_rp
+from conftest import gen_rp_here
 from gen_rp import ffi, status
 from gen_rp.backends.c.cdef import cdef
 from gen_rp.description import Robot
@@ -29,7 +30,8 @@ MIXED = ROOT / "examples" / "mixed.toml"
 
 # --- determinism ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("options", [Options(sim=True), Options(bake=True, real="float"),
+@pytest.mark.parametrize("options", [Options(sim=True),
+                                     pytest.param(Options(bake=True, real="float"), marks=pytest.mark.slow),
                                      Options(functions=("rhs", "forward_dynamics_ldlt"))],
                          ids=["sim", "baked-float", "subset"])
 def test_generate_twice_gives_identical_text(options):
@@ -39,6 +41,7 @@ def test_generate_twice_gives_identical_text(options):
         assert {k: str(v) for k, v in one.ops.items()} == {k: str(v) for k, v in two.ops.items()}
 
 
+@pytest.mark.slow
 def test_sim_and_baked_files_do_not_depend_on_the_hash_seed(tmp_path):
     texts = set()
     for seed in ("0", "4242"):
@@ -67,21 +70,6 @@ def test_every_entry_takes_robot_and_options():
     assert list(inspect.signature(ffi.build).parameters) == ["c_dir", "robot", "options"]
 
 
-@pytest.mark.parametrize("call,error,word", [
-    (lambda: generate(Robot(2), prefix="arm"), TypeError, "prefix"),
-    (lambda: generate(Robot(2), real="float"), TypeError, "real"),
-    (lambda: generate(Robot(2), "float"), TypeError, "options must be an options.Options"),
-    (lambda: generate(2), TypeError, "robot must be a description.Robot"),
-    (lambda: cdef(Robot(2), "rp2"), TypeError, "options must be"),
-    (lambda: ffi.build(ROOT / "generated" / "rp2", Robot(2), "rp2"), TypeError, "options must be"),
-    (lambda: ffi.load(2, sim=True), TypeError, "sim"),
-    (lambda: ffi.load(2, Options(), directory=ROOT), TypeError, "directory"),
-])
-def test_loose_arguments_are_refused(call, error, word):
-    with pytest.raises(error, match=word):
-        call()
-
-
 def test_cdef_follows_the_options():
     robot = Robot(2)
     text = cdef(robot, Options(prefix="arm", real="float", functions=("inverse_dynamics",), sim=True))
@@ -93,25 +81,15 @@ def test_cdef_follows_the_options():
 
 # --- options --------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("kwargs,word", [
-    (dict(prefix="math"), "<math.h>"), (dict(prefix="int"), "reserved"), (dict(prefix="3arm"), "C identifier"),
-    (dict(prefix=3), "prefix must be a string"), (dict(real="half"), "half"),
-    (dict(functions=("rhs", "jacobian")), "unknown function"), (dict(functions="rhs"), "tuple of names"),
-    (dict(functions=()), "empty"), (dict(functions=None), "tuple of names"),
-    (dict(bake="yes"), "bake must be True or False"), (dict(sim=1), "sim must be True or False"),
-    (dict(command=["gen-rp"]), "command must be a string"),
-])
-def test_options_validation(kwargs, word):
-    with pytest.raises(ValueError, match=word) as info:
-        Options(**kwargs)
-    assert "\n" not in str(info.value)
-
-
 def test_wanted_adds_what_the_simulator_calls():
-    """Every public function that sim.c.jinja calls is in SIM_NEEDS, and sim brings them."""
-    template = (PACKAGE / "backends" / "c" / "templates" / "sim.c.jinja").read_text()
-    called = {f for f in re.findall(r"\{\{ P \}\}_(\w+)\(", template) if f in FUNCTIONS}
+    """Every public function that sim.c.jinja calls (as model_<name>, which sim_config.h
+    defines as P_<name>) is in SIM_NEEDS, and sim brings them."""
+    templates = PACKAGE / "backends" / "c" / "templates"
+    config = (templates / "sim_config.h.jinja").read_text()
+    called = {f for f in re.findall(r"\bmodel_(\w+)\(", (templates / "sim.c.jinja").read_text()) if f in FUNCTIONS}
     assert called and called <= set(SIM_NEEDS)
+    for f in called:
+        assert f"#define model_{f} {{{{ P }}}}_{f}\n" in config, f
     for fns in [(f,) for f in FUNCTIONS] + [FUNCTIONS]:
         want = Options(functions=fns, sim=True).wanted()
         assert set(SIM_NEEDS) <= set(want) and set(fns) <= set(want)
@@ -134,9 +112,8 @@ def test_sim_with_only_inverse_dynamics_links_and_runs():
     assert status_code == 0 and np.isfinite(tau).all()
 
 
-def test_sim_with_only_inverse_dynamics_links_as_plain_c(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--links", "2", "--functions", "inverse_dynamics",
-                          "--sim", "--out", str(tmp_path), "-q"], capture_output=True, text=True)
+def test_sim_with_only_inverse_dynamics_links_as_plain_c(tmp_path, capsys):
+    res = gen_rp_here(capsys, "--links", "2", "--functions", "inverse_dynamics", "--sim", "--out", str(tmp_path), "-q")
     assert res.returncode == 0, res.stderr
     (tmp_path / "main.c").write_text(
         '#include "rp2_sim.h"\nint main(void)\n{\n    rp2_params p;\n    rp2_real x[8] = {0.1, 0.2, 0.5, 0.5, 0, 0, 0, 0};\n'
@@ -178,6 +155,44 @@ def test_model_status_is_the_table_and_refuses_a_header_that_differs(tmp_path):
     assert model.simulate(np.zeros(4), 0.0, -1.0, 1)[0] is model.Status.SIM_ERR_ARGS
 
 
+def test_status_codes_come_from_the_header():
+    model = ffi.load(3)
+    header = (ROOT / "generated" / "rp3" / "rp3.h").read_text()
+    assert {s.name: int(s) for s in model.Status} == {"OK": 0, "ERR_NONFINITE": 1, "ERR_NOT_SPD": 2}
+    for s in model.Status:
+        assert f"#define rp3_{s.name}" in header
+    other = ffi.status_codes(header.replace("rp3_ERR_NOT_SPD     2", "rp3_ERR_NOT_SPD     7")
+                         + "#define rp3_ERR_NEW 9\n", "rp3")
+    assert other.ERR_NOT_SPD == 7 and other.ERR_NEW == 9  # read, not re-spelled
+    status, _ = model.forward_dynamics(np.full(6, np.nan), np.zeros(6), np.ones(6))
+    assert status is model.Status.ERR_NONFINITE
+
+
+# --- include guards -------------------------------------------------------------------------
+
+def test_include_guards_differ_for_prefixes_differing_in_case(tmp_path):
+    """Both headers in one translation unit: each must declare its names."""
+    for prefix in ("rp3", "RP3"):
+        for name, text in generate(Robot(3), Options(prefix=prefix, sim=True)).files.items():
+            (tmp_path / name).write_text(text)
+    (tmp_path / "both.c").write_text(
+        '#include "rp3_sim.h"\n#include "RP3_sim.h"\n#include "rp3.h"\n#include "RP3.h"\n'
+        "int main(void) { rp3_params a; RP3_params b; rp3_sim_stats s; RP3_sim_stats t;\n"
+        "  (void)a; (void)b; (void)s; (void)t; return rp3_NDOF - RP3_NDOF; }\n")
+    res = subprocess.run(["gcc", "-std=c99", "-Wall", "-Werror", f"-I{tmp_path}", "-c", str(tmp_path / "both.c"),
+                          "-o", str(tmp_path / "both.o")], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+
+
+def test_include_guards_are_all_distinct():
+    guards = []
+    for prefix in ("a", "A", "a_sim", "a_SIM", "A_SIM", "a_H"):
+        for name, text in generate(Robot(1), Options(prefix=prefix, sim=True)).files.items():
+            if name.endswith(".h"):
+                guards.append(next(line.split()[1] for line in text.splitlines() if line.startswith("#ifndef")))
+    assert len(set(guards)) == len(guards) == 12, guards
+
+
 # --- layout ---------------------------------------------------------------------------------
 
 def test_no_product_module_imports_the_checks():
@@ -207,15 +222,3 @@ def test_pipeline_is_orchestration_only():
                 "backends/c/backend.py", "backends/c/printer.py", "backends/c/ldlt.py", "backends/c/cdef.py",
                 "ffi_build.py"):
         assert len((PACKAGE / rel).read_text().splitlines()) <= 400, rel
-
-
-@pytest.mark.parametrize("args,word", [(["--bake"], "overflows a double"),
-                                       (["--real", "float"], "float")])
-def test_numbers_the_real_type_cannot_hold_are_bad_input(tmp_path, args, word):
-    """issue 18 item 3, last line of defence: never `inf.0` or `1e+300F` in the C."""
-    robot = tmp_path / "big.toml"
-    robot.write_text('name = "big"\n[[link]]\njoint = "RP"\nL = 1e300\nmu = 1e300\nJ = 1e300\n')
-    res = subprocess.run([sys.executable, "-m", "gen_rp.cli", "--robot", str(robot), *args, "--out",
-                          str(tmp_path / "out")], capture_output=True, text=True)
-    assert res.returncode == 2 and word in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
-    assert "internal error" not in res.stderr and not (tmp_path / "out").exists()

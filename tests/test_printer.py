@@ -5,10 +5,13 @@ import math
 import subprocess
 from fractions import Fraction
 
+import numpy as np
 import pytest
 import sympy as sp
 
 from gen_rp.backends.c.printer import EPS, REALS, RpPrinter, spd_tolerance
+from gen_rp.description import Robot
+from gen_rp.pipeline import generate
 
 x, y, a, b = sp.symbols("x y a b", real=True)
 
@@ -121,3 +124,10 @@ def test_one_spd_tolerance():
     assert RpPrinter("float").literal(spd_tolerance("float", 2)) == "1.9073486328125e-06F"
     with pytest.raises(ValueError, match="N must be"):
         spd_tolerance("double", 0)
+
+
+def test_exact_rational_twist_prints_a_literal_in_every_function():
+    text = generate(Robot(2, ("0", "3/4"))).files["rp2.c"]
+    assert "cos((3" not in text and "sin((3" not in text and "3.0/4.0" not in text
+    literal = repr(float(np.cos(0.75)))[:12]
+    assert text.count(literal) >= 3, literal  # mass_matrix, rhs, dynamics at least

@@ -28,6 +28,8 @@ from gen_rp.ffi import load  # noqa: E402
 
 SETTINGS = settings(max_examples=30, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("properties")]  # one pool of builds
+
 
 _POOL = {}
 
@@ -39,8 +41,7 @@ def _robot(key):
         if kind == "planar":
             robot = Robot(n)
         else:
-            r = random_robot(np.random.default_rng(1000 + n), n)
-            robot = Robot(links=r.links, gravity=r.gravity_value, name=f"prop{n}", payload=True)
+            robot = random_robot(np.random.default_rng(1000 + n), n, name=f"prop{n}")
         _POOL[key] = (robot, load(robot))
     return _POOL[key]
 
@@ -75,8 +76,19 @@ def cases(draw):
     return robot, model, p, theta, dtheta, u
 
 
-@SETTINGS
-@given(cases())
+def over_cases(test):
+    """The test over SETTINGS' examples of cases()."""
+    return SETTINGS(given(cases())(test))
+
+
+def accelerations(model, theta, dtheta, u):
+    """Theta'' from P_forward_dynamics, which must succeed."""
+    status, dd = model.forward_dynamics(theta, dtheta, u)
+    assert status == model.Status.OK
+    return dd
+
+
+@over_cases
 def test_inertia_symmetric_positive_definite(case):
     _, model, _, theta, _, _ = case
     I = model.mass_matrix(theta)
@@ -85,8 +97,7 @@ def test_inertia_symmetric_positive_definite(case):
     assert w.min() > 1e-12 * w.max(), w
 
 
-@SETTINGS
-@given(cases())
+@over_cases
 def test_dynamics_is_mass_matrix_and_rhs(case):
     _, model, _, theta, dtheta, u = case
     I, Re = model.dynamics(theta, dtheta, u)
@@ -95,12 +106,10 @@ def test_dynamics_is_mass_matrix_and_rhs(case):
     np.testing.assert_allclose(Re, Re1, rtol=0, atol=1e-12 * max(1.0, np.abs(Re1).max()))
 
 
-@SETTINGS
-@given(cases())
+@over_cases
 def test_forward_dynamics_residual(case):
     _, model, _, theta, dtheta, u = case
-    status, dd = model.forward_dynamics(theta, dtheta, u)
-    assert status == model.Status.OK
+    dd = accelerations(model, theta, dtheta, u)
     I, Re = model.dynamics(theta, dtheta, u)
     scale = np.abs(I).max() * np.abs(dd).max() + np.abs(Re).max()
     assert np.abs(I @ dd - Re).max() <= 1e-10 * scale
@@ -113,12 +122,10 @@ def _richardson(f, h):
     return (4 * d2 - d1) / 3
 
 
-@SETTINGS
-@given(cases())
+@over_cases
 def test_power_balance_with_reference_energy(case):
     _, model, p, theta, dtheta, u = case
-    status, dd = model.forward_dynamics(theta, dtheta, u)
-    assert status == model.Status.OK
+    dd = accelerations(model, theta, dtheta, u)
 
     def E(t):  # T + V along theta(t) = theta + t theta' + t^2/2 theta''
         T, V = reference.energy(p, (theta + t * dtheta + t * t / 2 * dd)[None], (dtheta + t * dd)[None])
@@ -134,8 +141,7 @@ def test_power_balance_with_reference_energy(case):
     assert abs(dE - power) <= 1e-7 * scale, (dE, power)
 
 
-@SETTINGS
-@given(cases())
+@over_cases
 def test_power_balance_within_the_c(case):
     _, model, _, theta, dtheta, u = case
     Re = model.rhs(theta, dtheta, u)

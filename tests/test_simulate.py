@@ -80,6 +80,7 @@ def test_work_of_inputs_equals_energy_change(model, gravity, u):
     assert np.abs(dE).max() > 0.1  # something really happened
 
 
+@pytest.mark.slow
 def test_seed_example_stays_within_stops_and_matches_python(model):
     p = Params.seed(3)
     x0 = np.r_[SEED_THETA, np.zeros(6)]
@@ -121,6 +122,7 @@ def test_inelastic_contact_loses_energy_and_stops_the_link(model):
     assert E[-1] < E[0] - 1e-3
 
 
+@pytest.mark.slow
 def test_adaptive_method_agrees_with_c_rk4():
     """scipy's DOP853 with the stops as located events, against the C loop."""
     from gen_rp.simulate import run, run_adaptive

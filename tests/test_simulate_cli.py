@@ -37,32 +37,6 @@ def _one_line(stderr, *words):
     assert "Traceback" not in stderr
 
 
-@pytest.mark.parametrize("args,words", [
-    (["--dt", "4"], ["--dt", "longer than --duration"]),                  # was an IndexError
-    (["--duration", "1e-9"], ["--dt", "longer than --duration"]),         # zero steps
-    (["--dt", "2", "--duration", "1.5"], ["longer than --duration"]),     # said "simulated 2 s"
-    (["--duration", "1e9"], ["1000000 steps"]),                           # planned 1e12 steps
-    (["--duration", "-1"], ["--duration"]),
-    (["--dt", "inf"], ["--dt"]),
-    (["--J", "1,0,0,-1,0,1"], ["--J", "positive semi-definite"]),
-    (["--J", "-0.1"], ["--J", "positive semi-definite"]),
-])
-def test_bad_options_exit_2(outputs, args, words):
-    csv, png = outputs
-    res = _sim(*args, "--csv", str(csv), "--png", str(png))
-    assert res.returncode == 2
-    _one_line(res.stderr, *words)
-    _untouched(csv, png)
-
-
-def test_unwritable_png_is_refused_before_the_run(outputs):
-    csv, png = outputs
-    res = _sim("--csv", str(csv), "--png", str(csv / "x.png"))  # its parent is a file
-    assert res.returncode == 2
-    _one_line(res.stderr, "--png", "cannot write")
-    _untouched(csv, png)
-
-
 def test_blow_up_fails_naming_t(outputs):
     """A near-massless link: RK4 at 1 ms blows up; it used to return OK at |x| = 2e224."""
     csv, png = outputs
@@ -126,6 +100,7 @@ def test_extension_stops_follow_L(tmp_path):
     assert l.max() == 0.6 and (l >= 0).all() and (l[-1] == 0.6).all()
 
 
+@pytest.mark.slow
 def test_adaptive_writes_the_same_grid(tmp_path):
     res = _sim("--method", "adaptive", "--duration", "0.05", "--csv", str(tmp_path / "s.csv"),
                "--no-plot")
@@ -137,34 +112,6 @@ def test_adaptive_writes_the_same_grid(tmp_path):
 # --- stops and numbers: one rule for robot files, options and the Python API (issue 18) ------
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
-
-
-@pytest.mark.parametrize("link,key", [
-    ("extension_stops = [2.0, 3.0]", "extension_stops"),
-    ("extension_stops = [0.0, inf]", "extension_stops"),
-    ("extension_stops = [-inf, 0.5]", "extension_stops"),
-    ("angle_stops = [nan, 1.0]", "angle_stops"),
-    ('joint = "R"\nextension = 0.3\nextension_stops = [0.1, 0.5]', "extension_stops"),
-    ('joint = "P"\nangle = 0.3\nangle_stops = [0.1, 0.5]', "angle_stops"),
-])
-def test_robot_file_stops_that_disagree_with_the_model_exit_2(outputs, tmp_path_factory, link, key):
-    csv, png = outputs
-    robot = tmp_path_factory.mktemp("robot") / "stops.toml"
-    robot.write_text(f'name = "stops1"\n[[link]]\nL = 1.0\nmu = 2.0\n{link}\n')
-    res = _sim("--robot", str(robot), "--duration", "0.01", "--csv", str(csv), "--png", str(png))
-    assert res.returncode == 2
-    _one_line(res.stderr, key, "link 1")
-    _untouched(csv, png)
-
-
-def test_stops_are_checked_after_L(outputs):
-    """spatial.toml has extension_stops [0.1, 0.7] on link 1: --L 0.3 would let l1 reach 0.7."""
-    csv, png = outputs
-    res = _sim("--robot", str(ROOT / "examples" / "spatial.toml"), "--L", "0.3", "--duration", "0.01",
-               "--csv", str(csv), "--png", str(png))
-    assert res.returncode == 2
-    _one_line(res.stderr, "link 1: extension_stops", "L = 0.3", "--L")
-    _untouched(csv, png)
 
 
 def test_massless_rod_the_same_rule_everywhere(tmp_path):
@@ -201,13 +148,6 @@ def test_help_says_which_failures_are_1_and_which_2():
     assert "1 the environment" in text and "an output folder that may not be written" in text
 
 
-def test_an_output_folder_that_cannot_be_made_exits_1(tmp_path):
-    """/proc takes no new folder, even for root: the environment's failure, 1, one line."""
-    res = _sim("--duration", "0.01", "--csv", "/proc/gen-rp-nope/s.csv", "--no-plot")
-    assert res.returncode == 1
-    _one_line(res.stderr, "gen-rp simulate: error:", "/proc/gen-rp-nope")
-
-
 # --- long runs: streamed CSV, bounded memory, a quiet plot (issue 18, items 7 and 8) ----------
 
 def test_streamed_csv_is_the_text_of_savetxt(tmp_path, monkeypatch):
@@ -228,6 +168,7 @@ def test_streamed_csv_is_the_text_of_savetxt(tmp_path, monkeypatch):
     assert csv.read_text() == whole.getvalue() and len(t) == 102
 
 
+@pytest.mark.slow
 def test_memory_does_not_grow_with_the_run(tmp_path):
     """Python's peak allocation (tracemalloc) of 2e4 and of 1e5 steps: the same few MB (the
     whole trace of 1e5 steps alone is 3.2 MB; the old run held it, and savetxt's copies)."""
@@ -245,6 +186,7 @@ def test_memory_does_not_grow_with_the_run(tmp_path):
     assert len((tmp_path / "s.csv").read_text().splitlines()) == 100002
 
 
+@pytest.mark.slow
 def test_plot_of_a_million_steps_is_bounded_and_quiet():
     """The summary keeps at most 4000 points per curve, each curve's minimum and maximum
     among them, and draws without a warning."""

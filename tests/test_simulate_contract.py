@@ -41,7 +41,7 @@ def _executable(robot_key, build_key):
     files = generate(make(), Options(prefix="san", real=real, sim=True)).files
     flags = BUILDS[build_key]
     key = hashlib.sha256(("".join(files[k] for k in sorted(files)) + DRIVER.read_text()
-                          + " ".join(flags)).encode()).hexdigest()[:16]
+                          + (DRIVER.parent / "fuzz.h").read_text() + " ".join(flags)).encode()).hexdigest()[:16]
     d = cache_dir() / "contract" / f"{robot_key}-{build_key}-{key}"
     exe = d / "contract"
     if exe.exists():
@@ -63,6 +63,7 @@ def _executable(robot_key, build_key):
     return exe
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("build_key", list(BUILDS))
 @pytest.mark.parametrize("robot_key", list(ROBOTS))
 def test_contract_over_random_and_extreme_arguments(robot_key, build_key):
@@ -73,6 +74,7 @@ def test_contract_over_random_and_extreme_arguments(robot_key, build_key):
     assert all(counts[k] > 50 for k in ("OK", "NONFINITE", "NOT_SPD", "ARGS", "BLOWUP")), res.stdout
 
 
+@pytest.mark.slow
 def test_the_driver_finds_a_broken_contract(tmp_path):
     """The same driver on a P_simulate that hands back a NaN state fails: the check can fail."""
     make, real = ROBOTS["rp3-double"]
@@ -95,7 +97,7 @@ def test_the_driver_finds_a_broken_contract(tmp_path):
 
 @pytest.fixture(scope="module")
 def mixed():
-    return load(load_robot(ROOT / "examples" / "mixed.toml"), sim=True)
+    return load(load_robot(ROOT / "examples" / "mixed.toml"), Options(sim=True))
 
 
 def test_huge_rates_at_the_stops_leave_the_callers_state(mixed):

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import SEED_THETA, random_case
+from conftest import SEED_THETA, random_chain
 from gen_rp.description import Link, Robot
 from gen_rp.ffi import load
 from gen_rp.options import Options
@@ -48,18 +48,19 @@ def robots():
     """(model, params maker): the seed's arm, planar arms of random parameters, twisted arms."""
     out = [(load(3, Options(sim=True)), lambda rng: Params.seed(3))]
     for n in (1, 2, 4):
-        out.append((load(n, Options(sim=True)), lambda rng, n=n: random_case(rng, n, twist=False)[1]))
+        out.append((load(n, Options(sim=True)), lambda rng, n=n: random_chain(rng, n, twist=False)[1]))
     for n, alpha in ((2, (0.7, -1.1)), (3, (0.0, 1.2, -0.4))):
         model = load(Robot(n, alpha), Options(prefix=f"rp{n}st", sim=True))
 
         def params(rng, n=n, alpha=alpha):
-            p = random_case(rng, n, twist=False)[1]
+            p = random_chain(rng, n, twist=False)[1]
             p.alpha = np.array(alpha)
             return p
         out.append((model, params))
     return out
 
 
+@pytest.mark.slow
 def test_random_starts_never_cross_a_stop(robots):
     """1200 random starts: every trace row within the stops, the whole time simulated
     (or a failure status), sub-steps positive; the old loop let 31 of 1000 such runs
@@ -88,6 +89,7 @@ def test_random_starts_never_cross_a_stop(robots):
     assert failures <= 12 and contacts > 500  # the stops were really exercised
 
 
+@pytest.mark.slow
 def test_python_twin_obeys_the_stops_on_its_own(robots):
     """The twin over 150 random starts: the same invariant checked on it directly (it does
     not share the C's code), time only forward, and the C agrees with it."""
@@ -152,6 +154,7 @@ def test_near_massless_link_fails_clearly():
     assert stats["t"] == pytest.approx(stats["steps"] * 1e-3, abs=1e-3)
 
 
+@pytest.mark.slow
 def test_adaptive_agrees_with_rk4_at_u50():
     """The case where adaptive held l2 at L while the stop pulled (2.45 rad off at 0.5 s)."""
     from gen_rp.simulate import run, run_adaptive
@@ -190,18 +193,6 @@ def test_stops_on_an_angle_and_on_the_extension_from_the_robot():
     assert trace[-1, 0] < 0.3 and (np.diff(trace[:, 0]) <= 0).all()
     _, trace, _, lock, _ = model.simulate(x0, [2.0, 3.0], 1e-3, 1500)  # the rendered defaults
     assert trace[:, 0].max() > 0.3 and trace[:, 1].max() == 1.0
-
-
-@pytest.mark.parametrize("lower,upper,word", [
-    ([None, 0.0], [None, 0.0], "lower < upper"),
-    ([None, 0.0], [None, math.nan], "None for no stop"),
-    ([None, 0.0], [None, -math.inf], "None for no stop"),
-    ([math.inf, 0.0], [None, 1.0], "None for no stop"),
-    ([None], [None], "need 2"),
-])
-def test_generate_sim_refuses_bad_stops(lower, upper, word):
-    with pytest.raises(ValueError, match=word):
-        generate_sim(Robot(1), Options(), lower=lower, upper=upper)
 
 
 def test_simulate_codes_for_bad_arguments():
@@ -295,78 +286,13 @@ def test_robot_file_stops_reach_the_c():
 
 # --- stops that disagree with the model are refused, naming the key (issue 18, item 4) -------
 
-BAD_LINK_STOPS = [  # (fields of one link, L = 1; the key the message must name)
-    (dict(extension_stops=(2.0, 3.0)), "extension_stops"),        # simulated with l in [2, 3]
-    (dict(extension_stops=(0.0, math.inf)), "extension_stops"),   # started at l = inf
-    (dict(extension_stops=(-math.inf, 0.5)), "extension_stops"),  # a numpy warning, then --theta0
-    (dict(extension_stops=(-0.1, 0.5)), "extension_stops"),
-    (dict(extension_stops=(0.2, 1.5)), "extension_stops"),
-    (dict(angle_stops=(math.inf, math.inf)), "angle_stops"),
-    (dict(angle_stops=(math.nan, 1.0)), "angle_stops"),
-    (dict(joint="R", extension=0.3, extension_stops=(0.1, 0.5)), "extension_stops"),  # fixed l
-    (dict(joint="P", angle=0.3, angle_stops=(0.1, 0.5)), "angle_stops"),              # fixed q
-]
-
-
-def _one_link(fields):
-    """A robot of one link (L = 1) with these fields, or the DescriptionError of the link."""
-    from gen_rp.description import DescriptionError
-
-    try:
-        return Robot(links=[Link(**dict(dict(L=1.0, mu=2.0), **fields))], name="stop1")
-    except DescriptionError as exc:
-        return exc
-
-
-@pytest.mark.parametrize("fields,key", BAD_LINK_STOPS, ids=[str(f) for f, _ in BAD_LINK_STOPS])
-def test_bad_stops_of_a_link_are_refused_naming_the_key(fields, key):
-    """By the description (a NaN, lower >= upper) or by stops.check_stops (the model's
-    rules), in generate_sim and in simulate.run alike."""
-    from gen_rp.description import DescriptionError
-    from gen_rp.simulate import run
-    from gen_rp.stops import check_stops
-
-    robot = _one_link(fields)
-    if isinstance(robot, DescriptionError):
-        assert key in str(robot)
-        return
-    for refuse in (lambda: check_stops(robot), lambda: generate_sim(robot, Options()),
-                   lambda: run(robot, np.zeros(2 * robot.ndof), 0.0, 1e-3, 0.01)):
-        with pytest.raises(DescriptionError, match=key):
-            refuse()
-
-
 def test_good_stops_pass():
     from gen_rp.stops import check_stops
 
     for fields in (dict(extension_stops=(0.0, 1.0)), dict(extension_stops=(0.1, 0.7)),
                    dict(angle_stops=(-2.5, 2.5)), dict(angle_stops=(-math.inf, 0.5)),
                    dict(joint="R", extension=0.3, angle_stops=(-1.0, 1.0))):
-        robot = _one_link(fields)
+        robot = Robot(links=[Link(**dict(dict(L=1.0, mu=2.0), **fields))], name="stop1")
         lower, upper = check_stops(robot)
         np.testing.assert_array_equal(lower, robot.stops()[0])
         np.testing.assert_array_equal(upper, robot.stops()[1])
-
-
-@pytest.mark.parametrize("k,lo,hi,word", [
-    (1, 0.0, 1.5, "within [0, L = 1]"), (1, -0.1, 0.5, "within [0, L = 1]"),
-    (1, 0.0, math.inf, "finite"), (1, -math.inf, 0.5, "finite"),
-    (0, math.inf, math.inf, "angle stop"), (0, -1.0, -math.inf, "angle stop"),
-    (0, math.nan, 1.0, "not a number"), (1, 0.5, 0.5, "lower < upper"),
-])
-def test_bad_stops_given_per_coordinate_are_refused(k, lo, hi, word):
-    """lower / upper of the Python API (simulate.run, stops.check_stops): the message names
-    the coordinate and its index."""
-    from gen_rp.description import DescriptionError
-    from gen_rp.simulate import run
-    from gen_rp.stops import check_stops
-
-    robot = Robot(1)
-    lower, upper = np.array([-np.inf, 0.0]), np.array([np.inf, 1.0])
-    lower[k], upper[k] = lo, hi
-    name = robot.coords[k].name
-    with pytest.raises(DescriptionError, match=rf"{name} \(lower\[{k}\]") as exc:
-        check_stops(robot, lower, upper)
-    assert word in str(exc.value)
-    with pytest.raises(DescriptionError, match=name):
-        run(robot, np.array([0.0, 0.5, 0.0, 0.0]), 0.0, 1e-3, 0.01, lower=lower, upper=upper)

@@ -22,11 +22,14 @@ from gen_rp.robot_file import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "tests" / "c" / "sanitize.c"
+FUZZ = ROOT / "tests" / "c" / "fuzz.h"  # included by the driver
 SANITIZE = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
             "-fno-sanitize-recover=all", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 ANALYZE = ["-std=c99", "-O2", "-fanalyzer", "-Wall", "-Wextra", "-Werror", "-c", "-o", os.devnull]
 CPPCHECK = ["cppcheck", "--std=c99", "--enable=warning,performance,portability", "--inconclusive",
             "--error-exitcode=1", "--quiet"]
+pytestmark = pytest.mark.slow
+
 
 # (what, robot, real): the seed's chain, a twisted one in double and float, a mixed-joint robot
 ROBOTS = {
@@ -56,7 +59,8 @@ def _run(cmd, **kw):
 def test_sanitizers_over_extreme_states(key):
     d, real = _sources(key)
     flags = SANITIZE + (["-DSAN_FLOAT"] if real == "float" else [])
-    exe = d / ("sanitize-" + hashlib.sha256((DRIVER.read_text() + " ".join(flags)).encode()).hexdigest()[:12])
+    driver = DRIVER.read_text() + FUZZ.read_text() + " ".join(flags)
+    exe = d / ("sanitize-" + hashlib.sha256(driver.encode()).hexdigest()[:12])
     if not exe.exists():
         res = _run(["gcc", *flags, f"-I{d}", str(DRIVER), str(d / "san.c"), str(d / "san_sim.c"),
                     "-lm", "-o", str(exe)])
@@ -78,8 +82,8 @@ def test_sanitizer_build_catches_an_overflow(tmp_path):
     assert driver != DRIVER.read_text()
     (d / "short.c").write_text(driver)
     exe = d / "short"
-    res = _run(["gcc", *SANITIZE, f"-I{d}", str(d / "short.c"), str(d / "san.c"), str(d / "san_sim.c"),
-                "-lm", "-o", str(exe)])
+    res = _run(["gcc", *SANITIZE, f"-I{d}", f"-I{FUZZ.parent}", str(d / "short.c"), str(d / "san.c"),
+                str(d / "san_sim.c"), "-lm", "-o", str(exe)])
     assert res.returncode == 0, res.stderr
     res = _run([str(exe), "10", "0"])
     assert res.returncode != 0 and "heap-buffer-overflow" in res.stderr

@@ -20,6 +20,8 @@
 typedef san_real real;
 #define N san_NDOF
 #define NL san_NLINKS
+#define FUZZ_SEED 0x9E3779B97F4A7C15ULL
+#include "fuzz.h"
 
 #ifdef SAN_FLOAT
 #define HUGE_R 1e19F           /* the square of a 1e19 rate overflows a float */
@@ -37,21 +39,6 @@ static const real extremes[] = {
     (real)0, -(real)0, (real)1, -(real)1, HUGE_R, -HUGE_R, BIG_R, -BIG_R, TINY_R, -TINY_R,
     DENORMAL_R, -DENORMAL_R, (real)INFINITY, -(real)INFINITY, (real)NAN, (real)1e-30, (real)1e30};
 #define NEXTREMES ((int)(sizeof extremes / sizeof extremes[0]))
-
-static unsigned long long rng = 0x9E3779B97F4A7C15ULL;
-
-static unsigned long long next(void)  /* xorshift64*: portable, seeded, reproducible */
-{
-    rng ^= rng >> 12;
-    rng ^= rng << 25;
-    rng ^= rng >> 27;
-    return rng * 2685821657736338717ULL;
-}
-
-static real uniform(double lo, double hi)
-{
-    return (real)(lo + (hi - lo) * (double)(next() >> 11) / 9007199254740992.0);
-}
 
 /* An ordinary value in [lo, hi], or with probability 1/odds an extreme one. */
 static real draw(double lo, double hi, unsigned odds)
@@ -95,15 +82,6 @@ static void random_state(real *theta, real *dtheta, real *u, unsigned odds)
         dtheta[k] = draw(-5, 5, odds);
         u[k] = draw(-10, 10, odds);
     }
-}
-
-static int all_finite(const real *v, int count)
-{
-    int k;
-    for (k = 0; k < count; ++k) {
-        if (!isfinite(v[k])) return 0;
-    }
-    return 1;
 }
 
 static int failures = 0;

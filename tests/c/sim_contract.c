@@ -25,16 +25,14 @@
 typedef san_real real;
 #define N san_NDOF
 #define STEPS_MAX 8
+#define FUZZ_SEED 0x2545F4914F6CDD1DULL
+#include "fuzz.h"
 
 #ifdef SAN_FLOAT
-typedef uint32_t bits_t;
-#define EXP_MASK UINT32_C(0x7f800000)
 #define HUGE_RATE 1e19F
 #define BIG_R FLT_MAX
 #define TINY_R (FLT_MIN / 1024.0F)
 #else
-typedef uint64_t bits_t;
-#define EXP_MASK UINT64_C(0x7ff0000000000000)
 #define HUGE_RATE 1e160
 #define BIG_R DBL_MAX
 #define TINY_R (DBL_MIN / 1048576.0)
@@ -44,37 +42,6 @@ static const real extremes[] = {
     (real)0, -(real)0, (real)1e-30, (real)1e30, HUGE_RATE, -HUGE_RATE, BIG_R, -BIG_R, TINY_R, -TINY_R,
     (real)1e12, (real)-1e12, (real)INFINITY, -(real)INFINITY, (real)NAN};
 #define NEXTREMES ((int)(sizeof extremes / sizeof extremes[0]))
-
-static unsigned long long rng = 0x2545F4914F6CDD1DULL;
-
-static unsigned long long next(void)  /* xorshift64*, seeded: reproducible */
-{
-    rng ^= rng >> 12;
-    rng ^= rng << 25;
-    rng ^= rng >> 27;
-    return rng * 2685821657736338717ULL;
-}
-
-static real uniform(double lo, double hi)
-{
-    return (real)(lo + (hi - lo) * (double)(next() >> 11) / 9007199254740992.0);
-}
-
-static int finite_bits(real v)  /* not NaN or inf, by the bits */
-{
-    bits_t b;
-    memcpy(&b, &v, sizeof b);
-    return (b & EXP_MASK) != EXP_MASK;
-}
-
-static int all_finite(const real *v, int count)
-{
-    int k;
-    for (k = 0; k < count; ++k) {
-        if (!finite_bits(v[k])) return 0;
-    }
-    return 1;
-}
 
 static long failures = 0;
 
