@@ -37,6 +37,7 @@ def hashed_reference(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("cli-hash")  # one hashed_reference per worker
 @pytest.mark.parametrize("seed", ["0", "1", "12345"])
 def test_deterministic_under_hash_seeds(tmp_path, hashed_reference, seed):
     res = gen_rp(*HASHED, "--out", str(tmp_path / seed), env=dict(os.environ, PYTHONHASHSEED=seed))

@@ -61,6 +61,7 @@ def robots():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("stops-robots")  # one robots() per worker
 def test_random_starts_never_cross_a_stop(robots):
     """1200 random starts: every trace row within the stops, the whole time simulated
     (or a failure status), sub-steps positive; the old loop let 31 of 1000 such runs
@@ -90,6 +91,7 @@ def test_random_starts_never_cross_a_stop(robots):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("stops-robots")
 def test_python_twin_obeys_the_stops_on_its_own(robots):
     """The twin over 150 random starts: the same invariant checked on it directly (it does
     not share the C's code), time only forward, and the C agrees with it."""
