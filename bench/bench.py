@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import report  # noqa: E402
-from harness import N_STATES, ROOT, compile_cost, machine  # noqa: E402
+from harness import N_STATES, ROOT, TIMED, compile_cost, machine  # noqa: E402
 
 from gen_rp.description import Robot  # noqa: E402
 from gen_rp.options import Options  # noqa: E402
@@ -123,7 +123,7 @@ def op_counts(sizes, generated: dict, results: dict) -> str:
     rows = {"dynamics": [], "kinematics": []}
     names = None
     for n in sizes:
-        g = generated.get(n) or generate(Robot(n))
+        g = generated.get(n) or generate(Robot(n), TIMED)
         P = f"rp{n}"
         ops = {k[len(P) + 1:]: v for k, v in g.ops.items()}
         names = names or list(ops)
@@ -219,7 +219,7 @@ def main(argv=None):
     generated = {}
     if args.sections & {"ops", "speed"}:
         log("(generating rp1..rp%d)" % max(args.sizes))
-        generated = {n: generate(Robot(n)) for n in sorted(set(args.sizes) | set(range(1, max(args.sizes) + 1)))}
+        generated = {n: generate(Robot(n), TIMED) for n in sorted(set(args.sizes) | set(range(1, max(args.sizes) + 1)))}
     if "speed" in args.sections:
         res, with_pin, floors = speed.measure(args.sizes, args, generated, log)
         results["speed"] = res

@@ -31,7 +31,13 @@ from typing import Optional
 import numpy as np
 
 from gen_rp.description import Robot
+from gen_rp.options import FUNCTIONS, Options
 from gen_rp.pipeline import Generated, generate
+
+# What make bench times: the per-state functions (the derivatives and batches have benches
+# of their own: bench/batch.py), so the copy without checks stays one pattern to strip.
+TIMED = Options(functions=tuple(f for f in FUNCTIONS if not f.endswith(("_derivatives", "_batch"))
+                                and f != "rk4_step"))
 from gen_rp.files import write_files
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -195,7 +201,7 @@ class Harness:
                  target_ms: float = 2.0):
         self.robot = robot
         self.P = robot.name
-        self.generated = generated or generate(robot)
+        self.generated = generated or generate(robot, TIMED)
         self.runs, self.target_ms = runs, target_ms
         self.dir = BUILD / "robots" / self.P
         self.src = self.dir / "src"
@@ -216,7 +222,10 @@ class Harness:
         P, out = self.P, self.dir / "unchecked"
         text = self.generated.files[f"{P}.c"]
         stripped = re.sub(rf"^[ \t]*if \(\({P}_expbits\(.*>> 63\) return {P}_ERR_NONFINITE;\n", "", text, flags=re.M)
-        if stripped.count(f"{P}_expbits(") != 1:   # only its definition may be left
+        # left: the definition, and the tests of a refused pivot (off the timed path)
+        refused = re.findall(rf"^static int {P}_\w+_refused\(.*?\n\}}\n", stripped, flags=re.M | re.S)
+        left = stripped.count(f"{P}_expbits(") - sum(r.count(f"{P}_expbits(") for r in refused)
+        if left != 1:
             raise RuntimeError(f"{P}.c: a NaN/inf check of another shape; the unchecked copy would be wrong")
         _write_if_changed({f"{P}.c": stripped, f"{P}.h": self.generated.files[f"{P}.h"]}, out)
         return out / f"{P}.c"
@@ -342,7 +351,7 @@ def build_pinocchio() -> Path:
 def compile_cost(n: int, generated: Optional[Generated] = None) -> Compiled:
     """gcc -O2 on rp<n>.c: seconds, peak MB, object bytes (cached per source text)."""
     robot = Robot(n)
-    g = generated or generate(robot)
+    g = generated or generate(robot, TIMED)
     src = BUILD / "robots" / robot.name / "src"
     _write_if_changed(g.files, src)
     return compile_object(src / f"{robot.name}.c", CFLAGS, robot.name)

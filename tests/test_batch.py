@@ -94,12 +94,13 @@ def test_batch_equals_single_calls_on_random_robots(rng, real, bake):
 
 
 def test_statuses_per_state_not_spd_and_nonfinite():
-    """A negative density makes every joint's articulated inertia indefinite: P_ERR_NOT_SPD
-    for every finite state, P_ERR_NONFINITE for a state with a NaN (as the single call)."""
+    """A massless last link (mu = 0, J = 0: allowed, params.check_params) makes its joint's
+    articulated inertia singular: P_ERR_NOT_SPD for every finite state, P_ERR_NONFINITE for
+    a state with a NaN (as the single call)."""
     robot = Robot(2)
     model = load(robot, Options(prefix="bts", functions=("forward_dynamics_batch",)))
     p = model.params
-    p.mu[1] = -2.0
+    p.mu[1], p.J[1] = 0.0, 0.0
     model.params = p
     theta = np.tile([0.1, 0.2, 0.3, 0.4], (11, 1))
     theta[4, 1] = np.nan
@@ -109,7 +110,7 @@ def test_statuses_per_state_not_spd_and_nonfinite():
     assert res is out and (out == 7.0).all()
     Status = model.Status
     assert list(status) == [Status.ERR_NOT_SPD] * 4 + [Status.ERR_NONFINITE] + [Status.ERR_NOT_SPD] * 6
-    p.mu[1] = 2.0
+    p.mu[1], p.J[1] = 2.0, np.eye(3) * 8e-4
     p.L[0] = np.inf  # a parameter is every state's: all refused, nothing written
     model.params = p
     status, _ = model.forward_dynamics(theta, dtheta, dtheta, out=out)

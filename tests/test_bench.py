@@ -5,6 +5,7 @@ a docs block.  No timed assertion: the figures are only checked to parse and be 
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -170,8 +171,11 @@ def test_floor_build_computes_the_same(h):
 def test_unchecked_copy_computes_the_same(h):
     """The copy without NaN/inf checks (what they cost) has none left and the same outputs."""
     text = h._unchecked_source().read_text()
+    # a refused pivot's input test (P_<f>_refused) runs only after the work is given up
+    text = re.sub(rf"^static int {h.P}_\w+_refused\(.*?\n\}}\n", "", text, flags=re.M | re.S)
     assert f"{h.P}_ERR_NONFINITE" not in text and text.count(f"{h.P}_expbits(") == 1
-    assert h.generated.files[f"{h.P}.c"].count(f"return {h.P}_ERR_NONFINITE;") > 10
+    guarded = h.generated.files[f"{h.P}.h"].count(f"\nint {h.P}_")  # each tests its results at least
+    assert guarded >= 9 and h.generated.files[f"{h.P}.c"].count(f"return {h.P}_ERR_NONFINITE;") >= guarded
     base, bare = h.check_ours(state=5), h.check_ours("unchecked", 5)
     for key in base:
         np.testing.assert_array_equal(bare[key], base[key])
@@ -189,8 +193,9 @@ def with_stand_ins(robot: Robot):
     the generator lacks them, stand-ins: the LDL^T route under its new name, and inverse
     dynamics as I ddtheta - Re(u = 0) from P_dynamics."""
     from gen_rp.pipeline import generate
+    from harness import TIMED
 
-    g = generate(robot)
+    g = generate(robot, TIMED)
     P, N = robot.name, robot.ndof
     h_text, c_text = g.files[f"{P}.h"], g.files[f"{P}.c"]
     if f"{P}_inverse_dynamics(" in h_text and f"{P}_forward_dynamics_ldlt(" in h_text:

@@ -118,7 +118,7 @@ def test_simulate_a_robot_file_names_columns_by_its_coordinates(tmp_path, capsys
                       "--csv", str(csv), "--no-plot", "-q")
     assert res.returncode == 0, res.stderr
     header = csv.read_text().splitlines()[0]
-    assert header == "t,q1,q3,l2,l3,dq1,dq3,dl2,dl3"
+    assert header == "t,q1,q3,l2,l3,dq1,dq3,dl2,dl3,tip_x,tip_y,tip_z,T,V,T+V,W"  # state, then issue 16
     X = np.loadtxt(csv, delimiter=",", skiprows=1)
     robot = load_robot(ROOT / "examples" / "mixed.toml")
     lower, upper = robot.stops()
