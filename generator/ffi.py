@@ -133,16 +133,16 @@ class Model(KinematicsMethods, DerivativesMixin, BatchMethods):
             out.append(np.array(np.atleast_2d(a), dtype=self.dtype, order="C", copy=True))
         return out
 
-    def _out(self, out, shape):
-        """out= : a writable array of the model's dtype and `shape`."""
+    def _out(self, out, shape, what="out", like=" like theta"):
+        """out= : a writable array of the model's dtype and `shape` (what: its name)."""
         if not isinstance(out, np.ndarray):
-            raise ValueError(f"out must be a numpy array, got {type(out).__name__}")
+            raise ValueError(f"{what} must be a numpy array, got {type(out).__name__}")
         if out.dtype != self.dtype:
-            raise ValueError(f"out has dtype {out.dtype}; expected {self.dtype} ({self.real} model)")
+            raise ValueError(f"{what} has dtype {out.dtype}; expected {self.dtype} ({self.real} model)")
         if out.shape != shape:
-            raise ValueError(f"out has shape {_shape(out.shape)}; expected {_shape(shape)} like theta")
+            raise ValueError(f"{what} has shape {_shape(out.shape)}; expected {_shape(shape)}{like}")
         if not out.flags.writeable:
-            raise ValueError("out is read-only")
+            raise ValueError(f"{what} is read-only")
         return out
 
     def _ptr(self, a):

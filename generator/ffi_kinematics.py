@@ -39,7 +39,7 @@ class KinematicsMethods:
             if len(outs) != len(shapes):
                 raise ValueError(f"out must be a tuple of {len(shapes)} arrays for {name}")
             for k, (o, shape) in enumerate(zip(outs, full)):
-                self._check_out(f"out[{k}]" if len(shapes) > 1 else "out", o, shape)
+                self._out(o, shape, f"out[{k}]" if len(shapes) > 1 else "out", like="")
         res = [np.zeros((B, int(np.prod(s))), self.dtype) for s in shapes]
         for b in range(B):
             status = fn(self._p, *[self._ptr(a[b]) for a in arrays], *[self._ptr(r[b]) for r in res])
@@ -52,16 +52,6 @@ class KinematicsMethods:
                 o[...] = r
             return list(outs)
         return [r[()] if r.ndim == 0 else r for r in res]
-
-    def _check_out(self, what, out, shape):
-        if not isinstance(out, np.ndarray):
-            raise ValueError(f"{what} must be a numpy array, got {type(out).__name__}")
-        if out.dtype != self.dtype:
-            raise ValueError(f"{what} has dtype {out.dtype}; expected {self.dtype} ({self.real} model)")
-        if out.shape != shape:
-            raise ValueError(f"{what} has shape {_shape(out.shape)}; expected {_shape(shape)}")
-        if not out.flags.writeable:
-            raise ValueError(f"{what} is read-only")
 
     def tip_pose(self, theta, out=None):
         """(position, rotation): the tip O_{n+1} in the base frame, m, (3,) or (B, 3), and

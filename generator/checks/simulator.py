@@ -16,6 +16,7 @@ from ..stops import (HELD_FOR_STEP, HERMITE_DIP, MAX_EVENTS_BASE, MAX_EVENTS_PER
                      reduced_accel, settle)
 from . import reference
 
+
 def hermite_exit(l0, v0, l1, v1, h, lo, hi):
     """(s, side): the first s in (0, 1] where the cubic Hermite curve of a coordinate over a
     step of length h leaves [lo, hi] (side -1 below, +1 above), or (None, 0).
@@ -25,9 +26,15 @@ def hermite_exit(l0, v0, l1, v1, h, lo, hi):
     curve = np.polynomial.Polynomial(c)
     ext = curve.deriv().roots() if np.any(c[2:]) else []
     points = sorted(float(r.real) for r in np.atleast_1d(ext) if abs(r.imag) < 1e-300 and 0 < r.real < 1)
-    prev = 0.0
     dip = HERMITE_DIP * (abs(l1 - l0) + h * (abs(v0) + abs(v1)))  # extrema: beyond by more
-    for s in points + [1.0]:
+    return _first_exit(curve, points + [1.0], l1, dip, lo, hi)
+
+
+def _first_exit(curve, points, l1, dip, lo, hi):
+    """(s where `curve` first leaves [lo, hi] among the sample points, bisected to the
+    bound; -1 / +1 the side), or (None, 0); the last point is s = 1, where it is l1."""
+    prev = 0.0
+    for s in points:
         value, d = (l1, 0.0) if s == 1.0 else (curve(s), dip)
         side = -1 if value < lo - d else (1 if value > hi + d else 0)
         if side:
@@ -49,21 +56,7 @@ def rest_exit(l0, a0, l1, v1, h, lo, hi):
     c4 = (h * v1 - 2 * c2) - 3 * (l1 - l0 - c2)
     curve = np.polynomial.Polynomial([l0, 0.0, c2, l1 - l0 - c2 - c4, c4])
     dip = HERMITE_DIP * (abs(l1 - l0) + h * abs(v1))
-    prev = 0.0
-    for i in range(1, 33):
-        s = i / 32
-        value, d = (l1, 0.0) if i == 32 else (curve(s), dip)
-        side = -1 if value < lo - d else (1 if value > hi + d else 0)
-        if side:
-            bound = lo if side < 0 else hi
-            s_in, s_out = prev, s
-            for _ in range(60):
-                m = (s_in + s_out) / 2
-                inside = curve(m) >= bound if side < 0 else curve(m) <= bound
-                s_in, s_out = (m, s_out) if inside else (s_in, m)
-            return s_out, side
-        prev = s
-    return None, 0
+    return _first_exit(curve, [i / 32 for i in range(1, 33)], l1, dip, lo, hi)
 
 
 def simulate(p: Params, x0, u, dt: float, steps: int, lower, upper, lock=None,
