@@ -11,7 +11,6 @@ options), Model(module, robot, options, header).
 from __future__ import annotations
 
 import enum
-import hashlib
 import re
 from pathlib import Path
 from typing import Optional
@@ -23,8 +22,7 @@ from .params import Params, check_params
 from . import status
 from .options import Options
 from .ffi_derivatives import DerivativesMixin
-from .pipeline import generate
-from .files import write_files
+from .source_cache import sources
 from .ffi_kinematics import KinematicsMethods
 from .ffi_batch import BatchMethods
 
@@ -307,15 +305,7 @@ def load(robot, options: Optional[Options] = None, *, out_dir: Optional[Path] = 
     options = Options.given(options)
     prefix, real, sim = options.prefix_for(robot), options.real, options.sim
     if out_dir is None:
-        files = generate(robot, options).files
-        key = hashlib.sha256("".join(files.values()).encode()).hexdigest()[:16]
-        out_dir = cache_dir() / "src" / f"{prefix}_{key}"
-        if not all((out_dir / name).exists() for name in files):  # each file lands whole (renamed)
-            try:
-                write_files(files, out_dir)
-            except OSError as exc:
-                raise BuildError(f"cannot write the build cache {out_dir} ({exc.strerror}); "
-                                 "set GEN_RP_CACHE to a writable folder") from None
+        out_dir = sources(robot, options)  # generated once per (generator, robot, options)
     out_dir = Path(out_dir)
     header = _header_of(out_dir, robot, prefix, real, sim)
     return Model(build(out_dir, robot, options), robot, options, header)
