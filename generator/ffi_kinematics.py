@@ -29,8 +29,8 @@ class KinematicsMethods:
         fn = getattr(self.lib, f"{self.prefix}_{name}", None)
         if fn is None:
             raise ValueError(f"{self.prefix}_{name} was not generated (see --functions)")
+        arrays = self._inputs(**inputs)  # first: a ragged theta is named there
         single = np.ndim(next(iter(inputs.values()))) == 1
-        arrays = self._inputs(**inputs)
         B = arrays[0].shape[0]
         full = [tuple(s) if single else (B, *s) for s in shapes]
         outs = None

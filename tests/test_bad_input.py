@@ -564,7 +564,7 @@ API = [  # (call on the model, words of the ValueError)
     (lambda m: m.tip_pose(np.zeros(7)), ["theta", "(7,)"]),
     (lambda m: m.tip_jacobian(np.zeros((2, 6, 1))), ["theta"]),
     (lambda m: m.gravity(np.zeros(6, complex)), ["theta", "complex"]),
-    (lambda m: m.frame_origins([[0.0] * 6, [0.0]]), []),  # numpy's words: it does not name theta
+    (lambda m: m.frame_origins([[0.0] * 6, [0.0]]), ["theta", "not an array of numbers"]),
     (lambda m: m.tip_bias(np.zeros(6), np.zeros((1, 6))), ["dtheta"]),
     (lambda m: m.energy(np.zeros(6), None), ["dtheta"]),
     (lambda m: m.gravity(np.zeros(6), out=np.zeros(7)), ["out", "(7,)"]),
