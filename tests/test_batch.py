@@ -81,12 +81,14 @@ JOINTS = [("RP", "R", "P"), ("P", "RP", "R", "RP"), ("R",), ("P", "P")]
 
 @pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("bake", [False, True])
-def test_batch_equals_single_calls_on_random_robots(rng, real, bake):
-    for joints in JOINTS[: 2 if bake else 4]:
+def test_batch_equals_single_calls_on_random_robots(rng, tmp_path, real, bake):
+    batches = ("forward_dynamics_batch", "inverse_dynamics_batch", "dynamics_batch")  # and their singles
+    for k, joints in enumerate(JOINTS[: 2 if bake else 4]):
         robot = random_robot(rng, len(joints), joints=joints)
-        options = Options(prefix="bt", real=real, bake=bake)
-        model = load(robot, options)
-        fns = generate(robot, options).functions
+        options = Options(prefix="bt", real=real, bake=bake, functions=batches)
+        gen = generate(robot, options)
+        write_files(gen.files, tmp_path / str(k))
+        model, fns = load(robot, options, out_dir=tmp_path / str(k)), gen.functions
         reads = {name: {(src.arg, src.index[0]) for _, src in fns[name].reads if src.arg != "p"}
                  for name in ("forward_dynamics", "inverse_dynamics")}
         for B in (0, 1, 7, 8, 9, 37):

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_THETA, random_chain,
+from conftest import (DYNAMICS, SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_THETA, random_chain,
                       rel_err, robot_states, slow_from)
 from gen_rp.checks import reference
 from gen_rp.description import Robot
@@ -83,18 +83,18 @@ def _check_against_references(model, robot, p, count, rng, tol):
 @pytest.mark.parametrize("n", slow_from([1, 2, 3, 4, 5], 5))
 def test_c_double_matches_reference_and_lagrange(rng, n):
     robot, p = random_chain(rng, n, twist=False)
-    _check_against_references(load(n), robot, p, 200, rng, 1e-12)
+    _check_against_references(load(n, Options(functions=DYNAMICS)), robot, p, 200, rng, 1e-12)
 
 
 def test_c_twisted_robot(rng):
     robot, p = random_chain(rng, 3, twist=True)
-    _check_against_references(load(robot, Options(prefix="rp3t")), robot, p, 200, rng, 1e-12)
+    _check_against_references(load(robot, Options(prefix="rp3t", functions=DYNAMICS)), robot, p, 200, rng, 1e-12)
 
 
 @pytest.mark.parametrize("n", slow_from([1, 2, 3, 4, 5], 5))
 def test_c_float_matches_reference(rng, n):
     robot, p = random_chain(rng, n, twist=False)
-    model = load(n, Options(real="float"))
+    model = load(n, Options(real="float", functions=DYNAMICS))
     assert model.mass_matrix(np.zeros(2 * n)).dtype == np.float32
     _check_against_references(model, robot, p, 200, rng, 1e-4)
 
@@ -163,7 +163,7 @@ def test_c_matches_pinocchio(rng, n, twist):
     from gen_rp.checks.pinocchio import dynamics
 
     robot, p = random_chain(rng, n, twist=twist)
-    model = load(robot, Options(prefix=f"rp{n}pin"))
+    model = load(robot, Options(prefix=f"rp{n}pin", functions=DYNAMICS))
     model.params = p
     theta, dtheta, u = robot_states(rng, robot, 50)
     for k in range(len(theta)):

@@ -4,7 +4,7 @@ the symbolic recursions and Pinocchio."""
 import numpy as np
 import pytest
 
-from conftest import random_chain, random_robot, rel_err, robot_states, slow_from
+from conftest import DYNAMICS, random_chain, random_robot, rel_err, robot_states, slow_from
 from gen_rp.checks import reference
 from gen_rp.checks.evaluate import recursion_evaluator
 from gen_rp.description import Robot
@@ -35,7 +35,7 @@ def _check(model, p, states, tol):
 @pytest.mark.parametrize("n", slow_from([1, 2, 3, 4, 6], 4))
 def test_c_double_seed_chains(rng, n):
     robot, p = random_chain(rng, n, twist=n % 2 == 0)
-    model = load(robot, Options(prefix=f"rp{n}f"))
+    model = load(robot, Options(prefix=f"rp{n}f", functions=DYNAMICS))
     model.params = p
     states = robot_states(rng, robot, 100)
     ddtheta, tau = _check(model, p, states, 1e-12)
@@ -48,14 +48,14 @@ def test_c_double_seed_chains(rng, n):
 def test_c_double_mixed_joints_and_tip_masses(n, seed):
     rng = np.random.default_rng(seed)
     robot = random_robot(rng, n)
-    model = load(robot)
+    model = load(robot, Options(functions=DYNAMICS))
     _check(model, robot.params(), robot_states(rng, robot, 60), 1e-12)
 
 
 @pytest.mark.parametrize("n", slow_from([1, 3, 5], 5))
 def test_c_float(rng, n):
     robot, p = random_chain(rng, n, twist=n != 3)
-    model = load(robot, Options(real="float", prefix=f"rp{n}f"))
+    model = load(robot, Options(real="float", prefix=f"rp{n}f", functions=DYNAMICS))
     model.params = p
     assert model.inverse_dynamics(np.zeros(2 * n), np.zeros(2 * n), np.zeros(2 * n))[1].dtype == np.float32
     _check(model, p, robot_states(rng, robot, 100), 1e-4)
@@ -128,7 +128,7 @@ def test_c_matches_pinocchio(rng):
     from gen_rp.checks.pinocchio import build_model, order
 
     robot = random_robot(rng, 4, joints=("RP", "R", "P", "RP"))
-    model = load(robot)
+    model = load(robot, Options(functions=DYNAMICS))
     p = robot.params()
     pm = build_model(p)
     data = pm.createData()
@@ -156,7 +156,7 @@ def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
 
     n = LDLT_UNROLL_MAX // 2 + 1
     robot = Robot(n, alpha=tuple(rng.uniform(-1, 1, n)))
-    files = generate(robot, Options(real=real)).files
+    files = generate(robot, Options(real=real, functions=("forward_dynamics_ldlt", "forward_dynamics"))).files
     assert "for (j = 0; j <" in files[f"rp{n}.c"]
     write_files(files, tmp_path)
     for cmd in (["gcc", "-std=c99"], ["g++", "-x", "c++"]):
@@ -164,7 +164,8 @@ def test_ldlt_in_loops_beyond_the_unrolled_size(rng, tmp_path, real):
                               "-Wdouble-promotion", "-Wfloat-equal", "-Werror", "-c", str(tmp_path / f"rp{n}.c"),
                               "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
         assert res.returncode == 0, res.stderr
-    model = load(robot, Options(real=real), out_dir=tmp_path)  # the files just compiled
+    model = load(robot, Options(real=real, functions=("forward_dynamics_ldlt", "forward_dynamics")),
+                 out_dir=tmp_path)  # the files just compiled
     p = robot.params()
     theta, dtheta, u = robot_states(rng, robot, 50)
     s1, a = model.forward_dynamics_ldlt(theta, dtheta, u)

@@ -28,6 +28,10 @@ def rel_err(a, b):
     return float(np.max(np.max(np.abs(a - b), axis=axes) / np.maximum(np.max(np.abs(b), axis=axes), 1e-6)))
 
 
+# What these tests call: rk4_step brings both derivatives, forward_dynamics and mass_matrix.
+DERIVATIVES = ("rk4_step", "inverse_dynamics")
+
+
 def _robot(n, seed):
     return random_robot(np.random.default_rng(300 + 10 * n + seed), n)
 
@@ -56,7 +60,7 @@ def _against_pinocchio(model, robot, seed, tol=1e-9):
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6, 8])
 def test_runtime_parameters_against_pinocchio(n):
     robot = _robot(n, 0)
-    model = load(robot, options=Options(prefix=f"d{n}"))
+    model = load(robot, options=Options(prefix=f"d{n}", functions=DERIVATIVES))
     _against_pinocchio(model, robot, n)
 
 
@@ -81,7 +85,7 @@ def _central(f, x, h):
 @pytest.mark.parametrize("n", [2, 4])
 def test_against_central_differences_of_the_c(n):
     robot = _robot(n, 2)
-    model = load(robot, options=Options(prefix=f"c{n}"))
+    model = load(robot, options=Options(prefix=f"c{n}", functions=DERIVATIVES))
     theta, dtheta, u, ddtheta = _states(robot, 20 + n, count=3)
     h, tol = 1e-6, 1e-6
     for th, dth, uu, dd in zip(theta, dtheta, u, ddtheta):
@@ -102,7 +106,7 @@ def test_against_central_differences_of_the_c(n):
 
 def test_rk4_step_is_one_step_of_the_simulator_without_stops():
     robot = _robot(3, 3)
-    model = load(robot, options=Options(prefix="s3", sim=True))
+    model = load(robot, options=Options(prefix="s3", sim=True, functions=DERIVATIVES))
     theta, dtheta, u, _ = _states(robot, 33, count=5)
     N, dt = model.N, 0.02
     for th, dth, uu in zip(theta, dtheta, u):
@@ -127,7 +131,7 @@ def test_rk4_step_is_one_step_of_the_simulator_without_stops():
 
 def test_batches_and_out():
     robot = _robot(3, 4)
-    model = load(robot, options=Options(prefix="o3"))
+    model = load(robot, options=Options(prefix="o3", functions=DERIVATIVES))
     theta, dtheta, u, ddtheta = _states(robot, 44, count=4)
     N = model.N
     _, dq, dv = model.inverse_dynamics_derivatives(theta, dtheta, ddtheta)
@@ -153,8 +157,8 @@ def test_batches_and_out():
 
 def test_float_against_double():
     robot = Robot(3, (0, 0.4, 0))
-    double = load(robot, options=Options(prefix="fd3"))
-    single = load(robot, options=Options(prefix="ff3", real="float"))
+    double = load(robot, options=Options(prefix="fd3", functions=DERIVATIVES))
+    single = load(robot, options=Options(prefix="ff3", real="float", functions=DERIVATIVES))
     theta, dtheta, u, ddtheta = _states(robot, 55, count=6)
     x = np.concatenate([theta, dtheta], axis=1)
     for call, args in ((lambda m, *a: m.inverse_dynamics_derivatives(*a), (theta, dtheta, ddtheta)),
@@ -169,7 +173,7 @@ def test_float_against_double():
 
 
 def test_nonfinite_and_singular_leave_outputs_untouched():
-    model = load(2, options=Options(prefix="e2"))
+    model = load(2, options=Options(prefix="e2", functions=DERIVATIVES))
     theta, dtheta, u = np.array([0.1, 0.2, 0.5, 0.5]), np.array([0.3, -0.1, 0.2, 0.1]), np.ones(4)
     x = np.concatenate([theta, dtheta])
 

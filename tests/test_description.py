@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from conftest import gen_rp_here, random_robot, rel_err, robot_states, slow_from
+from conftest import DYNAMICS, gen_rp_here, random_robot, rel_err, robot_states, slow_from
 from gen_rp.checks import pinocchio as pin_reference, reference
 from gen_rp.description import Link, Robot, parse_angle
 from gen_rp.checks.evaluate import evaluator
 from gen_rp.ffi import load
+from gen_rp.files import write_files
 from gen_rp.derive.lagrange import derive_lagrange
 from gen_rp.options import Options
 from gen_rp.pipeline import generate
@@ -36,7 +37,7 @@ def test_random_robots_match_pinocchio_and_lagrange_runtime_and_baked(n):
     I_la, Re_la = evaluator(robot, [], la.inertia, la.rhs)(p, theta, dtheta, u)
     assert rel_err(I_la, I_pin) <= 1e-10 and rel_err(Re_la, Re_pin) <= 1e-10
     for bake in (False, True):
-        model = load(robot, options=Options(bake=bake))
+        model = load(robot, options=Options(bake=bake, functions=DYNAMICS))
         I, Re = model.dynamics(theta, dtheta, u)
         assert rel_err(I, I_pin) <= 1e-10, (bake, robot.joints)
         assert rel_err(Re, Re_pin) <= 1e-10, (bake, robot.joints)
@@ -55,10 +56,11 @@ def test_mixed_joints_drop_the_fixed_coordinates():
 
 
 @pytest.mark.slow
-def test_baked_code_needs_no_params_and_is_smaller():
+def test_baked_code_needs_no_params_and_is_smaller(tmp_path):
     robot = load_robot(ROOT / "examples" / "spatial.toml")
     gen = generate(robot)
-    runtime, baked = gen.ops, generate(robot, Options(bake=True)).ops
+    baked_gen = generate(robot, Options(bake=True))
+    runtime, baked = gen.ops, baked_gen.ops
     # the kinematic functions that read no parameter have nothing to fold: the same code
     free = {f"spatial4_{name}" for name, fn in gen.functions.items() if all(s.arg != "p" for _, s in fn.reads)}
     assert free == {f"spatial4_{name}" for name in ("tip_pose", "frame_origins", "tip_jacobian", "tip_bias")}
@@ -67,7 +69,8 @@ def test_baked_code_needs_no_params_and_is_smaller():
             assert baked[name] == runtime[name], name
         else:
             assert baked[name].arithmetic < runtime[name].arithmetic, name
-    model = load(robot, options=Options(bake=True))
+    write_files(baked_gen.files, tmp_path)
+    model = load(robot, options=Options(bake=True), out_dir=tmp_path)  # the files just compared
     rng = np.random.default_rng(7)
     theta, dtheta, u = robot_states(rng, robot, 5)
     ffi, lib = model.ffi, model.lib
@@ -81,10 +84,10 @@ def test_baked_code_needs_no_params_and_is_smaller():
 
 
 def test_model_params_are_the_description_numbers():
-    model = load(Robot(3, (0.3, 0.2, 0.1)))
+    model = load(Robot(3, (0.3, 0.2, 0.1)), Options(functions=("forward_dynamics",)))
     np.testing.assert_allclose(model.params.alpha, [0.3, 0.2, 0.1])
     robot = load_robot(ROOT / "examples" / "spatial.toml")
-    p = load(robot).params
+    p = load(robot, Options(functions=("forward_dynamics",))).params
     np.testing.assert_allclose(p.J[2], np.array(robot.links[2].J))
     np.testing.assert_allclose(p.tip_mass, [0, 0, 0, 0.5])
     np.testing.assert_allclose(p.gravity, [0, 0, -9.81])

@@ -7,6 +7,7 @@ import re
 import numpy as np
 import pytest
 
+from conftest import DYNAMICS
 from gen_rp import cli
 from gen_rp.description import DescriptionError, Link, Robot
 from gen_rp.ffi import load
@@ -161,7 +162,7 @@ def test_a_massless_rod_passes_every_entry_point_and_the_c_decides(tmp_path, cap
         p = robot.params()
         for where in ("options", "params"):
             check_params(p, robot, where=where, stored=where == "params")
-        model = load(robot)
+        model = load(robot, out_dir=tmp_path / tip)  # the files just written
         model.params = p
         codes, _ = model.forward_dynamics(theta, np.zeros_like(theta), np.ones_like(theta))
         assert (codes == status).all(), (tip, codes)
@@ -236,7 +237,7 @@ def test_the_bound_accepts_only_what_the_c_computes_and_refuses_close_to_its_lim
     in the C (finite, status OK), and the first one it refuses is at most 100x below the
     first that fails there.  Downwards (tiny robots), what it refuses for underflow fails."""
     robot = payload_robot(3)
-    model, rng = load(robot, Options(real=real)), np.random.default_rng(5)
+    model, rng = load(robot, Options(real=real, functions=DYNAMICS)), np.random.default_rng(5)
     top = int(math.log10(REAL_RANGE[real][0]))
     for name in ("mu", "L", "J", "tip_mass", "gravity"):
         refused = failed = None

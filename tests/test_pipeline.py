@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import gen_rp
-from conftest import gen_rp_here
+from conftest import SIMULATED, gen_rp_here
 from gen_rp import ffi, status
 from gen_rp.backends.c.cdef import cdef
 from gen_rp.description import Robot
@@ -153,7 +153,7 @@ def test_model_status_is_the_table_and_refuses_a_header_that_differs(tmp_path):
     (tmp_path / "rp1.h").write_text(files["rp1.h"].replace("rp1_ERR_NOT_SPD     2", "rp1_ERR_NOT_SPD     5"))
     with pytest.raises(ValueError, match="return codes"):
         ffi.load(robot, out_dir=tmp_path)
-    model = ffi.load(1, Options(sim=True))
+    model = ffi.load(1, Options(sim=True, functions=SIMULATED))
     assert {s.name: int(s) for s in model.Status} == {c.name: c.value for c in status.codes(sim=True)}
     model.params = Params.seed(1)
     assert model.simulate(np.zeros(4), 0.0, -1.0, 1)[0] is model.Status.SIM_ERR_ARGS

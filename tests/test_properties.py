@@ -21,10 +21,11 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from conftest import random_robot  # noqa: E402
+from conftest import DYNAMICS, random_robot  # noqa: E402
 from gen_rp.checks import reference  # noqa: E402
 from gen_rp.description import Robot  # noqa: E402
 from gen_rp.ffi import load  # noqa: E402
+from gen_rp.options import Options  # noqa: E402
 
 SETTINGS = settings(max_examples=30, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -42,7 +43,7 @@ def _robot(key):
             robot = Robot(n)
         else:
             robot = random_robot(np.random.default_rng(1000 + n), n, name=f"prop{n}")
-        _POOL[key] = (robot, load(robot))
+        _POOL[key] = (robot, load(robot, Options(functions=DYNAMICS)))
     return _POOL[key]
 
 

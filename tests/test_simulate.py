@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import SEED_THETA
+from conftest import SEED_THETA, SIMULATED
 from gen_rp.checks import reference
 from gen_rp.description import Robot
 from gen_rp.ffi import load
@@ -37,7 +37,7 @@ def _run(model, p, x0, u, dt, t_end):
 
 @pytest.fixture(scope="module")
 def model():
-    return load(3, Options(sim=True))
+    return load(3, Options(sim=True, functions=SIMULATED))
 
 
 def _drift(model, p, x0, dt, t_end):
@@ -96,7 +96,7 @@ def test_seed_example_stays_within_stops_and_matches_python(model):
 def test_stop_holds_while_pushed_and_releases_when_pulled(model):
     p = Params.seed(1)
     p.gravity = np.zeros(3)
-    model1 = load(1, Options(sim=True))
+    model1 = load(1, Options(sim=True, functions=SIMULATED))
     model1.params = p
     x = np.array([0.0, 0.5, 0.0, 0.0])
     status, trace, x, lock, stats = model1.simulate(x, np.array([0.0, 2.0]), 1e-3, 1500)
@@ -140,7 +140,7 @@ def test_float_loop_follows_double():
     """--real float: the same loop in single precision stays close until the first contact."""
     p = Params.seed(3)
     x0 = np.r_[SEED_THETA, np.zeros(6)]
-    m64, m32 = load(3, Options(sim=True)), load(3, Options(real="float", sim=True))
+    m64, m32 = load(3, Options(sim=True, functions=SIMULATED)), load(3, Options(real="float", sim=True, functions=SIMULATED))
     m64.params = m32.params = p
     _, a, _, _, _ = m64.simulate(x0.copy(), np.ones(6), 1e-3, 200)
     status, b, _, _, _ = m32.simulate(x0.astype(np.float32), np.ones(6), 1e-3, 200)

@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import SIMULATED
 from gen_rp import simulate
 from gen_rp.simulate import plots
 
@@ -168,7 +169,7 @@ def test_streamed_csv_is_the_text_of_savetxt(tmp_path, monkeypatch):
     t, X, _, _ = simulate.run(Robot(3), np.r_[0, 0, np.pi / 2, 0.4, 0.25, 0.25, np.zeros(6)], 1.0,
                               1e-3, 0.1005)
     # the columns of issue 16 from the Model's own batched calls: tip, T, V, T + V, W = u.(Theta - Theta_0)
-    model = load(Robot(3), Options(sim=True))
+    model = load(Robot(3), Options(sim=True, functions=SIMULATED))
     tip, _ = model.tip_pose(X[:, :6])
     T, V = model.energy(X[:, :6], X[:, 6:])
     W = (X[:, :6] - X[0, :6]) @ np.ones(6)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import SIMULATED
 from gen_rp.description import Robot
 from gen_rp.ffi import cache_dir, load
 from gen_rp.options import Options
@@ -38,7 +39,7 @@ ROBOTS = {
 
 def _executable(robot_key, build_key):
     make, real = ROBOTS[robot_key]
-    files = generate(make(), Options(prefix="san", real=real, sim=True)).files
+    files = generate(make(), Options(prefix="san", real=real, sim=True, functions=SIMULATED)).files
     flags = BUILDS[build_key]
     key = hashlib.sha256(("".join(files[k] for k in sorted(files)) + DRIVER.read_text()
                           + (DRIVER.parent / "fuzz.h").read_text() + " ".join(flags)).encode()).hexdigest()[:16]
@@ -78,7 +79,7 @@ def test_contract_over_random_and_extreme_arguments(robot_key, build_key):
 def test_the_driver_finds_a_broken_contract(tmp_path):
     """The same driver on a P_simulate that hands back a NaN state fails: the check can fail."""
     make, real = ROBOTS["rp3-double"]
-    files = generate(make(), Options(prefix="san", real=real, sim=True)).files
+    files = generate(make(), Options(prefix="san", real=real, sim=True, functions=SIMULATED)).files
     commit = "    for (k = 0; k < 2 * N_; ++k) x[k] = y[k];\n"
     broken = files["san_sim.c"].replace(commit, commit + "    x[0] = x[0] / 0.0 * 0.0;\n")
     assert broken != files["san_sim.c"]
@@ -97,7 +98,7 @@ def test_the_driver_finds_a_broken_contract(tmp_path):
 
 @pytest.fixture(scope="module")
 def mixed():
-    return load(load_robot(ROOT / "examples" / "mixed.toml"), Options(sim=True))
+    return load(load_robot(ROOT / "examples" / "mixed.toml"), Options(sim=True, functions=SIMULATED))
 
 
 def test_huge_rates_at_the_stops_leave_the_callers_state(mixed):

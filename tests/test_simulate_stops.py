@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import SEED_THETA, random_chain
+from conftest import SEED_THETA, SIMULATED, random_chain
 from gen_rp.description import Link, Robot
 from gen_rp.ffi import load
 from gen_rp.options import Options
@@ -46,11 +46,11 @@ def _within(rows, lower, upper):
 @pytest.fixture(scope="module")
 def robots():
     """(model, params maker): the seed's arm, planar arms of random parameters, twisted arms."""
-    out = [(load(3, Options(sim=True)), lambda rng: Params.seed(3))]
+    out = [(load(3, Options(sim=True, functions=SIMULATED)), lambda rng: Params.seed(3))]
     for n in (1, 2, 4):
-        out.append((load(n, Options(sim=True)), lambda rng, n=n: random_chain(rng, n, twist=False)[1]))
+        out.append((load(n, Options(sim=True, functions=SIMULATED)), lambda rng, n=n: random_chain(rng, n, twist=False)[1]))
     for n, alpha in ((2, (0.7, -1.1)), (3, (0.0, 1.2, -0.4))):
-        model = load(Robot(n, alpha), Options(prefix=f"rp{n}st", sim=True))
+        model = load(Robot(n, alpha), Options(prefix=f"rp{n}st", sim=True, functions=SIMULATED))
 
         def params(rng, n=n, alpha=alpha):
             p = random_chain(rng, n, twist=False)[1]
@@ -121,7 +121,7 @@ def test_python_twin_obeys_the_stops_on_its_own(robots):
 
 def test_issue_case_extension_starting_on_a_stop_moving_out():
     """l3 = 0 with l3' < 0 at t = 0: caught at once, not integrated to -0.0249."""
-    model = load(3, Options(sim=True))
+    model = load(3, Options(sim=True, functions=SIMULATED))
     model.params = Params.seed(3)
     x0 = np.r_[-1.51, -2.61, -0.71, 0, 0, 0, -0.98, -2.41, 1.53, -0.8, -1.8, -1.04]
     status, trace, x, lock, stats = model.simulate(x0, np.ones(6), 1e-6, 1)
@@ -132,7 +132,7 @@ def test_issue_case_extension_starting_on_a_stop_moving_out():
 def test_chatter_case_u50_finishes():
     """u = 50, dt = 10 ms, 20 s: release at L and re-catch used to stall 1902 of 2000
     steps; now every step is whole and the sub-steps are not tiny."""
-    model = load(3, Options(sim=True))
+    model = load(3, Options(sim=True, functions=SIMULATED))
     model.params = Params.seed(3)
     x0 = np.r_[SEED_THETA, np.zeros(6)]
     status, trace, _, _, stats = model.simulate(x0, np.full(6, 50.0), 1e-2, 2000)
@@ -146,7 +146,7 @@ def test_chatter_case_u50_finishes():
 
 def test_near_massless_link_fails_clearly():
     """mu_3 = 1e-9, J = 1e-12: RK4 at 1 ms cannot follow it; a status, not a stall."""
-    model = load(3, Options(sim=True))
+    model = load(3, Options(sim=True, functions=SIMULATED))
     p = Params.seed(3)
     p.mu[2], p.J[:] = 1e-9, np.eye(3) * 1e-12
     model.params = p
@@ -181,7 +181,7 @@ def test_stops_on_an_angle_and_on_the_extension_from_the_robot():
     robot = Robot(1)
     files = generate_sim(robot, Options(prefix="rp1a"), lower=[-0.5, 0.2], upper=[0.3, 0.9])
     assert "s->lower[0] = -0.5;" in files["rp1a_sim.c"] and "s->upper[1] = 0.9;" in files["rp1a_sim.c"]
-    model = load(1, Options(prefix="rp1a", sim=True))  # default stops: none on q, [0, 1] on l
+    model = load(1, Options(prefix="rp1a", sim=True, functions=SIMULATED))  # default stops: none on q, [0, 1] on l
     p = Params.seed(1)
     p.gravity = np.zeros(3)
     model.params = p
@@ -199,7 +199,7 @@ def test_stops_on_an_angle_and_on_the_extension_from_the_robot():
 
 def test_simulate_codes_for_bad_arguments():
     """P_simulate validates its arguments (it used to return OK and do nothing)."""
-    model = load(3, Options(sim=True))
+    model = load(3, Options(sim=True, functions=SIMULATED))
     model.params = Params.seed(3)
     x0, u = np.r_[SEED_THETA, np.zeros(6)], np.ones(6)
     for dt, steps in ((0.0, 10), (-1e-3, 10), (math.nan, 10), (math.inf, 10), (1e-3, -1)):
@@ -229,7 +229,7 @@ def test_simulate_codes_for_bad_arguments():
 
 
 def test_simulate_codes_for_non_finite_state_and_blow_up():
-    model = load(3, Options(sim=True))
+    model = load(3, Options(sim=True, functions=SIMULATED))
     model.params = Params.seed(3)
     x0 = np.r_[SEED_THETA[:5], 0.0, np.zeros(6)]
     for lock in (None, [0, 0, 0, 0, 0, -1]):  # with a lock active it used to say 2
@@ -246,7 +246,7 @@ def test_simulate_codes_for_non_finite_state_and_blow_up():
 
 def test_float_loop_keeps_the_stops():
     """--real float: the same rules in single precision (its own round-off band)."""
-    model = load(3, Options(real="float", sim=True))
+    model = load(3, Options(real="float", sim=True, functions=SIMULATED))
     rng = np.random.default_rng(13)
     for trial in range(200):
         p = Params.seed(3)
@@ -269,7 +269,7 @@ def test_robot_file_stops_reach_the_c():
         {"joint": "RP", "extension_stops": [0.1, 0.8], "twist": 0.3, "L": 1.0, "mu": 1.0}]})
     lower, upper = (np.array(v) for v in robot.stops())
     np.testing.assert_array_equal(lower, [-0.4, -np.inf, 0.1])
-    model = load(robot, Options(sim=True))
+    model = load(robot, Options(sim=True, functions=SIMULATED))
     p = model.params
     rng = np.random.default_rng(14)
     held = 0

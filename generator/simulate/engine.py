@@ -67,10 +67,16 @@ def failure(code: int, t: float, dt: float) -> str:
     return f"the run failed at t = {t:.9g} s: {what.get(code, f'code {code}')}"
 
 
+# What a run calls: the dynamics (SIM_NEEDS, adaptive too), the derived columns
+# (derived.py) and the animation; not the derivatives nor the batches, which would
+# only lengthen the generation (most of it at n >= 4).
+FUNCTIONS = ("mass_matrix", "dynamics", "forward_dynamics", "tip_pose", "energy", "frame_origins")
+
+
 def _model(robot: Robot, real: str, sim: bool):
     from ..ffi import load
 
-    return load(robot, options=Options(real=real, sim=sim))
+    return load(robot, options=Options(real=real, sim=sim, functions=FUNCTIONS))
 
 
 def new_stats() -> dict:
