@@ -6,6 +6,7 @@ so that any out-of-bounds access or undefined behaviour ends the run. cppcheck a
 analyzer read the generated files; any finding fails. Builds are cached in GEN_RP_CACHE
 by content, so a second run only executes them.
 """
+import functools
 import hashlib
 import os
 import shutil
@@ -28,7 +29,7 @@ SANITIZE = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=addr
 ANALYZE = ["-std=c99", "-O2", "-fanalyzer", "-Wall", "-Wextra", "-Werror", "-c", "-o", os.devnull]
 CPPCHECK = ["cppcheck", "--std=c99", "--enable=warning,performance,portability", "--inconclusive",
             "--error-exitcode=1", "--quiet"]
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("static")]  # one generation per robot
 
 
 # (what, robot, real): the seed's chain, a twisted one in double and float, a mixed-joint robot
@@ -38,8 +39,10 @@ ROBOTS = {
     "n3-twisted-float": (lambda: Robot(3, ("-pi/3", "0.4", "pi/2")), "float"),
     "mixed-double": (lambda: load_robot(ROOT / "examples" / "mixed.toml"), "double"),
 }
+@functools.lru_cache(maxsize=None)
 def _sources(key):
-    """The generated san.h/.c and san_sim.h/.c of one robot, in a folder named by content."""
+    """The generated san.h/.c and san_sim.h/.c of one robot, in a folder named by content
+    (generated once per process: the sanitizers, cppcheck and the analyzer read the same)."""
     make, real = ROBOTS[key]
     files = generate(make(), Options(prefix="san", real=real, sim=True)).files
     digest = hashlib.sha256("".join(files[k] for k in sorted(files)).encode()).hexdigest()[:16]
