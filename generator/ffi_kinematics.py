@@ -2,6 +2,7 @@
 
     position, rotation = model.tip_pose(theta)       # (3,), (3, 3); (B, 3), (B, 3, 3)
     J = model.tip_jacobian(theta)                    # (6, N) or (B, 6, N)
+    position, rotation, J = model.tip_pose_jacobian(theta)   # both in one C call
     T, V = model.energy(theta, dtheta)
 
 theta and dtheta are checked as by every Model method ((N,) or (B, N), one shape, real
@@ -65,6 +66,12 @@ class KinematicsMethods:
     def tip_jacobian(self, theta, out=None):
         """J (6, N) or (B, 6, N): [v_tip; w_n] = J dtheta in base-frame axes."""
         return self._kinematic("tip_jacobian", dict(theta=theta), [(6, self.N)], out)[0]
+
+    def tip_pose_jacobian(self, theta, out=None):
+        """(position, rotation, J): tip_pose and tip_jacobian from one C call (each angle's
+        sine and cosine once): (3,), (3, 3), (6, N), or with a leading B."""
+        shapes = [(3,), (3, 3), (6, self.N)]
+        return tuple(self._kinematic("tip_pose_jacobian", dict(theta=theta), shapes, out))
 
     def tip_bias(self, theta, dtheta, out=None):
         """dJ/dt dtheta (6,) or (B, 6): the tip's classical acceleration, then frame n's

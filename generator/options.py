@@ -32,7 +32,8 @@ termio values xlocale""".split())
 # runs on a busy 2-core machine): a tie at n = 1, the recursion ahead from n = 2 on planar
 # and twisted seed chains, 4-14x at n = 20; so P_forward_dynamics is the recursion at every n.
 FUNCTIONS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt",
-             "inverse_dynamics", "tip_pose", "frame_origins", "tip_jacobian", "tip_bias", "energy", "gravity",
+             "inverse_dynamics", "tip_pose", "frame_origins", "tip_jacobian", "tip_pose_jacobian", "tip_bias", "energy",
+             "gravity",
              "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step")
 # What a function calls in C, so it is emitted too (forward_dynamics_ldlt: P_dynamics;
 # the derivatives, issue 17: dFD/dx = -I^-1 dID/dx at ddtheta = FD(x)).

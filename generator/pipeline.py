@@ -90,6 +90,7 @@ def _lower_recursions(robot: Robot, options: Options, say) -> dict:
 # The kinematic functions (issue 16): their inputs; the outputs are the parts of the
 # derive/kinematics.py result, in order (position, rotation; kinetic, potential; ...).
 KINEMATIC_INPUTS = dict(tip_pose=("p", "theta"), frame_origins=("p", "theta"), tip_jacobian=("p", "theta"),
+                        tip_pose_jacobian=("p", "theta"),
                         tip_bias=("p", "theta", "dtheta"), energy=("p", "theta", "dtheta"),
                         gravity=("p", "theta"))
 

@@ -13,7 +13,12 @@ division, sqrt, sin, cos), whatever the values of the other inputs are:
     sin(x), cos(x)              NaN -> NaN, +-inf -> NaN
 
 A comparison (a pivot test) carries nothing: under -ffinite-math-only a compiler may
-decide it as if no NaN existed.  tests/test_batch_checks.py plants a NaN and an inf in
+decide it as if no NaN existed.
+
+A result needs no test of its own either when it is bounded, a polynomial in sines and
+cosines with numeric coefficients (a rotation entry: |R_ij| <= 1): it is finite whenever
+its inputs are, and its inputs are caught by the other tests, provided leaving it out
+loses no input from the tested results (results_to_test keeps such a result otherwise).  tests/test_batch_checks.py plants a NaN and an inf in
 every input slot of every function, one at a time, and builds with -O2 and
 -O2 -ffast-math, so that the proof is checked against what compilers do.
 """
@@ -79,6 +84,36 @@ def _where(src: Source) -> Source:
 
 def covered(fn: Function) -> set:
     """The inputs (Sources without trig) whose NaN and +-inf both reach a result of fn."""
+    return set(_covers(_reaches(fn)))
+
+
+BOUND = 2.0 ** 20  # far below the largest float: a bounded result cannot overflow
+
+
+def _bound(expr, known: dict, memo: dict):
+    """An upper bound of |expr| if every input of it is a sine or cosine, else None."""
+    if expr in memo:
+        return memo[expr]
+    out = None
+    if expr.is_Symbol:
+        out = known.get(expr)
+    elif expr.is_Number:
+        out = abs(float(expr))
+    elif expr.is_Add or expr.is_Mul:
+        parts = [_bound(a, known, memo) for a in expr.args]
+        if None not in parts:
+            out = 0.0 if expr.is_Add else 1.0
+            for b in parts:
+                out = out + b if expr.is_Add else out * b
+    elif expr.is_Pow and expr.args[1].is_Integer and expr.args[1] > 0:
+        b = _bound(expr.args[0], known, memo)
+        out = None if b is None else b ** int(expr.args[1])
+    memo[expr] = out
+    return out
+
+
+def _reaches(fn: Function) -> list:
+    """The Reach of each output of fn."""
     known = {}
     for sym, src in fn.reads:
         one = frozenset([_where(src)])
@@ -87,10 +122,34 @@ def covered(fn: Function) -> set:
     memo = {}
     for sym, expr in fn.temporaries:
         known[sym] = _reach(sp.sympify(expr), known, memo)
+    return [_reach(sp.sympify(expr), known, memo) for _, expr in fn.outputs]
+
+
+def _covers(reaches) -> frozenset:
+    """The inputs whose NaN and +-inf both reach one of these results (not necessarily
+    the same one)."""
     total = NOTHING
-    for _, expr in fn.outputs:
-        total = total | _reach(sp.sympify(expr), known, memo)
-    return set(total.nan & total.inf)
+    for r in reaches:
+        total = total | r
+    return total.nan & total.inf
+
+
+def results_to_test(fn: Function) -> list:
+    """The positions in fn.outputs of the results the finiteness test must read: every one
+    that is not a number, except bounded ones (see above) whose inputs the kept results
+    catch as well.  The inputs covered, so unchecked_by_results, stay the same."""
+    reach = _reaches(fn)
+    known = {sym: 1.0 for sym, src in fn.reads if src.trig}
+    memo = {}
+    for sym, expr in fn.temporaries:
+        known[sym] = _bound(sp.sympify(expr), known, memo)
+    keep = [k for k, (_, e) in enumerate(fn.outputs) if not sp.sympify(e).is_Number]
+    every = _covers(reach[k] for k in keep)
+    for k in list(keep):
+        b = _bound(sp.sympify(fn.outputs[k][1]), known, memo)
+        if b is not None and b <= BOUND and _covers(reach[j] for j in keep if j != k) == every:
+            keep.remove(k)
+    return keep
 
 
 def unchecked_by_results(fn: Function) -> list:

@@ -574,6 +574,10 @@ API = [  # (call on the model, words of the ValueError)
     (lambda m: m.tip_pose(np.zeros(6), out=(np.zeros(3),)), ["out"]),
     (lambda m: m.tip_pose(np.zeros((2, 6)), out=(np.zeros((2, 3)), np.zeros((3, 3)))), ["out"]),
     (lambda m: m.energy(np.zeros(6), np.zeros(6), out=(np.zeros(()), np.zeros(1))), ["out"]),
+    (lambda m: m.tip_pose_jacobian(np.zeros(5)), ["theta", "(5,)"]),
+    (lambda m: m.tip_pose_jacobian(np.zeros(6), out=(np.zeros(3), np.zeros((3, 3)))), ["out", "3 arrays"]),
+    (lambda m: m.tip_pose_jacobian(np.zeros(6), out=(np.zeros(3), np.zeros((3, 3)), np.zeros((6, 5)))),
+     ["out[2]", "(6, 5)", "(6, 6)"]),
 ]
 
 

@@ -24,7 +24,7 @@ from gen_rp.robot_file import load_robot
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "tests" / "c" / "nonfinite.c"
 FUNCTIONS = ("forward_dynamics", "inverse_dynamics", "tip_pose", "frame_origins", "tip_jacobian",
-             "tip_bias", "energy", "gravity")
+             "tip_bias", "energy", "gravity", "tip_pose_jacobian")
 BATCH = {"forward_dynamics_batch": "forward_dynamics", "inverse_dynamics_batch": "inverse_dynamics",
          "dynamics_batch": "dynamics"}
 FLAGS = {"O2": ["-O2"], "fast-math": ["-O2", "-ffast-math"],
@@ -103,3 +103,27 @@ def test_the_results_cover_most_inputs():
     mixed = generate(load_robot(ROOT / "examples" / "mixed.toml"), Options()).functions["forward_dynamics"]
     kept = [(s.arg, s.index) for s in unchecked_by_results(mixed)]
     assert kept and all(arg == "p" and index[0] == "J" for arg, index in kept), kept
+
+
+def test_bounded_results_need_no_test_unless_they_alone_catch_an_input():
+    """A rotation entry (a polynomial in sines and cosines) cannot overflow: rp3's pose
+    tests its position only.  With the last joint an R at zero extension, q2 reaches the
+    position no more, so one rotation entry keeps its test (and catches q2)."""
+    from gen_rp.description import Link
+    from gen_rp.propagation import results_to_test
+
+    fns = ("tip_pose", "tip_jacobian", "tip_pose_jacobian")
+    gen = generate(Robot(3), Options(prefix="bd", functions=fns))
+    pose = gen.functions["tip_pose"]
+    assert [pose.outputs[k][0].arg for k in results_to_test(pose)] == ["position", "position"]
+    for name in fns:  # the same inputs caught as by every result
+        fn = gen.functions[name]
+        assert unchecked_by_results(fn) == [] and len(results_to_test(fn)) < len(fn.outputs)
+    text = gen.files["bd.c"]
+    body = text[text.index("int bd_tip_pose("):]
+    test = next(line for line in body.splitlines() if "bd_expbits(" in line)
+    assert test.count("bd_expbits(") == 2 and "R3_" not in test, test
+    short = generate(Robot(links=[Link(), Link(joint="R", extension=0.0)]), Options(prefix="bz", functions=fns))
+    pose = short.functions["tip_pose"]
+    kept = [pose.outputs[k][0].arg for k in results_to_test(pose)]
+    assert kept.count("rotation") == 1 and kept.count("position") == 2, kept

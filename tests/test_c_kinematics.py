@@ -1,4 +1,4 @@
-"""The generated kinematic C functions (P_tip_pose .. P_gravity), runtime and baked, double
+"""The generated kinematic C functions (P_tip_pose .. P_gravity, P_tip_pose_jacobian), runtime and baked, double
 and float: against Pinocchio, central differences of the C itself, the numpy reference,
 P_mass_matrix and P_inverse_dynamics; their errors, their Python arrays, the power balance
 of a free simulation."""
@@ -20,7 +20,7 @@ from gen_rp.pipeline import generate
 from gen_rp.robot_file import load_robot
 
 MIXED = Path(__file__).resolve().parents[1] / "examples" / "mixed.toml"
-KIN = ("tip_pose", "frame_origins", "tip_jacobian", "tip_bias", "energy", "gravity")
+KIN = ("tip_pose", "frame_origins", "tip_jacobian", "tip_pose_jacobian", "tip_bias", "energy", "gravity")
 SIZES = slow_from(range(1, 9), 4)
 pytestmark = pytest.mark.xdist_group("c_kinematics")  # model_of() builds once per worker
 STATES = 8
@@ -56,9 +56,11 @@ def rel(a, b, batch=False):
 def c_values(model, theta, dtheta):
     position, rotation = model.tip_pose(theta)
     T, V = model.energy(theta, dtheta)
+    pj = model.tip_pose_jacobian(theta)
     return dict(position=position, rotation=rotation, origins=model.frame_origins(theta),
                 jacobian=model.tip_jacobian(theta), bias=model.tip_bias(theta, dtheta),
-                kinetic=T, potential=V, gravity=model.gravity(theta))
+                kinetic=T, potential=V, gravity=model.gravity(theta),
+                pj_position=pj[0], pj_rotation=pj[1], pj_jacobian=pj[2])
 
 
 @pytest.mark.parametrize("bake", [False, True], ids=["runtime", "baked"])
@@ -72,6 +74,8 @@ def test_c_equals_pinocchio(n, bake):
         ref = pin_ref.kinematics(p, theta[b], dtheta[b])
         for key in ("position", "rotation", "origins", "jacobian", "bias", "gravity"):
             assert rel(got[key][b], ref[key]) <= 1e-10, (key, b)
+        for key in ("position", "rotation", "jacobian"):  # P_tip_pose_jacobian
+            assert rel(got[f"pj_{key}"][b], ref[key]) <= 1e-10, (key, b)
         for key in ("kinetic", "potential"):
             assert abs(got[key][b] - ref[key]) <= 1e-10 * abs(ref[key]), (key, b)
 
@@ -97,6 +101,29 @@ def test_c_jacobian_and_bias_are_derivatives_of_the_c_pose(n):
 
     rate = (twist(theta + h * dtheta) - twist(theta - h * dtheta)) / (2 * h)
     assert rel(model.tip_bias(theta, dtheta), rate, batch=True) <= 1e-7
+
+
+@pytest.mark.parametrize("n", SIZES)
+def test_c_fused_jacobian_is_the_derivative_of_its_pose(n):
+    """P_tip_pose_jacobian: its J against central differences of its own pose, and its
+    three outputs those of P_tip_pose and P_tip_jacobian (the same derivation) to round-off."""
+    model = model_of(n)
+    theta, _ = states_of(n)
+    B, N = theta.shape
+    h = 1e-6
+    _, R, J = model.tip_pose_jacobian(theta)
+    cols = []
+    for k in range(N):
+        e = np.zeros(N)
+        e[k] = h
+        (pp, Rp, _), (pm, Rm, _) = model.tip_pose_jacobian(theta + e), model.tip_pose_jacobian(theta - e)
+        W = (Rp - Rm) / (2 * h) @ np.swapaxes(R, 1, 2)
+        cols.append(np.concatenate([(pp - pm) / (2 * h), np.stack([W[:, 2, 1], W[:, 0, 2], W[:, 1, 0]], 1)], 1))
+    assert rel(J, np.stack(cols, axis=2), batch=True) <= 1e-7
+    position, rotation = model.tip_pose(theta)
+    got = model.tip_pose_jacobian(theta)
+    for mine, apart in zip(got, (position, rotation, model.tip_jacobian(theta))):
+        assert np.max(np.abs(mine - apart)) <= 1e-13 * max(1.0, np.max(np.abs(apart)))
 
 
 @pytest.mark.parametrize("n", SIZES)
@@ -136,8 +163,8 @@ def _calls(model):
     """Each C function with sentinel outputs: name -> (call(theta, dtheta), outputs)."""
     ffi, lib, P, N, n = model.ffi, model.lib, model.prefix, model.N, model.n
     real = f"{P}_real[]"
-    outs = dict(tip_pose=(3, 9), frame_origins=(3 * (n + 1),), tip_jacobian=(6 * N,), tip_bias=(6,),
-                energy=(1, 1), gravity=(N,))
+    outs = dict(tip_pose=(3, 9), frame_origins=(3 * (n + 1),), tip_jacobian=(6 * N,),
+                tip_pose_jacobian=(3, 9, 6 * N), tip_bias=(6,), energy=(1, 1), gravity=(N,))
     calls = {}
     for name, sizes in outs.items():
         bufs = [ffi.new(real, [7.0] * size) for size in sizes]
@@ -174,6 +201,8 @@ def test_nonfinite_inputs_parameters_and_results_leave_outputs_untouched():
         assert call(theta, dtheta) == 1 and all(list(b) == [7.0] * len(b) for b in bufs)
     call, bufs = _calls(model)["tip_pose"]
     assert call(theta, dtheta) == 0  # the pose reads no parameter
+    call, bufs = _calls(model)["tip_pose_jacobian"]
+    assert call(theta, dtheta) == 0
     # Python: the failed state's rows are NaN, the others computed
     th = np.stack([theta, theta])
     th[1, 0] = np.nan
@@ -199,6 +228,7 @@ int main(void) {
     fm_real J[24] = {7}, T = 7, V = 7, u[4] = {7, 7, 7, 7};
     printf("%d ", fm_tip_pose(&p, th, pos, rot));
     printf("%d ", fm_tip_jacobian(&p, th, J));
+    printf("%d ", fm_tip_pose_jacobian(&p, th, pos, rot, J));
     printf("%d ", fm_energy(&p, th, dth, &T, &V));
     th[3] = 0.5; p.mu[0] = INFINITY;
     printf("%d ", fm_gravity(&p, th, u));
@@ -214,7 +244,7 @@ int main(void) {
                           str(tmp_path / "fm.c"), "-lm", "-o", str(exe)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
-    assert out == "1 1 1 1 1 0 1", out
+    assert out == "1 1 1 1 1 1 0 1", out
 
 
 def test_sincos_hook_once_per_angle_and_call(tmp_path):
@@ -233,7 +263,8 @@ int main(void) {
     hk_tip_jacobian(&p, th, J); printf("%d ", hook_calls); hook_calls = 0;
     hk_tip_bias(&p, th, dth, b); printf("%d ", hook_calls); hook_calls = 0;
     hk_energy(&p, th, dth, &T, &V); printf("%d ", hook_calls); hook_calls = 0;
-    hk_gravity(&p, th, u); printf("%d", hook_calls);
+    hk_gravity(&p, th, u); printf("%d ", hook_calls); hook_calls = 0;
+    hk_tip_pose_jacobian(&p, th, pos, rot, J); printf("%d", hook_calls);
     return 0;
 }
 """)
@@ -245,7 +276,7 @@ int main(void) {
     assert res.returncode == 0, res.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
     # the pose needs every angle; the frame origins too (O_4 = O_3 + l_3 x_3)
-    assert out == "3 3 3 3 3 3", out
+    assert out == "3 3 3 3 3 3 3", out
 
 
 def test_functions_option_emits_only_those():
@@ -274,6 +305,10 @@ def test_arrays_batches_and_out():
     pos, rot = np.zeros((STATES, 3)), np.zeros((STATES, 3, 3))
     got = model.tip_pose(theta, out=(pos, rot))
     assert got[0] is pos and got[1] is rot and np.array_equal(pos, model.tip_pose(theta)[0])
+    outs = (np.zeros((STATES, 3)), np.zeros((STATES, 3, 3)), np.zeros((STATES, 6, N)))
+    got = model.tip_pose_jacobian(theta, out=outs)
+    assert all(g is o for g, o in zip(got, outs)) and np.array_equal(outs[2], J)
+    assert model.tip_pose_jacobian(theta[2])[1].shape == (3, 3)
     u = np.zeros(N)
     assert model.gravity(theta[1], out=u) is u and np.array_equal(u, model.gravity(theta[1]))
     Tk, Vp = np.zeros(()), np.zeros(())

@@ -61,7 +61,8 @@ def test_baked_code_needs_no_params_and_is_smaller():
     runtime, baked = gen.ops, generate(robot, Options(bake=True)).ops
     # the kinematic functions that read no parameter have nothing to fold: the same code
     free = {f"spatial4_{name}" for name, fn in gen.functions.items() if all(s.arg != "p" for _, s in fn.reads)}
-    assert free == {f"spatial4_{name}" for name in ("tip_pose", "frame_origins", "tip_jacobian", "tip_bias")}
+    assert free == {f"spatial4_{name}" for name in ("tip_pose", "frame_origins", "tip_jacobian",
+                                                              "tip_pose_jacobian", "tip_bias")}
     for name in runtime:
         if name in free:
             assert baked[name] == runtime[name], name

@@ -1,4 +1,5 @@
-"""Tip pose, frame origins, tip Jacobian and bias, energy and gravity (derive/kinematics.py),
+"""Tip pose, frame origins, tip Jacobian (alone and with the pose), bias, energy and gravity
+(derive/kinematics.py),
 evaluated numerically: against Pinocchio, central differences of the pose and of V,
 d/dt (J Theta'), the numpy Newton-Euler reference (ID(Theta, 0, 0), I, its energy),
 on random robots with RP, R and P joints, twists, anisotropic J, tip masses, any gravity."""
@@ -20,7 +21,7 @@ STATES = 12
 
 @lru_cache(maxsize=None)
 def case(n):
-    """A random robot, its six kinematic functions in numpy, states and Pinocchio's values."""
+    """A random robot, its kinematic functions in numpy, states and Pinocchio's values."""
     rng = np.random.default_rng(1600 + n)
     robot = random_robot(rng, n)
     fns = {f: outputs_evaluator(kinematics.DERIVE[f](robot)) for f in kinematics.FUNCTIONS}
@@ -32,7 +33,7 @@ def case(n):
 
 
 def values(n):
-    """Every output of the six functions at case(n)'s states, keyed like Pinocchio's."""
+    """Every output of the kinematic functions at case(n)'s states, keyed like Pinocchio's."""
     robot, p, f, theta, dtheta, _ = case(n)
     B, N = theta.shape
     pose = f["tip_pose"](p, theta)
@@ -41,7 +42,14 @@ def values(n):
                 origins=f["frame_origins"](p, theta).reshape(B, n + 1, 3),
                 jacobian=f["tip_jacobian"](p, theta).reshape(B, 6, N),
                 bias=f["tip_bias"](p, theta, dtheta),
-                kinetic=energy[:, 0], potential=energy[:, 1], gravity=f["gravity"](p, theta))
+                kinetic=energy[:, 0], potential=energy[:, 1], gravity=f["gravity"](p, theta),
+                **fused(f["tip_pose_jacobian"](p, theta), B, N))
+
+
+def fused(out, B, N):
+    """tip_pose_jacobian's outputs (position, rotation, jacobian end to end), keyed "pj_<key>"."""
+    return dict(pj_position=out[:, :3], pj_rotation=out[:, 3:12].reshape(B, 3, 3),
+                pj_jacobian=out[:, 12:].reshape(B, 6, N))
 
 
 @pytest.mark.parametrize("n", SIZES)
@@ -50,6 +58,8 @@ def test_every_function_equals_pinocchio(n):
     got = values(n)
     for key in ("position", "rotation", "origins", "jacobian", "bias", "gravity"):
         assert rel_err(got[key], ref[key]) <= 1e-10, key
+    for key in ("position", "rotation", "jacobian"):  # tip_pose_jacobian
+        assert rel_err(got[f"pj_{key}"], ref[key]) <= 1e-10, key
     for key in ("kinetic", "potential"):
         scale = np.maximum(np.abs(ref[key]), 1e-300)
         assert np.max(np.abs(got[key] - ref[key]) / scale) <= 1e-10, key
@@ -73,18 +83,24 @@ def _rotation_rate(Rp, Rm, R, h):
     return np.stack([W[..., 2, 1], W[..., 0, 2], W[..., 1, 0]], axis=-1)
 
 
+@pytest.mark.parametrize("fused", [False, True], ids=["apart", "tip_pose_jacobian"])
 @pytest.mark.parametrize("n", SIZES)
-def test_jacobian_is_the_derivative_of_the_pose(n):
+def test_jacobian_is_the_derivative_of_the_pose(n, fused):
     robot, p, f, theta, _, _ = case(n)
     B, N = theta.shape
-    J = f["tip_jacobian"](p, theta).reshape(B, 6, N)
-    pose = f["tip_pose"](p, theta)
+    if fused:  # its Jacobian against differences of its own pose
+        pose_of = lambda th: f["tip_pose_jacobian"](p, th)[:, :12]  # noqa: E731
+        J = f["tip_pose_jacobian"](p, theta)[:, 12:].reshape(B, 6, N)
+    else:
+        pose_of = lambda th: f["tip_pose"](p, th)  # noqa: E731
+        J = f["tip_jacobian"](p, theta).reshape(B, 6, N)
+    pose = pose_of(theta)
     h = 1e-6
     cols = []
     for k in range(N):
         e = np.zeros(N)
         e[k] = h
-        plus, minus = f["tip_pose"](p, theta + e), f["tip_pose"](p, theta - e)
+        plus, minus = pose_of(theta + e), pose_of(theta - e)
         lin = (plus[:, :3] - minus[:, :3]) / (2 * h)
         ang = _rotation_rate(plus[:, 3:].reshape(B, 3, 3), minus[:, 3:].reshape(B, 3, 3),
                              pose[:, 3:].reshape(B, 3, 3), h)

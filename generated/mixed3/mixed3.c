@@ -12,6 +12,7 @@
  * mixed3_tip_pose: 6 adds, 11 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_frame_origins: 5 adds, 9 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_tip_jacobian: 11 adds, 13 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_tip_pose_jacobian: 12 adds, 15 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_tip_bias: 19 adds, 39 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -709,7 +710,7 @@ int mixed3_tip_pose(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF]
     const mixed3_real O4_x = O3_x + R3_00*l3;
     const mixed3_real O4_y = O3_y + R3_10*l3;
     const mixed3_real O4_z = l3*s3;
-    if ((mixed3_expbits(O4_x) | mixed3_expbits(O4_y) | mixed3_expbits(O4_z) | mixed3_expbits(R3_00) | mixed3_expbits(R3_01) | mixed3_expbits(c1) | mixed3_expbits(R3_10) | mixed3_expbits(R3_11) | mixed3_expbits(s1) | mixed3_expbits(s3) | mixed3_expbits(c3)) >> 63) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(O4_x) | mixed3_expbits(O4_y) | mixed3_expbits(O4_z)) >> 63) return mixed3_ERR_NONFINITE;
     position[0] = O4_x;
     position[1] = O4_y;
     position[2] = O4_z;
@@ -745,7 +746,7 @@ int mixed3_frame_origins(const mixed3_params *p, const mixed3_real theta[mixed3_
     const mixed3_real O4_x = O3_x + R3_00*l3;
     const mixed3_real O4_y = O3_y + R3_10*l3;
     const mixed3_real O4_z = l3*s3;
-    if ((mixed3_expbits(x0) | mixed3_expbits(x1) | mixed3_expbits(O3_x) | mixed3_expbits(O3_y) | mixed3_expbits(O4_x) | mixed3_expbits(O4_y) | mixed3_expbits(O4_z)) >> 63) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(O3_x) | mixed3_expbits(O3_y) | mixed3_expbits(O4_x) | mixed3_expbits(O4_y) | mixed3_expbits(O4_z)) >> 63) return mixed3_ERR_NONFINITE;
     origins[0] = 0.0;
     origins[1] = 0.0;
     origins[2] = 0.0;
@@ -782,7 +783,69 @@ int mixed3_tip_jacobian(const mixed3_params *p, const mixed3_real theta[mixed3_N
     const mixed3_real O4_z = l3*s3;
     const mixed3_real d3_x = -O3_x + O4_x;
     const mixed3_real d3_y = -O3_y + O4_y;
-    if ((mixed3_expbits(-O4_y) | mixed3_expbits(O4_z*s1) | mixed3_expbits(-s1) | mixed3_expbits(R3_00) | mixed3_expbits(O4_x) | mixed3_expbits(-O4_z*c1) | mixed3_expbits(c1) | mixed3_expbits(R3_10) | mixed3_expbits(c1*d3_y - d3_x*s1) | mixed3_expbits(s3) | mixed3_expbits(c1) | mixed3_expbits(s1)) >> 63) return mixed3_ERR_NONFINITE;
+    if ((mixed3_expbits(O4_y) | mixed3_expbits(O4_z*s1) | mixed3_expbits(O4_x) | mixed3_expbits(-O4_z*c1) | mixed3_expbits(c1*d3_y - d3_x*s1)) >> 63) return mixed3_ERR_NONFINITE;
+    jacobian[0] = -O4_y;
+    jacobian[1] = O4_z*s1;
+    jacobian[2] = -s1;
+    jacobian[3] = R3_00;
+    jacobian[4] = O4_x;
+    jacobian[5] = -O4_z*c1;
+    jacobian[6] = c1;
+    jacobian[7] = R3_10;
+    jacobian[8] = 0.0;
+    jacobian[9] = c1*d3_y - d3_x*s1;
+    jacobian[10] = 0.0;
+    jacobian[11] = s3;
+    jacobian[12] = 0.0;
+    jacobian[13] = c1;
+    jacobian[14] = 0.0;
+    jacobian[15] = 0.0;
+    jacobian[16] = 0.0;
+    jacobian[17] = s1;
+    jacobian[18] = 0.0;
+    jacobian[19] = 0.0;
+    jacobian[20] = 1.0;
+    jacobian[21] = 0.0;
+    jacobian[22] = 0.0;
+    jacobian[23] = 0.0;
+    return mixed3_OK;
+}
+
+/* P_tip_pose and P_tip_jacobian in one call: each angle's sine and cosine computed once. */
+int mixed3_tip_pose_jacobian(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF], mixed3_real position[3],
+        mixed3_real rotation[9], mixed3_real jacobian[6 * mixed3_NDOF])
+{
+    (void)p;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real O3_x = 0.4*c1 - l2*s1;
+    const mixed3_real O3_y = c1*l2 + 0.4*s1;
+    const mixed3_real R3_00 = -c3*s1;
+    const mixed3_real R3_01 = s1*s3;
+    const mixed3_real R3_10 = c1*c3;
+    const mixed3_real R3_11 = -c1*s3;
+    const mixed3_real O4_x = O3_x + R3_00*l3;
+    const mixed3_real O4_y = O3_y + R3_10*l3;
+    const mixed3_real O4_z = l3*s3;
+    const mixed3_real d3_x = -O3_x + O4_x;
+    const mixed3_real d3_y = -O3_y + O4_y;
+    if ((mixed3_expbits(O4_x) | mixed3_expbits(O4_y) | mixed3_expbits(O4_z) | mixed3_expbits(O4_z*s1) | mixed3_expbits(-O4_z*c1) | mixed3_expbits(c1*d3_y - d3_x*s1)) >> 63) return mixed3_ERR_NONFINITE;
+    position[0] = O4_x;
+    position[1] = O4_y;
+    position[2] = O4_z;
+    rotation[0] = R3_00;
+    rotation[1] = R3_01;
+    rotation[2] = c1;
+    rotation[3] = R3_10;
+    rotation[4] = R3_11;
+    rotation[5] = s1;
+    rotation[6] = s3;
+    rotation[7] = c3;
+    rotation[8] = 0.0;
     jacobian[0] = -O4_y;
     jacobian[1] = O4_z*s1;
     jacobian[2] = -s1;

@@ -12,6 +12,7 @@
  * mixed3_tip_pose: 6 adds, 11 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_frame_origins: 5 adds, 9 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_tip_jacobian: 11 adds, 13 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_tip_pose_jacobian: 12 adds, 15 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_tip_bias: 19 adds, 39 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -87,6 +88,9 @@ int mixed3_frame_origins(const mixed3_params *p, const mixed3_real theta[mixed3_
  * velocity (rows 3-5), base-frame axes. */
 int mixed3_tip_jacobian(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         mixed3_real jacobian[6 * mixed3_NDOF]);
+/* P_tip_pose and P_tip_jacobian in one call: each angle's sine and cosine computed once. */
+int mixed3_tip_pose_jacobian(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF], mixed3_real position[3],
+        mixed3_real rotation[9], mixed3_real jacobian[6 * mixed3_NDOF]);
 /* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
  * gravity, base frame: [a; alpha] = J ddtheta + bias. */
 int mixed3_tip_bias(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],

@@ -12,6 +12,7 @@
  * rp1_tip_pose: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_frame_origins: 0 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_tip_jacobian: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_pose_jacobian: 2 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_tip_bias: 3 adds, 8 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
@@ -258,7 +259,7 @@ int rp1_tip_pose(const rp1_params *p, const rp1_real theta[rp1_NDOF], rp1_real p
     const rp1_real l1 = theta[1];
     const rp1_real O2_x = c1*l1;
     const rp1_real O2_y = l1*s1;
-    if ((rp1_expbits(O2_x) | rp1_expbits(O2_y) | rp1_expbits(c1) | rp1_expbits(-s1) | rp1_expbits(s1) | rp1_expbits(c1)) >> 63) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(O2_x) | rp1_expbits(O2_y)) >> 63) return rp1_ERR_NONFINITE;
     position[0] = O2_x;
     position[1] = O2_y;
     position[2] = 0.0;
@@ -305,7 +306,45 @@ int rp1_tip_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real l1 = theta[1];
     const rp1_real O2_x = c1*l1;
     const rp1_real O2_y = l1*s1;
-    if ((rp1_expbits(-O2_y) | rp1_expbits(c1) | rp1_expbits(O2_x) | rp1_expbits(s1)) >> 63) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(O2_y) | rp1_expbits(O2_x)) >> 63) return rp1_ERR_NONFINITE;
+    jacobian[0] = -O2_y;
+    jacobian[1] = c1;
+    jacobian[2] = O2_x;
+    jacobian[3] = s1;
+    jacobian[4] = 0.0;
+    jacobian[5] = 0.0;
+    jacobian[6] = 0.0;
+    jacobian[7] = 0.0;
+    jacobian[8] = 0.0;
+    jacobian[9] = 0.0;
+    jacobian[10] = 1.0;
+    jacobian[11] = 0.0;
+    return rp1_OK;
+}
+
+/* P_tip_pose and P_tip_jacobian in one call: each angle's sine and cosine computed once. */
+int rp1_tip_pose_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF], rp1_real position[3],
+        rp1_real rotation[9], rp1_real jacobian[6 * rp1_NDOF])
+{
+    (void)p;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real O2_x = c1*l1;
+    const rp1_real O2_y = l1*s1;
+    if ((rp1_expbits(O2_x) | rp1_expbits(O2_y)) >> 63) return rp1_ERR_NONFINITE;
+    position[0] = O2_x;
+    position[1] = O2_y;
+    position[2] = 0.0;
+    rotation[0] = c1;
+    rotation[1] = -s1;
+    rotation[2] = 0.0;
+    rotation[3] = s1;
+    rotation[4] = c1;
+    rotation[5] = 0.0;
+    rotation[6] = 0.0;
+    rotation[7] = 0.0;
+    rotation[8] = 1.0;
     jacobian[0] = -O2_y;
     jacobian[1] = c1;
     jacobian[2] = O2_x;
@@ -367,7 +406,7 @@ int rp1_energy(const rp1_params *p, const rp1_real theta[rp1_NDOF],
     const rp1_real Tk1 = ((1.0/2.0))*B0_1*(dl1*dl1) + B7_1*x1 + B8_1_zz*x1;
     const rp1_real g1_x = c1*gx + gy*s1;
     const rp1_real Vg1 = B3_1*g1_x;
-    if ((rp1_expbits(Tk1) | rp1_expbits(-Vg1)) >> 63) return rp1_ERR_NONFINITE;
+    if ((rp1_expbits(Tk1) | rp1_expbits(Vg1)) >> 63) return rp1_ERR_NONFINITE;
     kinetic[0] = Tk1;
     potential[0] = -Vg1;
     return rp1_OK;

@@ -12,6 +12,7 @@
  * rp1_tip_pose: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_frame_origins: 0 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_tip_jacobian: 1 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_tip_pose_jacobian: 2 adds, 2 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_tip_bias: 3 adds, 8 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
@@ -84,6 +85,9 @@ int rp1_frame_origins(const rp1_params *p, const rp1_real theta[rp1_NDOF],
  * velocity (rows 3-5), base-frame axes. */
 int rp1_tip_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         rp1_real jacobian[6 * rp1_NDOF]);
+/* P_tip_pose and P_tip_jacobian in one call: each angle's sine and cosine computed once. */
+int rp1_tip_pose_jacobian(const rp1_params *p, const rp1_real theta[rp1_NDOF], rp1_real position[3],
+        rp1_real rotation[9], rp1_real jacobian[6 * rp1_NDOF]);
 /* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
  * gravity, base frame: [a; alpha] = J ddtheta + bias. */
 int rp1_tip_bias(const rp1_params *p, const rp1_real theta[rp1_NDOF],

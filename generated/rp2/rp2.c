@@ -12,6 +12,7 @@
  * rp2_tip_pose: 5 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_frame_origins: 4 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_tip_jacobian: 8 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_pose_jacobian: 9 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_tip_bias: 10 adds, 20 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -485,7 +486,7 @@ int rp2_tip_pose(const rp2_params *p, const rp2_real theta[rp2_NDOF], rp2_real p
     const rp2_real x1 = c1*s2 + c2*s1;
     const rp2_real O3_x = O2_x + l2*x0;
     const rp2_real O3_y = O2_y + l2*x1;
-    if ((rp2_expbits(O3_x) | rp2_expbits(O3_y) | rp2_expbits(x0) | rp2_expbits(-x1) | rp2_expbits(x1) | rp2_expbits(x0)) >> 63) return rp2_ERR_NONFINITE;
+    if ((rp2_expbits(O3_x) | rp2_expbits(O3_y)) >> 63) return rp2_ERR_NONFINITE;
     position[0] = O3_x;
     position[1] = O3_y;
     position[2] = 0.0;
@@ -551,7 +552,7 @@ int rp2_tip_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     const rp2_real O3_y = O2_y + R2_10*l2;
     const rp2_real d2_x = -O2_x + O3_x;
     const rp2_real d2_y = -O2_y + O3_y;
-    if ((rp2_expbits(-O3_y) | rp2_expbits(-d2_y) | rp2_expbits(c1) | rp2_expbits(R2_00) | rp2_expbits(O3_x) | rp2_expbits(d2_x) | rp2_expbits(s1) | rp2_expbits(R2_10)) >> 63) return rp2_ERR_NONFINITE;
+    if ((rp2_expbits(O3_y) | rp2_expbits(d2_y) | rp2_expbits(O3_x) | rp2_expbits(d2_x)) >> 63) return rp2_ERR_NONFINITE;
     jacobian[0] = -O3_y;
     jacobian[1] = -d2_y;
     jacobian[2] = c1;
@@ -560,6 +561,65 @@ int rp2_tip_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF],
     jacobian[5] = d2_x;
     jacobian[6] = s1;
     jacobian[7] = R2_10;
+    jacobian[8] = 0.0;
+    jacobian[9] = 0.0;
+    jacobian[10] = 0.0;
+    jacobian[11] = 0.0;
+    jacobian[12] = 0.0;
+    jacobian[13] = 0.0;
+    jacobian[14] = 0.0;
+    jacobian[15] = 0.0;
+    jacobian[16] = 0.0;
+    jacobian[17] = 0.0;
+    jacobian[18] = 0.0;
+    jacobian[19] = 0.0;
+    jacobian[20] = 1.0;
+    jacobian[21] = 1.0;
+    jacobian[22] = 0.0;
+    jacobian[23] = 0.0;
+    return rp2_OK;
+}
+
+/* P_tip_pose and P_tip_jacobian in one call: each angle's sine and cosine computed once. */
+int rp2_tip_pose_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF], rp2_real position[3],
+        rp2_real rotation[9], rp2_real jacobian[6 * rp2_NDOF])
+{
+    (void)p;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real O2_x = c1*l1;
+    const rp2_real O2_y = l1*s1;
+    const rp2_real x0 = c1*c2 - s1*s2;
+    const rp2_real x1 = c1*s2 + c2*s1;
+    const rp2_real O3_x = O2_x + l2*x0;
+    const rp2_real O3_y = O2_y + l2*x1;
+    const rp2_real d2_x = -O2_x + O3_x;
+    const rp2_real d2_y = -O2_y + O3_y;
+    if ((rp2_expbits(O3_x) | rp2_expbits(O3_y) | rp2_expbits(d2_y) | rp2_expbits(d2_x)) >> 63) return rp2_ERR_NONFINITE;
+    position[0] = O3_x;
+    position[1] = O3_y;
+    position[2] = 0.0;
+    rotation[0] = x0;
+    rotation[1] = -x1;
+    rotation[2] = 0.0;
+    rotation[3] = x1;
+    rotation[4] = x0;
+    rotation[5] = 0.0;
+    rotation[6] = 0.0;
+    rotation[7] = 0.0;
+    rotation[8] = 1.0;
+    jacobian[0] = -O3_y;
+    jacobian[1] = -d2_y;
+    jacobian[2] = c1;
+    jacobian[3] = x0;
+    jacobian[4] = O3_x;
+    jacobian[5] = d2_x;
+    jacobian[6] = s1;
+    jacobian[7] = x1;
     jacobian[8] = 0.0;
     jacobian[9] = 0.0;
     jacobian[10] = 0.0;

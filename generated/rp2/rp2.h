@@ -12,6 +12,7 @@
  * rp2_tip_pose: 5 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_frame_origins: 4 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_tip_jacobian: 8 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_tip_pose_jacobian: 9 adds, 8 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_tip_bias: 10 adds, 20 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -86,6 +87,9 @@ int rp2_frame_origins(const rp2_params *p, const rp2_real theta[rp2_NDOF],
  * velocity (rows 3-5), base-frame axes. */
 int rp2_tip_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         rp2_real jacobian[6 * rp2_NDOF]);
+/* P_tip_pose and P_tip_jacobian in one call: each angle's sine and cosine computed once. */
+int rp2_tip_pose_jacobian(const rp2_params *p, const rp2_real theta[rp2_NDOF], rp2_real position[3],
+        rp2_real rotation[9], rp2_real jacobian[6 * rp2_NDOF]);
 /* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
  * gravity, base frame: [a; alpha] = J ddtheta + bias. */
 int rp2_tip_bias(const rp2_params *p, const rp2_real theta[rp2_NDOF],

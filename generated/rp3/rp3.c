@@ -12,6 +12,7 @@
  * rp3_tip_pose: 10 adds, 18 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_frame_origins: 8 adds, 14 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_tip_jacobian: 15 adds, 14 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_tip_pose_jacobian: 17 adds, 18 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_tip_bias: 19 adds, 36 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_energy: 40 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_gravity: 23 adds, 37 muls, 0 divs, 6 calls (sin/cos included in calls)
@@ -754,7 +755,7 @@ int rp3_tip_pose(const rp3_params *p, const rp3_real theta[rp3_NDOF], rp3_real p
     const rp3_real R3_11 = c3*x0 - s3*x1;
     const rp3_real O4_x = O3_x + R3_00*l3;
     const rp3_real O4_y = O3_y + R3_10*l3;
-    if ((rp3_expbits(O4_x) | rp3_expbits(O4_y) | rp3_expbits(R3_00) | rp3_expbits(R3_01) | rp3_expbits(R3_10) | rp3_expbits(R3_11)) >> 63) return rp3_ERR_NONFINITE;
+    if ((rp3_expbits(O4_x) | rp3_expbits(O4_y)) >> 63) return rp3_ERR_NONFINITE;
     position[0] = O4_x;
     position[1] = O4_y;
     position[2] = 0.0;
@@ -839,7 +840,89 @@ int rp3_tip_jacobian(const rp3_params *p, const rp3_real theta[rp3_NDOF],
     const rp3_real d2_y = -O2_y + O4_y;
     const rp3_real d3_x = -O3_x + O4_x;
     const rp3_real d3_y = -O3_y + O4_y;
-    if ((rp3_expbits(-O4_y) | rp3_expbits(-d2_y) | rp3_expbits(-d3_y) | rp3_expbits(c1) | rp3_expbits(x0) | rp3_expbits(R3_00) | rp3_expbits(O4_x) | rp3_expbits(d2_x) | rp3_expbits(d3_x) | rp3_expbits(s1) | rp3_expbits(x1) | rp3_expbits(R3_10)) >> 63) return rp3_ERR_NONFINITE;
+    if ((rp3_expbits(O4_y) | rp3_expbits(d2_y) | rp3_expbits(d3_y) | rp3_expbits(O4_x) | rp3_expbits(d2_x) | rp3_expbits(d3_x)) >> 63) return rp3_ERR_NONFINITE;
+    jacobian[0] = -O4_y;
+    jacobian[1] = -d2_y;
+    jacobian[2] = -d3_y;
+    jacobian[3] = c1;
+    jacobian[4] = x0;
+    jacobian[5] = R3_00;
+    jacobian[6] = O4_x;
+    jacobian[7] = d2_x;
+    jacobian[8] = d3_x;
+    jacobian[9] = s1;
+    jacobian[10] = x1;
+    jacobian[11] = R3_10;
+    jacobian[12] = 0.0;
+    jacobian[13] = 0.0;
+    jacobian[14] = 0.0;
+    jacobian[15] = 0.0;
+    jacobian[16] = 0.0;
+    jacobian[17] = 0.0;
+    jacobian[18] = 0.0;
+    jacobian[19] = 0.0;
+    jacobian[20] = 0.0;
+    jacobian[21] = 0.0;
+    jacobian[22] = 0.0;
+    jacobian[23] = 0.0;
+    jacobian[24] = 0.0;
+    jacobian[25] = 0.0;
+    jacobian[26] = 0.0;
+    jacobian[27] = 0.0;
+    jacobian[28] = 0.0;
+    jacobian[29] = 0.0;
+    jacobian[30] = 1.0;
+    jacobian[31] = 1.0;
+    jacobian[32] = 1.0;
+    jacobian[33] = 0.0;
+    jacobian[34] = 0.0;
+    jacobian[35] = 0.0;
+    return rp3_OK;
+}
+
+/* P_tip_pose and P_tip_jacobian in one call: each angle's sine and cosine computed once. */
+int rp3_tip_pose_jacobian(const rp3_params *p, const rp3_real theta[rp3_NDOF], rp3_real position[3],
+        rp3_real rotation[9], rp3_real jacobian[6 * rp3_NDOF])
+{
+    (void)p;
+    rp3_real s1, c1;
+    rp3_SINCOS(theta[0], s1, c1);
+    rp3_real s2, c2;
+    rp3_SINCOS(theta[1], s2, c2);
+    rp3_real s3, c3;
+    rp3_SINCOS(theta[2], s3, c3);
+    const rp3_real l1 = theta[3];
+    const rp3_real l2 = theta[4];
+    const rp3_real l3 = theta[5];
+    const rp3_real O2_x = c1*l1;
+    const rp3_real O2_y = l1*s1;
+    const rp3_real x0 = c1*c2 - s1*s2;
+    const rp3_real x1 = c1*s2 + c2*s1;
+    const rp3_real O3_x = O2_x + l2*x0;
+    const rp3_real O3_y = O2_y + l2*x1;
+    const rp3_real R3_00 = c3*x0 - s3*x1;
+    const rp3_real R3_01 = -c3*x1 - s3*x0;
+    const rp3_real R3_10 = c3*x1 + s3*x0;
+    const rp3_real R3_11 = c3*x0 - s3*x1;
+    const rp3_real O4_x = O3_x + R3_00*l3;
+    const rp3_real O4_y = O3_y + R3_10*l3;
+    const rp3_real d2_x = -O2_x + O4_x;
+    const rp3_real d2_y = -O2_y + O4_y;
+    const rp3_real d3_x = -O3_x + O4_x;
+    const rp3_real d3_y = -O3_y + O4_y;
+    if ((rp3_expbits(O4_x) | rp3_expbits(O4_y) | rp3_expbits(d2_y) | rp3_expbits(d3_y) | rp3_expbits(d2_x) | rp3_expbits(d3_x)) >> 63) return rp3_ERR_NONFINITE;
+    position[0] = O4_x;
+    position[1] = O4_y;
+    position[2] = 0.0;
+    rotation[0] = R3_00;
+    rotation[1] = R3_01;
+    rotation[2] = 0.0;
+    rotation[3] = R3_10;
+    rotation[4] = R3_11;
+    rotation[5] = 0.0;
+    rotation[6] = 0.0;
+    rotation[7] = 0.0;
+    rotation[8] = 1.0;
     jacobian[0] = -O4_y;
     jacobian[1] = -d2_y;
     jacobian[2] = -d3_y;

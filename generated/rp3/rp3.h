@@ -12,6 +12,7 @@
  * rp3_tip_pose: 10 adds, 18 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_frame_origins: 8 adds, 14 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_tip_jacobian: 15 adds, 14 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_tip_pose_jacobian: 17 adds, 18 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_tip_bias: 19 adds, 36 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_energy: 40 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_gravity: 23 adds, 37 muls, 0 divs, 6 calls (sin/cos included in calls)
@@ -88,6 +89,9 @@ int rp3_frame_origins(const rp3_params *p, const rp3_real theta[rp3_NDOF],
  * velocity (rows 3-5), base-frame axes. */
 int rp3_tip_jacobian(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         rp3_real jacobian[6 * rp3_NDOF]);
+/* P_tip_pose and P_tip_jacobian in one call: each angle's sine and cosine computed once. */
+int rp3_tip_pose_jacobian(const rp3_params *p, const rp3_real theta[rp3_NDOF], rp3_real position[3],
+        rp3_real rotation[9], rp3_real jacobian[6 * rp3_NDOF]);
 /* dJ/dt dtheta: the tip's classical acceleration (linear, then angular) at ddtheta = 0 without
  * gravity, base frame: [a; alpha] = J ddtheta + bias. */
 int rp3_tip_bias(const rp3_params *p, const rp3_real theta[rp3_NDOF],

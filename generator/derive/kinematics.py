@@ -18,7 +18,7 @@ from ..description import Robot
 from .gibbs_appell import Recursion, _moments
 from .symbolic import X, Z, ZERO, Namer, cross
 
-FUNCTIONS = ("tip_pose", "frame_origins", "tip_jacobian", "tip_bias", "energy", "gravity")
+FUNCTIONS = ("tip_pose", "frame_origins", "tip_jacobian", "tip_pose_jacobian", "tip_bias", "energy", "gravity")
 
 
 @dataclass
@@ -100,11 +100,8 @@ def frame_origins(robot: Robot) -> Kinematics:
     return _result(robot, name, [("origins", [e for o in O for e in o])], "frame origins")
 
 
-def tip_jacobian(robot: Robot) -> Kinematics:
-    """jacobian (6 x N row-major): [v_tip; w_n] = J Theta', base-frame axes.  Column of
-    q_i: (z_i x (O_{n+1} - O_i), z_i); column of l_i: (x_i, 0): O_{n+1} slides with l_i."""
-    name = Namer()
-    R, O = _chain(robot, name)
+def _jacobian(robot: Robot, name: Namer, R: list, O: list) -> list:
+    """The 6 x N entries, row-major, of the tip Jacobian from the chain R, O."""
     cols = []
     for c in robot.coords:
         i = c.link
@@ -114,9 +111,25 @@ def tip_jacobian(robot: Robot) -> Kinematics:
             cols.append(list(cross(z, d)) + list(z))
         else:
             cols.append(list(R[i][:, 0]) + [0, 0, 0])
-    N = robot.ndof
-    return _result(robot, name, [("jacobian", [cols[k][r] for r in range(6) for k in range(N)])],
-                   "tip jacobian")
+    return [cols[k][r] for r in range(6) for k in range(robot.ndof)]
+
+
+def tip_jacobian(robot: Robot) -> Kinematics:
+    """jacobian (6 x N row-major): [v_tip; w_n] = J Theta', base-frame axes.  Column of
+    q_i: (z_i x (O_{n+1} - O_i), z_i); column of l_i: (x_i, 0): O_{n+1} slides with l_i."""
+    name = Namer()
+    R, O = _chain(robot, name)
+    return _result(robot, name, [("jacobian", _jacobian(robot, name, R, O))], "tip jacobian")
+
+
+def tip_pose_jacobian(robot: Robot) -> Kinematics:
+    """position (3), rotation (9), jacobian (6 x N): tip_pose and tip_jacobian from one
+    chain, so that each angle's sine and cosine (most of their cost) are paid once."""
+    name = Namer()
+    R, O = _chain(robot, name)
+    jacobian = _jacobian(robot, name, R, O)
+    return _result(robot, name, [("position", list(O[-1])), ("rotation", list(R[-1])), ("jacobian", jacobian)],
+                   "tip pose and jacobian")
 
 
 def _velocities(robot: Robot, name: Namer):
@@ -209,4 +222,5 @@ def gravity(robot: Robot) -> Kinematics:
 
 
 DERIVE = dict(tip_pose=tip_pose, frame_origins=frame_origins, tip_jacobian=tip_jacobian,
+              tip_pose_jacobian=tip_pose_jacobian,
               tip_bias=tip_bias, energy=energy, gravity=gravity)

@@ -30,9 +30,9 @@ typedef nf_real real;
 #endif
 
 static const char *names[] = {"forward_dynamics", "inverse_dynamics", "tip_pose", "frame_origins",
-                              "tip_jacobian", "tip_bias", "energy", "gravity",
+                              "tip_jacobian", "tip_bias", "energy", "gravity", "tip_pose_jacobian",
                               "forward_dynamics_batch", "inverse_dynamics_batch", "dynamics_batch"};
-enum { NSINGLE = 8, NFN = 11 };
+enum { NSINGLE = 9, NFN = 12 };
 
 static int single(int f, const nf_params *p, const real *th, const real *dth, const real *x, real *o)
 {
@@ -44,7 +44,8 @@ static int single(int f, const nf_params *p, const real *th, const real *dth, co
     case 4: return nf_tip_jacobian(p, th, o);
     case 5: return nf_tip_bias(p, th, dth, o);
     case 6: return nf_energy(p, th, dth, o, o + 1);
-    default: return nf_gravity(p, th, o);
+    case 7: return nf_gravity(p, th, o);
+    default: return nf_tip_pose_jacobian(p, th, o, o + 3, o + 12);
     }
 }
 
@@ -90,19 +91,19 @@ static void batch(int f, const nf_params *p, const real *th, const real *dth, co
     }
     fill(o, 3 * N);
     fill(I, 3 * N * N);
-    if (f == 8) nf_forward_dynamics_batch(p, 3, T, D, X, o, st);
-    else if (f == 9) nf_inverse_dynamics_batch(p, 3, T, D, X, o, st);
+    if (f == NSINGLE) nf_forward_dynamics_batch(p, 3, T, D, X, o, st);
+    else if (f == NSINGLE + 1) nf_inverse_dynamics_batch(p, 3, T, D, X, o, st);
     else nf_dynamics_batch(p, 3, T, D, X, I, o, st);
     for (k = 0; k < 3; k += 2) {  /* the clean states: the single call's results */
-        if (f == 10) {
+        if (f == NSINGLE + 2) {
             nf_dynamics(p, th, dth, x, one, one + N * N);
             others &= st[k] == (shared ? st[1] : nf_OK) && (st[k] != nf_OK
                 || (close_to(I + k * N * N, one, N * N) && close_to(o + k * N, one + N * N, N)));
         } else {
-            others &= single(f - 8, p, th, dth, x, one) == st[k] && (st[k] != nf_OK || close_to(o + k * N, one, N));
+            others &= single(f - NSINGLE, p, th, dth, x, one) == st[k] && (st[k] != nf_OK || close_to(o + k * N, one, N));
         }
     }
-    mid = f == 10 ? 1 : untouched(o + N, N);  /* P_dynamics_batch writes every state */
+    mid = f == NSINGLE + 2 ? 1 : untouched(o + N, N);  /* P_dynamics_batch writes every state */
     printf(" %d %d %d\n", st[1], mid, others);
 }
 

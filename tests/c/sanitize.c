@@ -160,11 +160,11 @@ static void check_derivatives(const san_params *p, const real *theta, const real
  * success every output finite; on ordinary input a success. */
 static void kinematics(const san_params *p, const real *theta, const real *dtheta, int ordinary, long t)
 {
-    enum { NOUT = 8 };
-    const int size[NOUT] = {3, 9, 3 * (NL + 1), 6 * N, 6, 1, 1, N};
-    const int first[6] = {0, 2, 3, 4, 5, 7}, count[6] = {2, 1, 1, 1, 2, 1};
+    enum { NOUT = 11, NFN = 7 };
+    const int size[NOUT] = {3, 9, 3 * (NL + 1), 6 * N, 6, 1, 1, N, 3, 9, 6 * N};
+    const int first[NFN] = {0, 2, 3, 4, 5, 7, 8}, count[NFN] = {2, 1, 1, 1, 2, 1, 3};
     real *o[NOUT];
-    int status[6], k, j, a;
+    int status[NFN], k, j, a;
     for (k = 0; k < NOUT; ++k) {
         o[k] = exact_alloc((size_t)size[k]);
         for (a = 0; a < size[k]; ++a) o[k][a] = (real)(a + 7);
@@ -175,7 +175,8 @@ static void kinematics(const san_params *p, const real *theta, const real *dthet
     status[3] = san_tip_bias(p, theta, dtheta, o[4]);
     status[4] = san_energy(p, theta, dtheta, o[5], o[6]);
     status[5] = san_gravity(p, theta, o[7]);
-    for (k = 0; k < 6; ++k) {
+    status[6] = san_tip_pose_jacobian(p, theta, o[8], o[9], o[10]);
+    for (k = 0; k < NFN; ++k) {
         if (status[k] != san_OK && status[k] != san_ERR_NONFINITE) fail("unknown status (kinematics)", t);
         if (ordinary && status[k] != san_OK) fail("kinematics failed on ordinary input", t);
         for (j = first[k]; j < first[k] + count[k]; ++j) {

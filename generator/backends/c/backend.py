@@ -15,7 +15,7 @@ from ...ir import Function, Slot, Source
 from ...options import Options
 from ...status import STATUS
 from .derivatives import blocked
-from ...propagation import unchecked_by_results
+from ...propagation import results_to_test, unchecked_by_results
 from .batch import batch_values
 from .ldlt import Solver, ldlt
 from .printer import RpPrinter
@@ -144,8 +144,15 @@ class CBackend:
         code is P_ERR_NONFINITE for a bad input, P_ERR_NOT_SPD for a bad matrix, as before."""
         values = [self.printer.doprint(sp.sympify(e)) for _, e in fn.outputs]
         inputs = [self.read(src) for src in unchecked_by_results(fn)]
-        # numbers (O_1 = 0, a baked constant) need no test; None: nothing to test
-        results = [v for (_, e), v in zip(fn.outputs, values) if not sp.sympify(e).is_Number]
+        # numbers (O_1 = 0, a baked constant) and bounded results (propagation.py) need no
+        # test; a sign changes no exponent bit, and a value tested once is tested; None:
+        # nothing to test
+        results = []
+        for k in results_to_test(fn):
+            e = sp.sympify(fn.outputs[k][1])
+            v = e.args[1].name if e.is_Mul and len(e.args) == 2 and e.args[0] == -1 and e.args[1].is_Symbol \
+                else values[k]
+            results += [v] if v not in results else []
         refused = self.refused(fn) if fn.checks else None
         if refused:
             ins = [a for a in fn.args if a not in {slot.arg for slot, _ in fn.outputs}]
