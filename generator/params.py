@@ -204,6 +204,9 @@ def link_problem(L, mu, J, tip_mass=0.0) -> Optional[tuple]:
 def _label(where: str, name: str, link: Optional[int], index: tuple = ()) -> str:
     """How a message names a number: a robot file (or robot), a simulate option, the API."""
     prm = PARAM.get(name)
+    if where.startswith("column:") and prm is not None:  # a row of a batch file: its column
+        idx = [index] if index or prm.shape == () else [prm.indices()[0], prm.indices()[-1]]
+        return f"{where[7:]}, column " + "..".join(prm.symbol_name(link, i) for i in idx)
     entry = ""
     if index and prm is not None:
         entry = prm.symbol_name(None, index)[len(prm.stem):]  # xy, z
@@ -237,7 +240,8 @@ def check_params(values, robot=None, *, real: str = "double", where: str = "robo
 
     robot: gives the fields that P_params has (tip_mass only with payloads); where: how a
     message names a number: "options" (--mu (link 2)), "params" (params.mu[1]), else a
-    robot file or name ("arm.toml: link 2: mu").  stored: the numbers go into a P_params
+    robot file or name ("arm.toml: link 2: mu"), "column:TEXT" a row of a batch file
+    ("TEXT, column mu2").  stored: the numbers go into a P_params
     struct, not into the C as literals (the Python API): a non-finite number is left for
     the C's own check (P_ERR_NONFINITE), and subnormal numbers are kept.
     Raises DescriptionError, one line, naming the number and the rule."""

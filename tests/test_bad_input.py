@@ -60,6 +60,29 @@ ROBOT_FILES = {  # the bad numbers of issue 18 item 3, as robot files
     "heavy.toml": "[[link]]\nL = 1.0\nmu = 2.0\n[[link]]\nL = 1.0\nmu = 1e20\n",
 }
 
+HEAD3 = "run,q1,q2,q3,l1,l2,l3\n"
+BATCH_FILES = {  # gen-rp simulate --batch (issue 19): each refused before anything runs
+    "b_empty.csv": "",
+    "b_head.csv": HEAD3,
+    "b_unknown.csv": "run,q1,x1\n1,0,0\n",
+    "b_twice.csv": "q1,q1\n0,0\n",
+    "b_count.csv": HEAD3 + "a,0,0,0,0.5,0.5,0.5\nb,0,0,0,0.5\n",
+    "b_word.csv": "# a comment line\nq1,dq1\nabc,0\n",
+    "b_nan.csv": "q1,dq1\n0,nan\n",
+    "b_blank.csv": "q1,dq1\n0,\n",
+    "b_label.csv": "run,q1\na/b,0\n",
+    "b_label2.csv": "run,q1\na,0\na,1\n",
+    "b_stops.csv": HEAD3 + "a,0,0,0,1.5,0.5,0.5\n",
+    "b_mu.csv": "q1,mu2\n0,2\n0,-1\n",
+    "b_L.csv": "q1,L3\n0,0.1\n",
+    "b_J.csv": "J1xx,J1xy\n1,2\n",
+    "b_heavy.csv": "mu1\n1e300\n",
+    "b_g.csv": "gy\n1e-310\n",
+    "b_tip.csv": "mt1\n1\n",
+    "b_summary.csv": "run,q1\nsummary,0\n",
+    "b_bytes.csv": b"q1\n\xff\n",
+    "b_ok.csv": "q1\n0\n",
+}
 
 def special_outputs(root: Path):
     """Folders whose rp2.c (next to an earlier rp2.h) is a FIFO, a socket, a folder, a link
@@ -90,6 +113,8 @@ def place(tmp_path, monkeypatch):
     (tmp_path / "math.toml").write_text('name = "math"\n[[link]]\nL = 1.0\nmu = 2.0\n')
     for name, text in ROBOT_FILES.items():
         (tmp_path / name).write_text(text)
+    for name, text in BATCH_FILES.items():
+        (tmp_path / name).write_bytes(text if isinstance(text, bytes) else text.encode())
     special_outputs(tmp_path)
     monkeypatch.chdir(tmp_path)
     return tmp_path
@@ -346,6 +371,33 @@ SIMULATE = [
     (["--animate", "a.gif", "--fps", "0"], 2, "--fps must be"),
     (["--animate", "s.png"], 2, "must end in .gif or .mp4"),
     (["--animate", "a.gif", "--csv", "a.gif", "--png", "s.png"], 2, "--csv and --animate name the same file"),
+    # issue 19: --batch FILE.csv, one line naming the file, the line and the column
+    (["--batch", "nope.csv", "--csv", "b.csv"], 2, "--batch nope.csv: cannot read it"),
+    (["--batch", "b_empty.csv", "--csv", "b.csv"], 2, "b_empty.csv: empty"),
+    (["--batch", "b_head.csv", "--csv", "b.csv"], 2, "b_head.csv: no runs"),
+    (["--batch", "b_unknown.csv", "--csv", "b.csv"], 2, "b_unknown.csv: line 1 (the header), column 3: unknown name 'x1'"),
+    (["--batch", "b_twice.csv", "--csv", "b.csv"], 2, "column 2: 'q1' again"),
+    (["--batch", "b_count.csv", "--csv", "b.csv"], 2, "b_count.csv: line 3: 5 values, the header names 7"),
+    (["--batch", "b_word.csv", "--csv", "b.csv"], 2, "b_word.csv: line 3, column q1: 'abc' is not a number"),
+    (["--batch", "b_nan.csv", "--csv", "b.csv"], 2, "b_nan.csv: line 2, column dq1: must be a finite number"),
+    (["--batch", "b_blank.csv", "--csv", "b.csv"], 2, "b_blank.csv: line 2, column dq1: empty"),
+    (["--batch", "b_label.csv", "--csv", "b.csv"], 2, "line 2, column run: 'a/b' is not a run label"),
+    (["--batch", "b_label2.csv", "--csv", "b.csv"], 2, "line 3, column run: 'a' again"),
+    (["--batch", "b_stops.csv", "--csv", "b.csv"], 2, "b_stops.csv: line 2, column l1: 1.5 outside its stops [0, 1]"),
+    (["--batch", "b_mu.csv", "--csv", "b.csv"], 2, "b_mu.csv: line 3, column mu2 must not be negative"),
+    (["--batch", "b_L.csv", "--csv", "b.csv"], 2, "line 2, column l3: 0.25 (the command's) outside its stops [0, 0.1]"),
+    (["--batch", "b_J.csv", "--csv", "b.csv"], 2, "line 2, column J1xx..J1zz must be positive semi-definite"),
+    (["--batch", "b_heavy.csv", "--csv", "b.csv"], 2, "b_heavy.csv: line 2, column mu1 = 1e+300: the inertia scale"),
+    (["--batch", "b_g.csv", "--csv", "b.csv"], 2, "b_g.csv: line 2, column gy = 1e-310 is below the smallest normal"),
+    (["--batch", "b_tip.csv", "--csv", "b.csv"], 2, "unknown name 'mt1' (a tip mass needs a robot with payloads)"),
+    (["--batch", "b_summary.csv", "--csv", "b.csv", "--split"], 2, "--split (run summary) and --summary name the same file"),
+    (["--batch", "b_bytes.csv", "--csv", "b.csv"], 2, "b_bytes.csv: not UTF-8 text"),
+    (["--batch", "b_word.csv", "--csv", "b.csv", "--png", "s.png"], 2, "--png is not for --batch"),
+    (["--batch", "b_word.csv", "--csv", "b.csv", "--animate", "a.gif"], 2, "--animate is not for --batch"),
+    (["--split", "--csv", "b.csv"], 2, "--split and --summary are for --batch"),
+    (["--batch", "b_ok.csv", "--csv", "file.txt/x.csv"], 2, "--csv file.txt/x.csv: cannot write there"),
+    (["--batch", "b_ok.csv", "--csv", "b.csv", "--summary", "b.csv"], 2, "--csv and --summary name the same file"),
+    (["--batch", "b_ok.csv", "--csv", "b.csv", "--summary", "pipe.csv"], 2, "--summary cannot write 'pipe.csv': it is a FIFO"),
 ]
 
 

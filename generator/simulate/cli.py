@@ -32,7 +32,7 @@ from ..description import MAX_LINKS, PARAMETERS, DescriptionError, Robot
 from ..files import FileError, write_paths
 from ..params import check_numbers, check_params
 from ..stops import SimError, check_stops
-from . import animate, derived, engine, outputs, plots, trace
+from . import animate, batch, derived, engine, outputs, plots, trace
 
 SEED_MATLAB_SECONDS = 38.23  # seed section 7: 1.5 s simulated on a Core 2 Duo E7500
 EPILOG = (NEGATIVE_VALUES + ". Exit status: 0 done; 2 bad input that the command line can fix "
@@ -91,6 +91,7 @@ def _parser():
                    f"of video (default {animate.FPS:g}; a frame every --speed / --fps s of the run)")
     p.add_argument("--speed", type=float, default=1.0, help="--animate: simulated seconds per "
                    "second of video (default 1)")
+    batch.add_options(p)
     p.add_argument("--quiet", "-q", action="store_true")
     return p
 
@@ -221,7 +222,10 @@ def default_state(robot: Robot, lower, upper, seed=None):
 def main(argv=None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
+    batch.refuse(args, parser)
     robot, x0, u, lower, upper, seed = setup(args, parser)
+    if args.batch is not None:
+        return batch.main(args, parser, robot, x0, u)
     csv, png, anim = outputs.paths(args, parser, robot)
     t_start, shown = time.perf_counter(), [0.0]
 

@@ -45,7 +45,13 @@ def paths(args, parser, robot):
         bad = animate.problem(anim, args.fps, args.speed, args.dt, steps + 1 + (last > 0))
         if bad:
             parser.error(bad)
-    named = [("--csv", csv), ("--png", png), ("--animate", anim)]
+    check(parser, [("--csv", csv), ("--png", png), ("--animate", anim)])
+    return csv, png, anim
+
+
+def check(parser, named):
+    """Each (option, path or None) can be written, no two the same file: else
+    parser.error (2: the command line's) or parser.exit(1) (a folder that may not be written)."""
     seen = {}
     for opt, path in named:
         if path is None:
@@ -65,4 +71,3 @@ def paths(args, parser, robot):
         if not (_writable(path) or path.exists()):
             # a folder that may not be written: the environment's, 1 (as gen-rp --out)
             parser.exit(1, f"gen-rp simulate: error: {opt} {path}: cannot write there (permission denied)\n")
-    return csv, png, anim

@@ -21,13 +21,17 @@ def columns(robot: Robot) -> list:
             + list(DERIVED))
 
 
-def csv_text(robot: Robot, blocks, keep=None, derived=None):
+def csv_text(robot: Robot, blocks, keep=None, derived=None, run=None, header=True):
     """The CSV (the header, then one row per output time, "%.12g" numbers: np.savetxt's
     text), as an iterator of text chunks over the blocks (t, X) of a run.  derived(t, X,
     contacts), if given, makes the DERIVED columns of a block (derived.Derived.columns;
     contacts: the block's .contacts, engine.py); keep, if given, is fed every block's rows
-    (a Decimated for the plot)."""
-    yield ",".join(columns(robot) if derived else columns(robot)[:1 + 2 * robot.ndof]) + "\n"
+    (a Decimated for the plot).  run: a label (no %) put first on every row, under a
+    column "run" (a batch's long table); header False: the rows alone."""
+    names = columns(robot) if derived else columns(robot)[:1 + 2 * robot.ndof]
+    lead = "" if run is None else f"{run},"
+    if header:
+        yield ",".join((["run"] if run is not None else []) + names) + "\n"
     for block in blocks:
         t, X = block
         more = [derived(t, X, getattr(block, "contacts", None))] if derived else []
@@ -35,7 +39,7 @@ def csv_text(robot: Robot, blocks, keep=None, derived=None):
         del block, t, X, more  # one block at a time: none held while the next is made
         if keep is not None:
             keep.add(rows)
-        row = ",".join(["%.12g"] * rows.shape[1]) + "\n"
+        row = lead + ",".join(["%.12g"] * rows.shape[1]) + "\n"
         for k in range(0, len(rows), FORMAT_ROWS):
             part = rows[k:k + FORMAT_ROWS]
             yield (row * len(part)) % tuple(part.ravel().tolist())
