@@ -144,3 +144,35 @@ def test_adaptive_batch_is_the_single_adaptive_run(tmp_path, capsys):
     _, runs = _table(table)
     lines, _, _ = _single(capsys, tmp_path, "2", *common, "--dtheta0", "-1,0,0,0,0,0.3")
     assert runs["2"] == lines[1:]
+
+
+def test_contacts_per_step_by_halves_are_those_of_single_steps():
+    """contacts.per_step runs halves of a block again (for the batches' speed); its counts
+    per step are those of running every step alone (the rule it replaced), on the run of
+    test_animate where two of five contacts are released within their step."""
+    from gen_rp.description import Robot
+    from gen_rp.ffi import load
+    from gen_rp.options import Options
+    from gen_rp.simulate.contacts import per_step
+    from gen_rp.stops import check_stops
+
+    robot = Robot(3)
+    lower, upper = check_stops(robot)
+    model = load(robot, Options(sim=True, functions=("forward_dynamics", "dynamics")))
+    x0 = np.r_[-1.2, 0.3, 0.3, 0.5, 0.5, 0.5, 0, 0, 0, 0.5, -0.5, 0.5]
+    u = np.r_[0, 0, 0, -60, -40, -20]
+    status, trace, _, _, stats = model.simulate(x0, u, 1e-3, 1500, lower=lower, upper=upper)
+    assert status == 0 and stats["contacts"] == 5
+    one, x, lock = np.zeros(1500, int), x0, None
+    for r in range(1500):
+        status, row, x, lock, s = model.simulate(x, u, 1e-3, 1, lock, lower=lower, upper=upper)
+        assert status == 0 and np.array_equal(row[0], trace[r])
+        one[r] = s["contacts"]
+    halves = per_step(model, x0, None, u, 1e-3, trace, 5, lower, upper)
+    assert one.sum() == 5 and np.array_equal(halves, one)
+    for start in (0, 700, 1499):  # a block that starts mid-run, with its lock
+        x, lock = x0, None
+        if start:
+            _, _, x, lock, _ = model.simulate(x0, u, 1e-3, start, lower=lower, upper=upper)
+        part = per_step(model, x, lock, u, 1e-3, trace[start:], int(one[start:].sum()), lower, upper)
+        assert np.array_equal(part, one[start:])

@@ -46,16 +46,27 @@ def caught(X, before, lower, upper):
 
 def per_step(model, x, lock, u, h, trace, contacts, lower, upper):
     """The contacts of each of the len(trace) steps of h from (x, lock), which P_simulate
-    counted `contacts` in all: from the trace where it shows them all, else by running the
-    steps again one at a time.  None if that second run differs from the first."""
+    counted `contacts` in all: from the trace where it shows them all, else by running
+    halves of the steps again (the same C from the same state gives the same rows) until
+    each stretch shows its count or is one step.  None if a second run differs."""
     lo, hi = bounds(lower, upper, model.dtype)
     seen = caught(trace.astype(float), np.asarray(x, float), lo, hi).sum(axis=1)
     if seen.sum() == contacts:
         return seen
-    count = np.zeros(len(trace), int)
-    for r in range(len(trace)):
-        status, row, x, lock, stats = model.simulate(x, u, h, 1, lock, lower=lower, upper=upper)
-        if status or not np.array_equal(row[0], trace[r]):
+    count = seen.copy()
+    todo = [(0, len(trace), x, lock, contacts)]  # steps a..b-1 from (x, lock): c contacts
+    while todo:
+        a, b, x0, lk, c = todo.pop()
+        if c < 0:
             return None
-        count[r] = stats["contacts"]
+        if seen[a:b].sum() == c:
+            continue
+        if b - a == 1:
+            count[a] = c
+            continue
+        m = (a + b) // 2
+        status, rows, xm, lkm, stats = model.simulate(x0, u, h, m - a, lk, lower=lower, upper=upper)
+        if status or not np.array_equal(rows, trace[a:m]):
+            return None
+        todo += [(m, b, xm, lkm, c - stats["contacts"]), (a, m, x0, lk, stats["contacts"])]
     return count if count.sum() == contacts else None
