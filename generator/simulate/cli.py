@@ -1,6 +1,7 @@
 """gen-rp simulate: the seed's section 7 run in C (RK4 with joint stops), CSV and plots.
 
     gen-rp simulate --links 3 [--duration 1.5] [--dt 1e-3] [--u 1,...] [--theta0 ...] ...
+    gen-rp simulate --links 3 --batch runs.csv [--split] [--summary FILE]   (batch.py)
 
 The options make a Robot (its numbers through the description's own rule, its stops
 through stops.check_stops), the engine runs it block by block, and the CSV is streamed
