@@ -138,7 +138,8 @@ def test_a_batch_function_brings_its_single_one():
     assert (status == 0).all() and np.isfinite(dd).all()
 
 
-@pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1"])
+@pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1", "avx",
+                                  "avx-lanes-3", "avx-two-entries"])
 def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
     """No unused helper or hook whatever the subset: -Wall -Wextra ... -Werror, C and C++."""
     robot, options, extra = {
@@ -148,6 +149,10 @@ def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
         "float-baked": (Robot(2, (0.5, 0)), Options(prefix="w", real="float", bake=True), []),
         "lanes-3": (Robot(2), Options(prefix="w"), ["-Dw_BATCH_LANES=3"]),
         "lanes-1": (Robot(2), Options(prefix="w"), ["-Dw_BATCH_LANES=1"]),
+        "avx": (Robot(3), Options(prefix="w"), ["-mavx"]),
+        "avx-lanes-3": (Robot(6), Options(prefix="w"), ["-mavx", "-Dw_BATCH_LANES=3"]),
+        "avx-two-entries": (Robot(links=[Link(joint="P", angle=0.3), Link(joint="R", extension=0.5)], name="w"),
+                            Options(prefix="w", functions=("forward_dynamics_batch",)), ["-mavx"]),
     }[case]
     write_files(generate(robot, options).files, tmp_path)
     for cmd in (["gcc", *STRICT], ["g++", "-x", "c++", *STRICT[1:]]):
@@ -213,3 +218,40 @@ def test_dynamics_batch_through_the_index_table(rng):
     _same(I, I1, TOL["double"])
     _same(Re, Re1, TOL["double"])
     assert np.isnan(I[3]).any() and np.isfinite(I[7]).all() and not np.isfinite(Re[7]).all()
+
+
+AVX = "avx" in open("/proc/cpuinfo").read().split() if __import__("os").path.exists("/proc/cpuinfo") else False
+
+
+@pytest.mark.skipif(not AVX, reason="the AVX copy needs a CPU with AVX")
+def test_the_avx_copy_moves_the_same_numbers(rng, monkeypatch, tmp_path):
+    """Built with -mavx the results of four states at a time go through P_batch_t4 (the
+    4 x 4 transposes of batch.c.jinja): the same comparisons as above (NaN states among
+    good ones, counts around the block size, the straight copy and the index table), and
+    the preprocessed C shows which copy each build compiles."""
+    from gen_rp import ffi_build
+
+    robot = Robot(3)
+    files = generate(robot, Options(prefix="av", functions=("dynamics_batch",))).files
+    write_files(files, tmp_path)
+    for flags, used in ((["-mavx"], True), (["-mavx", "-Dav_BATCH_AVX=0"], False), ([], False)):
+        pre = subprocess.run(["gcc", "-std=c99", "-E", *flags, str(tmp_path / "av.c")], capture_output=True,
+                             text=True, check=True).stdout
+        assert ("av_batch_t4(inertia + k" in pre) == used, flags
+    monkeypatch.setattr(ffi_build, "CFLAGS", ffi_build.CFLAGS + ["-mavx"])  # its own cache key
+    for joints in JOINTS:
+        robot = random_robot(rng, len(joints), joints=joints)
+        options = Options(prefix="bta")
+        model = load(robot, options)
+        fns = generate(robot, options).functions
+        reads = {name: {(src.arg, src.index[0]) for _, src in fns[name].reads if src.arg != "p"}
+                 for name in ("forward_dynamics", "inverse_dynamics")}
+        for B in (0, 1, 3, 4, 5, 7, 8, 9, 37):
+            _compare(model, robot, rng, B, spoil=B // 3, tol=TOL["double"], reads=reads)
+    robot = Robot(6, (0.3, 0, -0.5, 0, 1.1, 0))  # past STRAIGHT_MAX: the loop over the table
+    model = load(robot, Options(prefix="btv", functions=("dynamics_batch",)))
+    theta, dtheta, u = robot_states(rng, robot, 13)
+    theta[3, 2], u[7, 0] = np.nan, np.inf
+    I, Re = model.dynamics(theta, dtheta, u)
+    _, (I1, Re1) = _singles(model, "dynamics", theta, dtheta, u)
+    assert np.array_equal(I, I1, equal_nan=True) and np.array_equal(Re, Re1, equal_nan=True)
