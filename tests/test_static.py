@@ -37,7 +37,9 @@ ROBOTS = {
     "n3-twisted-double": (lambda: Robot(3, ("0", "pi/2", "3/4")), "double"),
     "n3-twisted-float": (lambda: Robot(3, ("-pi/3", "0.4", "pi/2")), "float"),
     "mixed-double": (lambda: load_robot(ROOT / "examples" / "mixed.toml"), "double"),
+    "n3-twisted-double-avx": (lambda: Robot(3, ("0", "pi/2", "3/4")), "double"),  # the batches' AVX copy
 }
+AVX = os.path.exists("/proc/cpuinfo") and "avx" in open("/proc/cpuinfo").read().split()
 def _sources(key):
     """The generated san.h/.c and san_sim.h/.c of one robot, in a folder named by content."""
     make, real = ROBOTS[key]
@@ -58,7 +60,9 @@ def _run(cmd, **kw):
 @pytest.mark.parametrize("key", list(ROBOTS))
 def test_sanitizers_over_extreme_states(key):
     d, real = _sources(key)
-    flags = SANITIZE + (["-DSAN_FLOAT"] if real == "float" else [])
+    if key.endswith("-avx") and not AVX:
+        pytest.skip("no AVX on this CPU")
+    flags = SANITIZE + (["-DSAN_FLOAT"] if real == "float" else []) + (["-mavx"] if key.endswith("-avx") else [])
     driver = DRIVER.read_text() + FUZZ.read_text() + " ".join(flags)
     exe = d / ("sanitize-" + hashlib.sha256(driver.encode()).hexdigest()[:12])
     if not exe.exists():
@@ -89,7 +93,7 @@ def test_sanitizer_build_catches_an_overflow(tmp_path):
     assert res.returncode != 0 and "heap-buffer-overflow" in res.stderr
 
 
-@pytest.mark.parametrize("key", list(ROBOTS))
+@pytest.mark.parametrize("key", [k for k in ROBOTS if not k.endswith("-avx")])  # the same C
 def test_cppcheck_finds_nothing(key):
     if shutil.which("cppcheck") is None:
         pytest.fail("cppcheck is not installed: `make deps` installs it")
@@ -98,7 +102,7 @@ def test_cppcheck_finds_nothing(key):
     assert res.returncode == 0 and not res.stderr.strip(), res.stderr
 
 
-@pytest.mark.parametrize("key", list(ROBOTS))
+@pytest.mark.parametrize("key", [k for k in ROBOTS if not k.endswith("-avx")])  # the same C
 def test_gcc_analyzer_finds_nothing(key):
     d, _ = _sources(key)
     for src in ("san.c", "san_sim.c"):
