@@ -139,7 +139,7 @@ def test_a_batch_function_brings_its_single_one():
 
 
 @pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1", "avx",
-                                  "avx-lanes-3", "avx-two-entries"])
+                                  "avx-lanes-3", "no-transpose", "avx-two-entries"])
 def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
     """No unused helper or hook whatever the subset: -Wall -Wextra ... -Werror, C and C++."""
     robot, options, extra = {
@@ -151,6 +151,7 @@ def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
         "lanes-1": (Robot(2), Options(prefix="w"), ["-Dw_BATCH_LANES=1"]),
         "avx": (Robot(3), Options(prefix="w"), ["-mavx"]),
         "avx-lanes-3": (Robot(6), Options(prefix="w"), ["-mavx", "-Dw_BATCH_LANES=3"]),
+        "no-transpose": (Robot(3), Options(prefix="w"), ["-Dw_BATCH_TRANSPOSE=0"]),
         "avx-two-entries": (Robot(links=[Link(joint="P", angle=0.3), Link(joint="R", extension=0.5)], name="w"),
                             Options(prefix="w", functions=("forward_dynamics_batch",)), ["-mavx"]),
     }[case]
@@ -223,25 +224,34 @@ def test_dynamics_batch_through_the_index_table(rng):
 AVX = "avx" in open("/proc/cpuinfo").read().split() if __import__("os").path.exists("/proc/cpuinfo") else False
 
 
-@pytest.mark.skipif(not AVX, reason="the AVX copy needs a CPU with AVX")
-def test_the_avx_copy_moves_the_same_numbers(rng, monkeypatch, tmp_path):
-    """Built with -mavx the results of four states at a time go through P_batch_t4 (the
-    4 x 4 transposes of batch.c.jinja): the same comparisons as above (NaN states among
+X86 = __import__("platform").machine() in ("x86_64", "AMD64")
+
+
+@pytest.mark.skipif(not X86, reason="the copy by transposes is x86-64's")
+@pytest.mark.parametrize("prefix,flags", [("bta", ["-mavx"]), ("btz", ["-Dbtz_BATCH_TRANSPOSE=0"])],
+                         ids=["avx", "no-transpose"])
+def test_the_copy_by_transposes_moves_the_same_numbers(rng, monkeypatch, tmp_path, prefix, flags):
+    """The results of four states at a time go through P_batch_t4 (the 4 x 4 transposes of
+    batch.c.jinja: SSE2 by default, the builds above; AVX with -mavx), or one number at a
+    time with P_BATCH_TRANSPOSE=0: the same comparisons as above in both (NaN states among
     good ones, counts around the block size, the straight copy and the index table), and
     the preprocessed C shows which copy each build compiles."""
     from gen_rp import ffi_build
 
-    robot = Robot(3)
-    files = generate(robot, Options(prefix="av", functions=("dynamics_batch",))).files
+    if "-mavx" in flags and not AVX:
+        pytest.skip("no AVX on this CPU")
+    files = generate(Robot(3), Options(prefix="av", functions=("dynamics_batch",))).files
     write_files(files, tmp_path)
-    for flags, used in ((["-mavx"], True), (["-mavx", "-Dav_BATCH_AVX=0"], False), ([], False)):
-        pre = subprocess.run(["gcc", "-std=c99", "-E", *flags, str(tmp_path / "av.c")], capture_output=True,
+    for cflags, used in ((["-mavx"], True), (["-mavx", "-Dav_BATCH_TRANSPOSE=0"], False), ([], True),
+                         (["-Dav_BATCH_TRANSPOSE=0"], False)):
+        pre = subprocess.run(["gcc", "-std=c99", "-E", *cflags, str(tmp_path / "av.c")], capture_output=True,
                              text=True, check=True).stdout
-        assert ("av_batch_t4(inertia + k" in pre) == used, flags
-    monkeypatch.setattr(ffi_build, "CFLAGS", ffi_build.CFLAGS + ["-mavx"])  # its own cache key
+        assert ("av_batch_t4(inertia + k" in pre) == used, cflags
+        assert ("_mm256_loadu_pd(r0)" in pre) == (used and "-mavx" in cflags), cflags
+    monkeypatch.setattr(ffi_build, "CFLAGS", ffi_build.CFLAGS + flags)  # its own cache key
     for joints in JOINTS:
         robot = random_robot(rng, len(joints), joints=joints)
-        options = Options(prefix="bta")
+        options = Options(prefix=prefix)
         model = load(robot, options)
         fns = generate(robot, options).functions
         reads = {name: {(src.arg, src.index[0]) for _, src in fns[name].reads if src.arg != "p"}
@@ -249,7 +259,7 @@ def test_the_avx_copy_moves_the_same_numbers(rng, monkeypatch, tmp_path):
         for B in (0, 1, 3, 4, 5, 7, 8, 9, 37):
             _compare(model, robot, rng, B, spoil=B // 3, tol=TOL["double"], reads=reads)
     robot = Robot(6, (0.3, 0, -0.5, 0, 1.1, 0))  # past STRAIGHT_MAX: the loop over the table
-    model = load(robot, Options(prefix="btv", functions=("dynamics_batch",)))
+    model = load(robot, Options(prefix=prefix, functions=("dynamics_batch",)))
     theta, dtheta, u = robot_states(rng, robot, 13)
     theta[3, 2], u[7, 0] = np.nan, np.inf
     I, Re = model.dynamics(theta, dtheta, u)

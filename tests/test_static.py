@@ -37,7 +37,7 @@ ROBOTS = {
     "n3-twisted-double": (lambda: Robot(3, ("0", "pi/2", "3/4")), "double"),
     "n3-twisted-float": (lambda: Robot(3, ("-pi/3", "0.4", "pi/2")), "float"),
     "mixed-double": (lambda: load_robot(ROOT / "examples" / "mixed.toml"), "double"),
-    "n3-twisted-double-avx": (lambda: Robot(3, ("0", "pi/2", "3/4")), "double"),  # the batches' AVX copy
+    "n3-twisted-double-avx": (lambda: Robot(3, ("0", "pi/2", "3/4")), "double"),  # the batches' copy by AVX transposes
 }
 AVX = os.path.exists("/proc/cpuinfo") and "avx" in open("/proc/cpuinfo").read().split()
 def _sources(key):

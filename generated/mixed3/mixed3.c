@@ -1750,20 +1750,22 @@ static uint64_t mixed3_batch_notpos(const mixed3_real x)
 #endif
 #endif
 
-/* With AVX (-mavx, -march=native on x86-64) the results of four states are copied at once:
- * four entries of each through one 4 x 4 transpose in registers, four stores of 4 doubles
- * instead of sixteen of one (at n = 10 P_dynamics_batch stores 420 numbers per state).
- * The same numbers, moved otherwise; -Dmixed3_BATCH_AVX=0 turns it off. */
-#if !defined(mixed3_BATCH_AVX) && defined(__AVX__)
-#define mixed3_BATCH_AVX 1
+/* The results of four states are copied at once where x86-64's vector registers serve
+ * (SSE2, always there; AVX with -mavx or -march=native): four entries of each through one
+ * 4 x 4 transpose in registers, whole vectors stored instead of one number at a time (at
+ * n = 10 P_dynamics_batch stores 420 numbers per state).  The same numbers, moved
+ * otherwise; -Dmixed3_BATCH_TRANSPOSE=0 turns it off. */
+#if !defined(mixed3_BATCH_TRANSPOSE) && (defined(__AVX__) || defined(__SSE2__) || defined(_M_X64))
+#define mixed3_BATCH_TRANSPOSE 1
 #endif
-#if defined(mixed3_BATCH_AVX) && mixed3_BATCH_AVX
+#if defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE
 #include <immintrin.h>
 
 /* out[q * stride + e] = r_e[q] for q, e < 4: entry e of four lanes (r_e) to four states */
 static void mixed3_batch_t4(mixed3_real *out, const long stride, const mixed3_real *r0, const mixed3_real *r1,
     const mixed3_real *r2, const mixed3_real *r3)
 {
+#ifdef __AVX__
     const __m256d a = _mm256_loadu_pd(r0), b = _mm256_loadu_pd(r1);
     const __m256d c = _mm256_loadu_pd(r2), d = _mm256_loadu_pd(r3);
     const __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b);
@@ -1772,6 +1774,17 @@ static void mixed3_batch_t4(mixed3_real *out, const long stride, const mixed3_re
     _mm256_storeu_pd(out + stride, _mm256_permute2f128_pd(ab1, cd1, 0x20));
     _mm256_storeu_pd(out + 2 * stride, _mm256_permute2f128_pd(ab0, cd0, 0x31));
     _mm256_storeu_pd(out + 3 * stride, _mm256_permute2f128_pd(ab1, cd1, 0x31));
+#else
+    int h;
+    for (h = 0; h < 4; h += 2) {  /* lanes h and h + 1: 2 x 2 transposes */
+        const __m128d a = _mm_loadu_pd(r0 + h), b = _mm_loadu_pd(r1 + h);
+        const __m128d c = _mm_loadu_pd(r2 + h), d = _mm_loadu_pd(r3 + h);
+        _mm_storeu_pd(out + h * stride, _mm_unpacklo_pd(a, b));
+        _mm_storeu_pd(out + h * stride + 2, _mm_unpacklo_pd(c, d));
+        _mm_storeu_pd(out + (h + 1) * stride, _mm_unpackhi_pd(a, b));
+        _mm_storeu_pd(out + (h + 1) * stride + 2, _mm_unpackhi_pd(c, d));
+    }
+#endif
 }
 #endif
 
@@ -2005,7 +2018,7 @@ long mixed3_forward_dynamics_batch(const mixed3_params *p, long count,
             }
             status[k] = s;
             failed += s != mixed3_OK;
-#if !(defined(mixed3_BATCH_AVX) && mixed3_BATCH_AVX)
+#if !(defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE)
             if (s != mixed3_OK) continue;
             ddtheta[k * (mixed3_NDOF) + 0] = res[0 * W + j];
             ddtheta[k * (mixed3_NDOF) + 1] = res[1 * W + j];
@@ -2013,7 +2026,7 @@ long mixed3_forward_dynamics_batch(const mixed3_params *p, long count,
             ddtheta[k * (mixed3_NDOF) + 3] = res[3 * W + j];
 #endif
         }
-#if defined(mixed3_BATCH_AVX) && mixed3_BATCH_AVX
+#if defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE
         for (j = 0; j < w; ++j) {  /* the results of the states that succeeded, four at a time */
             k = k0 + j;
             if (j + 4 <= w && status[k] == mixed3_OK && status[k + 1] == mixed3_OK && status[k + 2] == mixed3_OK
@@ -2178,7 +2191,7 @@ long mixed3_inverse_dynamics_batch(const mixed3_params *p, long count,
             }
             status[k] = s;
             failed += s != mixed3_OK;
-#if !(defined(mixed3_BATCH_AVX) && mixed3_BATCH_AVX)
+#if !(defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE)
             if (s != mixed3_OK) continue;
             u[k * (mixed3_NDOF) + 0] = res[0 * W + j];
             u[k * (mixed3_NDOF) + 1] = res[1 * W + j];
@@ -2186,7 +2199,7 @@ long mixed3_inverse_dynamics_batch(const mixed3_params *p, long count,
             u[k * (mixed3_NDOF) + 3] = res[3 * W + j];
 #endif
         }
-#if defined(mixed3_BATCH_AVX) && mixed3_BATCH_AVX
+#if defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE
         for (j = 0; j < w; ++j) {  /* the results of the states that succeeded, four at a time */
             k = k0 + j;
             if (j + 4 <= w && status[k] == mixed3_OK && status[k + 1] == mixed3_OK && status[k + 2] == mixed3_OK
@@ -2369,7 +2382,7 @@ long mixed3_dynamics_batch(const mixed3_params *p, long count,
             if ((bad[j] >> 63) || params_bad) s = mixed3_ERR_NONFINITE;
             status[k] = s;
             failed += s != mixed3_OK;
-#if !(defined(mixed3_BATCH_AVX) && mixed3_BATCH_AVX)
+#if !(defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE)
             inertia[k * (mixed3_NDOF * mixed3_NDOF) + 0] = res[0 * W + j];
             inertia[k * (mixed3_NDOF * mixed3_NDOF) + 1] = res[1 * W + j];
             inertia[k * (mixed3_NDOF * mixed3_NDOF) + 4] = res[1 * W + j];
@@ -2392,7 +2405,7 @@ long mixed3_dynamics_batch(const mixed3_params *p, long count,
             Re[k * (mixed3_NDOF) + 3] = res[13 * W + j];
 #endif
         }
-#if defined(mixed3_BATCH_AVX) && mixed3_BATCH_AVX
+#if defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE
         for (j = 0; j < w; ++j) {  /* the results of every state, four at a time */
             k = k0 + j;
             if (j + 4 <= w) {

@@ -108,7 +108,7 @@ def _one(c, single: str, fn: Function) -> dict:
     vector = _vector_stores(c, fn) if c.options.real == "double" else []
     if not any("_batch_t4(" in line for line in vector):  # under 4 entries an output: no gain
         vector = []
-    if not tables and any("(i = 0;" in line for line in vector):  # i is the AVX block's own
+    if not tables and any("(i = 0;" in line for line in vector):  # i is the copy's own
         vector = ["int i;"] + vector
     return dict(name=f"{single}_batch", single=single, ins=ins, outs=outs, state_in=state_in, vector=vector,
                 unused=[a for a in ins if a not in read_args] + (["p"] if not params else []),
@@ -144,7 +144,7 @@ def _stores(c, fn: Function):
 
 def _vector_stores(c, fn: Function) -> list:
     """The copy of four states' results at once (lanes j..j+3, states k..k+3) through
-    P_batch_t4, the 4 x 4 transpose of doubles in AVX registers (batch.c.jinja): four
+    P_batch_t4, the 4 x 4 transpose of doubles in SSE2 or AVX registers (batch.c.jinja): four
     entries of each state per call, the last E % 4 entries of an output lane by lane.
     Straight lines up to STRAIGHT_MAX stores per state, beyond a loop over _stores' table."""
     P, lines = c.P, []
