@@ -138,8 +138,8 @@ def test_a_batch_function_brings_its_single_one():
     assert (status == 0).all() and np.isfinite(dd).all()
 
 
-@pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1", "avx",
-                                  "avx-lanes-3", "no-transpose", "avx-two-entries"])
+@pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1", "table",
+                                  "avx", "avx-lanes-3", "no-transpose", "avx-two-entries"])
 def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
     """No unused helper or hook whatever the subset: -Wall -Wextra ... -Werror, C and C++."""
     robot, options, extra = {
@@ -149,9 +149,10 @@ def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
         "float-baked": (Robot(2, (0.5, 0)), Options(prefix="w", real="float", bake=True), []),
         "lanes-3": (Robot(2), Options(prefix="w"), ["-Dw_BATCH_LANES=3"]),
         "lanes-1": (Robot(2), Options(prefix="w"), ["-Dw_BATCH_LANES=1"]),
-        "avx": (Robot(3), Options(prefix="w"), ["-mavx"]),
+        "table": (Robot(6), Options(prefix="w", functions=("dynamics_batch",)), []),  # SSE2 transposes
+        "avx": (Robot(6), Options(prefix="w", functions=("dynamics_batch",)), ["-mavx"]),
         "avx-lanes-3": (Robot(6), Options(prefix="w"), ["-mavx", "-Dw_BATCH_LANES=3"]),
-        "no-transpose": (Robot(3), Options(prefix="w"), ["-Dw_BATCH_TRANSPOSE=0"]),
+        "no-transpose": (Robot(6), Options(prefix="w", functions=("dynamics_batch",)), ["-Dw_BATCH_TRANSPOSE=0"]),
         "avx-two-entries": (Robot(links=[Link(joint="P", angle=0.3), Link(joint="R", extension=0.5)], name="w"),
                             Options(prefix="w", functions=("forward_dynamics_batch",)), ["-mavx"]),
     }[case]
@@ -231,16 +232,18 @@ X86 = __import__("platform").machine() in ("x86_64", "AMD64")
 @pytest.mark.parametrize("prefix,flags", [("bta", ["-mavx"]), ("btz", ["-Dbtz_BATCH_TRANSPOSE=0"])],
                          ids=["avx", "no-transpose"])
 def test_the_copy_by_transposes_moves_the_same_numbers(rng, monkeypatch, tmp_path, prefix, flags):
-    """The results of four states at a time go through P_batch_t4 (the 4 x 4 transposes of
-    batch.c.jinja: SSE2 by default, the builds above; AVX with -mavx), or one number at a
-    time with P_BATCH_TRANSPOSE=0: the same comparisons as above in both (NaN states among
-    good ones, counts around the block size, the straight copy and the index table), and
-    the preprocessed C shows which copy each build compiles."""
+    """Past STRAIGHT_MAX stores per state P_dynamics_batch copies four states at a time
+    through P_batch_t4 (the 4 x 4 transposes of batch.c.jinja: SSE2 by default, AVX with
+    -mavx), or one number at a time with P_BATCH_TRANSPOSE=0: the same numbers to the bit
+    in both, for counts around the block size and NaN and inf states; the smaller copies
+    stay straight lines (the comparisons of the other functions under the same flags); the
+    preprocessed C shows which copy each build compiles."""
     from gen_rp import ffi_build
 
     if "-mavx" in flags and not AVX:
         pytest.skip("no AVX on this CPU")
-    files = generate(Robot(3), Options(prefix="av", functions=("dynamics_batch",))).files
+    assert "batch_t4" not in generate(Robot(3), Options(prefix="av")).files["av.c"]
+    files = generate(Robot(6), Options(prefix="av", functions=("dynamics_batch",))).files
     write_files(files, tmp_path)
     for cflags, used in ((["-mavx"], True), (["-mavx", "-Dav_BATCH_TRANSPOSE=0"], False), ([], True),
                          (["-Dav_BATCH_TRANSPOSE=0"], False)):
@@ -258,10 +261,12 @@ def test_the_copy_by_transposes_moves_the_same_numbers(rng, monkeypatch, tmp_pat
                  for name in ("forward_dynamics", "inverse_dynamics")}
         for B in (0, 1, 3, 4, 5, 7, 8, 9, 37):
             _compare(model, robot, rng, B, spoil=B // 3, tol=TOL["double"], reads=reads)
-    robot = Robot(6, (0.3, 0, -0.5, 0, 1.1, 0))  # past STRAIGHT_MAX: the loop over the table
-    model = load(robot, Options(prefix=prefix, functions=("dynamics_batch",)))
-    theta, dtheta, u = robot_states(rng, robot, 13)
-    theta[3, 2], u[7, 0] = np.nan, np.inf
-    I, Re = model.dynamics(theta, dtheta, u)
-    _, (I1, Re1) = _singles(model, "dynamics", theta, dtheta, u)
-    assert np.array_equal(I, I1, equal_nan=True) and np.array_equal(Re, Re1, equal_nan=True)
+    for robot in (Robot(6, (0.3, 0, -0.5, 0, 1.1, 0)),  # past STRAIGHT_MAX: the copy by transposes
+                  random_robot(rng, 6, joints=("RP", "RP", "R", "RP", "RP", "RP"))):  # 11: 3 entries left
+        model = load(robot, Options(prefix=prefix, functions=("dynamics_batch",)))
+        for B in (1, 3, 4, 5, 8, 9, 13, 37):
+            theta, dtheta, u = robot_states(rng, robot, B)
+            theta[B // 2, 2], u[B - 1, 0] = np.nan, np.inf
+            I, Re = model.dynamics(theta, dtheta, u)
+            _, (I1, Re1) = _singles(model, "dynamics", theta, dtheta, u)
+            assert np.array_equal(I, I1, equal_nan=True) and np.array_equal(Re, Re1, equal_nan=True)

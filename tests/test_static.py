@@ -37,7 +37,9 @@ ROBOTS = {
     "n3-twisted-double": (lambda: Robot(3, ("0", "pi/2", "3/4")), "double"),
     "n3-twisted-float": (lambda: Robot(3, ("-pi/3", "0.4", "pi/2")), "float"),
     "mixed-double": (lambda: load_robot(ROOT / "examples" / "mixed.toml"), "double"),
-    "n3-twisted-double-avx": (lambda: Robot(3, ("0", "pi/2", "3/4")), "double"),  # the batches' copy by AVX transposes
+    # 12 coordinates: P_dynamics_batch copies through its table by SSE2, and AVX, transposes
+    "n6-twisted-double": (lambda: Robot(6, ("0", "pi/2", "3/4", "0", "-0.4", "0")), "double"),
+    "n6-twisted-double-avx": (lambda: Robot(6, ("0", "pi/2", "3/4", "0", "-0.4", "0")), "double"),
 }
 AVX = os.path.exists("/proc/cpuinfo") and "avx" in open("/proc/cpuinfo").read().split()
 def _sources(key):
@@ -93,7 +95,7 @@ def test_sanitizer_build_catches_an_overflow(tmp_path):
     assert res.returncode != 0 and "heap-buffer-overflow" in res.stderr
 
 
-@pytest.mark.parametrize("key", [k for k in ROBOTS if not k.endswith("-avx")])  # the same C
+@pytest.mark.parametrize("key", [k for k in ROBOTS if not k.startswith("n6")])  # for the sanitizers
 def test_cppcheck_finds_nothing(key):
     if shutil.which("cppcheck") is None:
         pytest.fail("cppcheck is not installed: `make deps` installs it")
@@ -102,7 +104,7 @@ def test_cppcheck_finds_nothing(key):
     assert res.returncode == 0 and not res.stderr.strip(), res.stderr
 
 
-@pytest.mark.parametrize("key", [k for k in ROBOTS if not k.endswith("-avx")])  # the same C
+@pytest.mark.parametrize("key", [k for k in ROBOTS if not k.startswith("n6")])  # for the sanitizers
 def test_gcc_analyzer_finds_nothing(key):
     d, _ = _sources(key)
     for src in ("san.c", "san_sim.c"):

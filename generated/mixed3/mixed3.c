@@ -1750,44 +1750,6 @@ static uint64_t mixed3_batch_notpos(const mixed3_real x)
 #endif
 #endif
 
-/* The results of four states are copied at once where x86-64's vector registers serve
- * (SSE2, always there; AVX with -mavx or -march=native): four entries of each through one
- * 4 x 4 transpose in registers, whole vectors stored instead of one number at a time (at
- * n = 10 P_dynamics_batch stores 420 numbers per state).  The same numbers, moved
- * otherwise; -Dmixed3_BATCH_TRANSPOSE=0 turns it off. */
-#if !defined(mixed3_BATCH_TRANSPOSE) && (defined(__AVX__) || defined(__SSE2__) || defined(_M_X64))
-#define mixed3_BATCH_TRANSPOSE 1
-#endif
-#if defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE
-#include <immintrin.h>
-
-/* out[q * stride + e] = r_e[q] for q, e < 4: entry e of four lanes (r_e) to four states */
-static void mixed3_batch_t4(mixed3_real *out, const long stride, const mixed3_real *r0, const mixed3_real *r1,
-    const mixed3_real *r2, const mixed3_real *r3)
-{
-#ifdef __AVX__
-    const __m256d a = _mm256_loadu_pd(r0), b = _mm256_loadu_pd(r1);
-    const __m256d c = _mm256_loadu_pd(r2), d = _mm256_loadu_pd(r3);
-    const __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b);
-    const __m256d cd0 = _mm256_unpacklo_pd(c, d), cd1 = _mm256_unpackhi_pd(c, d);
-    _mm256_storeu_pd(out, _mm256_permute2f128_pd(ab0, cd0, 0x20));
-    _mm256_storeu_pd(out + stride, _mm256_permute2f128_pd(ab1, cd1, 0x20));
-    _mm256_storeu_pd(out + 2 * stride, _mm256_permute2f128_pd(ab0, cd0, 0x31));
-    _mm256_storeu_pd(out + 3 * stride, _mm256_permute2f128_pd(ab1, cd1, 0x31));
-#else
-    int h;
-    for (h = 0; h < 4; h += 2) {  /* lanes h and h + 1: 2 x 2 transposes */
-        const __m128d a = _mm_loadu_pd(r0 + h), b = _mm_loadu_pd(r1 + h);
-        const __m128d c = _mm_loadu_pd(r2 + h), d = _mm_loadu_pd(r3 + h);
-        _mm_storeu_pd(out + h * stride, _mm_unpacklo_pd(a, b));
-        _mm_storeu_pd(out + h * stride + 2, _mm_unpacklo_pd(c, d));
-        _mm_storeu_pd(out + (h + 1) * stride, _mm_unpackhi_pd(a, b));
-        _mm_storeu_pd(out + (h + 1) * stride + 2, _mm_unpackhi_pd(c, d));
-    }
-#endif
-}
-#endif
-
 /* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
  * (count is mixed3_BATCH_LANES times the number of angles).  The default calls the scalar
  * hook mixed3_SINCOS on each, so that a batch gives the single calls' numbers exactly;
@@ -2017,31 +1979,15 @@ long mixed3_forward_dynamics_batch(const mixed3_params *p, long count,
                 else s = pivots[j] >> 63 ? mixed3_ERR_NOT_SPD : mixed3_ERR_NONFINITE;
             }
             status[k] = s;
-            failed += s != mixed3_OK;
-#if !(defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE)
-            if (s != mixed3_OK) continue;
-            ddtheta[k * (mixed3_NDOF) + 0] = res[0 * W + j];
-            ddtheta[k * (mixed3_NDOF) + 1] = res[1 * W + j];
-            ddtheta[k * (mixed3_NDOF) + 2] = res[2 * W + j];
-            ddtheta[k * (mixed3_NDOF) + 3] = res[3 * W + j];
-#endif
-        }
-#if defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of the states that succeeded, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w && status[k] == mixed3_OK && status[k + 1] == mixed3_OK && status[k + 2] == mixed3_OK
-                && status[k + 3] == mixed3_OK) {
-                mixed3_batch_t4(ddtheta + k * (mixed3_NDOF) + 0, mixed3_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                j += 3;
+            if (s != mixed3_OK) {
+                ++failed;
                 continue;
             }
-            if (status[k] != mixed3_OK) continue;
             ddtheta[k * (mixed3_NDOF) + 0] = res[0 * W + j];
             ddtheta[k * (mixed3_NDOF) + 1] = res[1 * W + j];
             ddtheta[k * (mixed3_NDOF) + 2] = res[2 * W + j];
             ddtheta[k * (mixed3_NDOF) + 3] = res[3 * W + j];
         }
-#endif
     }
     return failed;
 }
@@ -2190,31 +2136,15 @@ long mixed3_inverse_dynamics_batch(const mixed3_params *p, long count,
                 else s = mixed3_ERR_NONFINITE;
             }
             status[k] = s;
-            failed += s != mixed3_OK;
-#if !(defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE)
-            if (s != mixed3_OK) continue;
-            u[k * (mixed3_NDOF) + 0] = res[0 * W + j];
-            u[k * (mixed3_NDOF) + 1] = res[1 * W + j];
-            u[k * (mixed3_NDOF) + 2] = res[2 * W + j];
-            u[k * (mixed3_NDOF) + 3] = res[3 * W + j];
-#endif
-        }
-#if defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of the states that succeeded, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w && status[k] == mixed3_OK && status[k + 1] == mixed3_OK && status[k + 2] == mixed3_OK
-                && status[k + 3] == mixed3_OK) {
-                mixed3_batch_t4(u + k * (mixed3_NDOF) + 0, mixed3_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                j += 3;
+            if (s != mixed3_OK) {
+                ++failed;
                 continue;
             }
-            if (status[k] != mixed3_OK) continue;
             u[k * (mixed3_NDOF) + 0] = res[0 * W + j];
             u[k * (mixed3_NDOF) + 1] = res[1 * W + j];
             u[k * (mixed3_NDOF) + 2] = res[2 * W + j];
             u[k * (mixed3_NDOF) + 3] = res[3 * W + j];
         }
-#endif
     }
     return failed;
 }
@@ -2382,41 +2312,6 @@ long mixed3_dynamics_batch(const mixed3_params *p, long count,
             if ((bad[j] >> 63) || params_bad) s = mixed3_ERR_NONFINITE;
             status[k] = s;
             failed += s != mixed3_OK;
-#if !(defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE)
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 0] = res[0 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 1] = res[1 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 4] = res[1 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 2] = res[2 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 8] = res[2 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 3] = res[3 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 12] = res[3 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 5] = res[4 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 6] = res[5 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 9] = res[5 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 7] = res[6 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 13] = res[6 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 10] = res[7 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 11] = res[8 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 14] = res[8 * W + j];
-            inertia[k * (mixed3_NDOF * mixed3_NDOF) + 15] = res[9 * W + j];
-            Re[k * (mixed3_NDOF) + 0] = res[10 * W + j];
-            Re[k * (mixed3_NDOF) + 1] = res[11 * W + j];
-            Re[k * (mixed3_NDOF) + 2] = res[12 * W + j];
-            Re[k * (mixed3_NDOF) + 3] = res[13 * W + j];
-#endif
-        }
-#if defined(mixed3_BATCH_TRANSPOSE) && mixed3_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of every state, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w) {
-                mixed3_batch_t4(inertia + k * (mixed3_NDOF * mixed3_NDOF) + 0, mixed3_NDOF * mixed3_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                mixed3_batch_t4(inertia + k * (mixed3_NDOF * mixed3_NDOF) + 4, mixed3_NDOF * mixed3_NDOF, res + 1 * W + j, res + 4 * W + j, res + 5 * W + j, res + 6 * W + j);
-                mixed3_batch_t4(inertia + k * (mixed3_NDOF * mixed3_NDOF) + 8, mixed3_NDOF * mixed3_NDOF, res + 2 * W + j, res + 5 * W + j, res + 7 * W + j, res + 8 * W + j);
-                mixed3_batch_t4(inertia + k * (mixed3_NDOF * mixed3_NDOF) + 12, mixed3_NDOF * mixed3_NDOF, res + 3 * W + j, res + 6 * W + j, res + 8 * W + j, res + 9 * W + j);
-                mixed3_batch_t4(Re + k * (mixed3_NDOF) + 0, mixed3_NDOF, res + 10 * W + j, res + 11 * W + j, res + 12 * W + j, res + 13 * W + j);
-                j += 3;
-                continue;
-            }
             inertia[k * (mixed3_NDOF * mixed3_NDOF) + 0] = res[0 * W + j];
             inertia[k * (mixed3_NDOF * mixed3_NDOF) + 1] = res[1 * W + j];
             inertia[k * (mixed3_NDOF * mixed3_NDOF) + 4] = res[1 * W + j];
@@ -2438,7 +2333,6 @@ long mixed3_dynamics_batch(const mixed3_params *p, long count,
             Re[k * (mixed3_NDOF) + 2] = res[12 * W + j];
             Re[k * (mixed3_NDOF) + 3] = res[13 * W + j];
         }
-#endif
     }
     return failed;
 }

@@ -788,44 +788,6 @@ static uint64_t rp1_batch_notpos(const rp1_real x)
 #endif
 #endif
 
-/* The results of four states are copied at once where x86-64's vector registers serve
- * (SSE2, always there; AVX with -mavx or -march=native): four entries of each through one
- * 4 x 4 transpose in registers, whole vectors stored instead of one number at a time (at
- * n = 10 P_dynamics_batch stores 420 numbers per state).  The same numbers, moved
- * otherwise; -Drp1_BATCH_TRANSPOSE=0 turns it off. */
-#if !defined(rp1_BATCH_TRANSPOSE) && (defined(__AVX__) || defined(__SSE2__) || defined(_M_X64))
-#define rp1_BATCH_TRANSPOSE 1
-#endif
-#if defined(rp1_BATCH_TRANSPOSE) && rp1_BATCH_TRANSPOSE
-#include <immintrin.h>
-
-/* out[q * stride + e] = r_e[q] for q, e < 4: entry e of four lanes (r_e) to four states */
-static void rp1_batch_t4(rp1_real *out, const long stride, const rp1_real *r0, const rp1_real *r1,
-    const rp1_real *r2, const rp1_real *r3)
-{
-#ifdef __AVX__
-    const __m256d a = _mm256_loadu_pd(r0), b = _mm256_loadu_pd(r1);
-    const __m256d c = _mm256_loadu_pd(r2), d = _mm256_loadu_pd(r3);
-    const __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b);
-    const __m256d cd0 = _mm256_unpacklo_pd(c, d), cd1 = _mm256_unpackhi_pd(c, d);
-    _mm256_storeu_pd(out, _mm256_permute2f128_pd(ab0, cd0, 0x20));
-    _mm256_storeu_pd(out + stride, _mm256_permute2f128_pd(ab1, cd1, 0x20));
-    _mm256_storeu_pd(out + 2 * stride, _mm256_permute2f128_pd(ab0, cd0, 0x31));
-    _mm256_storeu_pd(out + 3 * stride, _mm256_permute2f128_pd(ab1, cd1, 0x31));
-#else
-    int h;
-    for (h = 0; h < 4; h += 2) {  /* lanes h and h + 1: 2 x 2 transposes */
-        const __m128d a = _mm_loadu_pd(r0 + h), b = _mm_loadu_pd(r1 + h);
-        const __m128d c = _mm_loadu_pd(r2 + h), d = _mm_loadu_pd(r3 + h);
-        _mm_storeu_pd(out + h * stride, _mm_unpacklo_pd(a, b));
-        _mm_storeu_pd(out + h * stride + 2, _mm_unpacklo_pd(c, d));
-        _mm_storeu_pd(out + (h + 1) * stride, _mm_unpackhi_pd(a, b));
-        _mm_storeu_pd(out + (h + 1) * stride + 2, _mm_unpackhi_pd(c, d));
-    }
-#endif
-}
-#endif
-
 /* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
  * (count is rp1_BATCH_LANES times the number of angles).  The default calls the scalar
  * hook rp1_SINCOS on each, so that a batch gives the single calls' numbers exactly;
@@ -1073,26 +1035,6 @@ long rp1_dynamics_batch(const rp1_params *p, long count,
             if ((bad[j] >> 63) || params_bad) s = rp1_ERR_NONFINITE;
             status[k] = s;
             failed += s != rp1_OK;
-#if !(defined(rp1_BATCH_TRANSPOSE) && rp1_BATCH_TRANSPOSE)
-            inertia[k * (rp1_NDOF * rp1_NDOF) + 0] = res[0 * W + j];
-            inertia[k * (rp1_NDOF * rp1_NDOF) + 1] = res[1 * W + j];
-            inertia[k * (rp1_NDOF * rp1_NDOF) + 2] = res[1 * W + j];
-            inertia[k * (rp1_NDOF * rp1_NDOF) + 3] = res[2 * W + j];
-            Re[k * (rp1_NDOF) + 0] = res[3 * W + j];
-            Re[k * (rp1_NDOF) + 1] = res[4 * W + j];
-#endif
-        }
-#if defined(rp1_BATCH_TRANSPOSE) && rp1_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of every state, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w) {
-                int i;
-                rp1_batch_t4(inertia + k * (rp1_NDOF * rp1_NDOF) + 0, rp1_NDOF * rp1_NDOF, res + 0 * W + j, res + 1 * W + j, res + 1 * W + j, res + 2 * W + j);
-                for (i = 0; i < 4; ++i) Re[(k + i) * (rp1_NDOF) + 0] = res[3 * W + j + i];
-                for (i = 0; i < 4; ++i) Re[(k + i) * (rp1_NDOF) + 1] = res[4 * W + j + i];
-                j += 3;
-                continue;
-            }
             inertia[k * (rp1_NDOF * rp1_NDOF) + 0] = res[0 * W + j];
             inertia[k * (rp1_NDOF * rp1_NDOF) + 1] = res[1 * W + j];
             inertia[k * (rp1_NDOF * rp1_NDOF) + 2] = res[1 * W + j];
@@ -1100,7 +1042,6 @@ long rp1_dynamics_batch(const rp1_params *p, long count,
             Re[k * (rp1_NDOF) + 0] = res[3 * W + j];
             Re[k * (rp1_NDOF) + 1] = res[4 * W + j];
         }
-#endif
     }
     return failed;
 }

@@ -1309,44 +1309,6 @@ static uint64_t rp2_batch_notpos(const rp2_real x)
 #endif
 #endif
 
-/* The results of four states are copied at once where x86-64's vector registers serve
- * (SSE2, always there; AVX with -mavx or -march=native): four entries of each through one
- * 4 x 4 transpose in registers, whole vectors stored instead of one number at a time (at
- * n = 10 P_dynamics_batch stores 420 numbers per state).  The same numbers, moved
- * otherwise; -Drp2_BATCH_TRANSPOSE=0 turns it off. */
-#if !defined(rp2_BATCH_TRANSPOSE) && (defined(__AVX__) || defined(__SSE2__) || defined(_M_X64))
-#define rp2_BATCH_TRANSPOSE 1
-#endif
-#if defined(rp2_BATCH_TRANSPOSE) && rp2_BATCH_TRANSPOSE
-#include <immintrin.h>
-
-/* out[q * stride + e] = r_e[q] for q, e < 4: entry e of four lanes (r_e) to four states */
-static void rp2_batch_t4(rp2_real *out, const long stride, const rp2_real *r0, const rp2_real *r1,
-    const rp2_real *r2, const rp2_real *r3)
-{
-#ifdef __AVX__
-    const __m256d a = _mm256_loadu_pd(r0), b = _mm256_loadu_pd(r1);
-    const __m256d c = _mm256_loadu_pd(r2), d = _mm256_loadu_pd(r3);
-    const __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b);
-    const __m256d cd0 = _mm256_unpacklo_pd(c, d), cd1 = _mm256_unpackhi_pd(c, d);
-    _mm256_storeu_pd(out, _mm256_permute2f128_pd(ab0, cd0, 0x20));
-    _mm256_storeu_pd(out + stride, _mm256_permute2f128_pd(ab1, cd1, 0x20));
-    _mm256_storeu_pd(out + 2 * stride, _mm256_permute2f128_pd(ab0, cd0, 0x31));
-    _mm256_storeu_pd(out + 3 * stride, _mm256_permute2f128_pd(ab1, cd1, 0x31));
-#else
-    int h;
-    for (h = 0; h < 4; h += 2) {  /* lanes h and h + 1: 2 x 2 transposes */
-        const __m128d a = _mm_loadu_pd(r0 + h), b = _mm_loadu_pd(r1 + h);
-        const __m128d c = _mm_loadu_pd(r2 + h), d = _mm_loadu_pd(r3 + h);
-        _mm_storeu_pd(out + h * stride, _mm_unpacklo_pd(a, b));
-        _mm_storeu_pd(out + h * stride + 2, _mm_unpacklo_pd(c, d));
-        _mm_storeu_pd(out + (h + 1) * stride, _mm_unpackhi_pd(a, b));
-        _mm_storeu_pd(out + (h + 1) * stride + 2, _mm_unpackhi_pd(c, d));
-    }
-#endif
-}
-#endif
-
 /* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
  * (count is rp2_BATCH_LANES times the number of angles).  The default calls the scalar
  * hook rp2_SINCOS on each, so that a batch gives the single calls' numbers exactly;
@@ -1509,31 +1471,15 @@ long rp2_forward_dynamics_batch(const rp2_params *p, long count,
                 else s = pivots[j] >> 63 ? rp2_ERR_NOT_SPD : rp2_ERR_NONFINITE;
             }
             status[k] = s;
-            failed += s != rp2_OK;
-#if !(defined(rp2_BATCH_TRANSPOSE) && rp2_BATCH_TRANSPOSE)
-            if (s != rp2_OK) continue;
-            ddtheta[k * (rp2_NDOF) + 0] = res[0 * W + j];
-            ddtheta[k * (rp2_NDOF) + 1] = res[1 * W + j];
-            ddtheta[k * (rp2_NDOF) + 2] = res[2 * W + j];
-            ddtheta[k * (rp2_NDOF) + 3] = res[3 * W + j];
-#endif
-        }
-#if defined(rp2_BATCH_TRANSPOSE) && rp2_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of the states that succeeded, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w && status[k] == rp2_OK && status[k + 1] == rp2_OK && status[k + 2] == rp2_OK
-                && status[k + 3] == rp2_OK) {
-                rp2_batch_t4(ddtheta + k * (rp2_NDOF) + 0, rp2_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                j += 3;
+            if (s != rp2_OK) {
+                ++failed;
                 continue;
             }
-            if (status[k] != rp2_OK) continue;
             ddtheta[k * (rp2_NDOF) + 0] = res[0 * W + j];
             ddtheta[k * (rp2_NDOF) + 1] = res[1 * W + j];
             ddtheta[k * (rp2_NDOF) + 2] = res[2 * W + j];
             ddtheta[k * (rp2_NDOF) + 3] = res[3 * W + j];
         }
-#endif
     }
     return failed;
 }
@@ -1642,31 +1588,15 @@ long rp2_inverse_dynamics_batch(const rp2_params *p, long count,
                 else s = rp2_ERR_NONFINITE;
             }
             status[k] = s;
-            failed += s != rp2_OK;
-#if !(defined(rp2_BATCH_TRANSPOSE) && rp2_BATCH_TRANSPOSE)
-            if (s != rp2_OK) continue;
-            u[k * (rp2_NDOF) + 0] = res[0 * W + j];
-            u[k * (rp2_NDOF) + 1] = res[1 * W + j];
-            u[k * (rp2_NDOF) + 2] = res[2 * W + j];
-            u[k * (rp2_NDOF) + 3] = res[3 * W + j];
-#endif
-        }
-#if defined(rp2_BATCH_TRANSPOSE) && rp2_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of the states that succeeded, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w && status[k] == rp2_OK && status[k + 1] == rp2_OK && status[k + 2] == rp2_OK
-                && status[k + 3] == rp2_OK) {
-                rp2_batch_t4(u + k * (rp2_NDOF) + 0, rp2_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                j += 3;
+            if (s != rp2_OK) {
+                ++failed;
                 continue;
             }
-            if (status[k] != rp2_OK) continue;
             u[k * (rp2_NDOF) + 0] = res[0 * W + j];
             u[k * (rp2_NDOF) + 1] = res[1 * W + j];
             u[k * (rp2_NDOF) + 2] = res[2 * W + j];
             u[k * (rp2_NDOF) + 3] = res[3 * W + j];
         }
-#endif
     }
     return failed;
 }
@@ -1795,41 +1725,6 @@ long rp2_dynamics_batch(const rp2_params *p, long count,
             if ((bad[j] >> 63) || params_bad) s = rp2_ERR_NONFINITE;
             status[k] = s;
             failed += s != rp2_OK;
-#if !(defined(rp2_BATCH_TRANSPOSE) && rp2_BATCH_TRANSPOSE)
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 0] = res[0 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 1] = res[1 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 4] = res[1 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 2] = res[2 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 8] = res[2 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 3] = res[3 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 12] = res[3 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 5] = res[4 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 6] = res[5 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 9] = res[5 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 7] = res[6 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 13] = res[6 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 10] = res[7 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 11] = res[8 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 14] = res[8 * W + j];
-            inertia[k * (rp2_NDOF * rp2_NDOF) + 15] = res[9 * W + j];
-            Re[k * (rp2_NDOF) + 0] = res[10 * W + j];
-            Re[k * (rp2_NDOF) + 1] = res[11 * W + j];
-            Re[k * (rp2_NDOF) + 2] = res[12 * W + j];
-            Re[k * (rp2_NDOF) + 3] = res[13 * W + j];
-#endif
-        }
-#if defined(rp2_BATCH_TRANSPOSE) && rp2_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of every state, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w) {
-                rp2_batch_t4(inertia + k * (rp2_NDOF * rp2_NDOF) + 0, rp2_NDOF * rp2_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                rp2_batch_t4(inertia + k * (rp2_NDOF * rp2_NDOF) + 4, rp2_NDOF * rp2_NDOF, res + 1 * W + j, res + 4 * W + j, res + 5 * W + j, res + 6 * W + j);
-                rp2_batch_t4(inertia + k * (rp2_NDOF * rp2_NDOF) + 8, rp2_NDOF * rp2_NDOF, res + 2 * W + j, res + 5 * W + j, res + 7 * W + j, res + 8 * W + j);
-                rp2_batch_t4(inertia + k * (rp2_NDOF * rp2_NDOF) + 12, rp2_NDOF * rp2_NDOF, res + 3 * W + j, res + 6 * W + j, res + 8 * W + j, res + 9 * W + j);
-                rp2_batch_t4(Re + k * (rp2_NDOF) + 0, rp2_NDOF, res + 10 * W + j, res + 11 * W + j, res + 12 * W + j, res + 13 * W + j);
-                j += 3;
-                continue;
-            }
             inertia[k * (rp2_NDOF * rp2_NDOF) + 0] = res[0 * W + j];
             inertia[k * (rp2_NDOF * rp2_NDOF) + 1] = res[1 * W + j];
             inertia[k * (rp2_NDOF * rp2_NDOF) + 4] = res[1 * W + j];
@@ -1851,7 +1746,6 @@ long rp2_dynamics_batch(const rp2_params *p, long count,
             Re[k * (rp2_NDOF) + 2] = res[12 * W + j];
             Re[k * (rp2_NDOF) + 3] = res[13 * W + j];
         }
-#endif
     }
     return failed;
 }

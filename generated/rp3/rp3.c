@@ -1964,44 +1964,6 @@ static uint64_t rp3_batch_notpos(const rp3_real x)
 #endif
 #endif
 
-/* The results of four states are copied at once where x86-64's vector registers serve
- * (SSE2, always there; AVX with -mavx or -march=native): four entries of each through one
- * 4 x 4 transpose in registers, whole vectors stored instead of one number at a time (at
- * n = 10 P_dynamics_batch stores 420 numbers per state).  The same numbers, moved
- * otherwise; -Drp3_BATCH_TRANSPOSE=0 turns it off. */
-#if !defined(rp3_BATCH_TRANSPOSE) && (defined(__AVX__) || defined(__SSE2__) || defined(_M_X64))
-#define rp3_BATCH_TRANSPOSE 1
-#endif
-#if defined(rp3_BATCH_TRANSPOSE) && rp3_BATCH_TRANSPOSE
-#include <immintrin.h>
-
-/* out[q * stride + e] = r_e[q] for q, e < 4: entry e of four lanes (r_e) to four states */
-static void rp3_batch_t4(rp3_real *out, const long stride, const rp3_real *r0, const rp3_real *r1,
-    const rp3_real *r2, const rp3_real *r3)
-{
-#ifdef __AVX__
-    const __m256d a = _mm256_loadu_pd(r0), b = _mm256_loadu_pd(r1);
-    const __m256d c = _mm256_loadu_pd(r2), d = _mm256_loadu_pd(r3);
-    const __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b);
-    const __m256d cd0 = _mm256_unpacklo_pd(c, d), cd1 = _mm256_unpackhi_pd(c, d);
-    _mm256_storeu_pd(out, _mm256_permute2f128_pd(ab0, cd0, 0x20));
-    _mm256_storeu_pd(out + stride, _mm256_permute2f128_pd(ab1, cd1, 0x20));
-    _mm256_storeu_pd(out + 2 * stride, _mm256_permute2f128_pd(ab0, cd0, 0x31));
-    _mm256_storeu_pd(out + 3 * stride, _mm256_permute2f128_pd(ab1, cd1, 0x31));
-#else
-    int h;
-    for (h = 0; h < 4; h += 2) {  /* lanes h and h + 1: 2 x 2 transposes */
-        const __m128d a = _mm_loadu_pd(r0 + h), b = _mm_loadu_pd(r1 + h);
-        const __m128d c = _mm_loadu_pd(r2 + h), d = _mm_loadu_pd(r3 + h);
-        _mm_storeu_pd(out + h * stride, _mm_unpacklo_pd(a, b));
-        _mm_storeu_pd(out + h * stride + 2, _mm_unpacklo_pd(c, d));
-        _mm_storeu_pd(out + (h + 1) * stride, _mm_unpackhi_pd(a, b));
-        _mm_storeu_pd(out + (h + 1) * stride + 2, _mm_unpackhi_pd(c, d));
-    }
-#endif
-}
-#endif
-
 /* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
  * (count is rp3_BATCH_LANES times the number of angles).  The default calls the scalar
  * hook rp3_SINCOS on each, so that a batch gives the single calls' numbers exactly;
@@ -2237,30 +2199,10 @@ long rp3_forward_dynamics_batch(const rp3_params *p, long count,
                 else s = pivots[j] >> 63 ? rp3_ERR_NOT_SPD : rp3_ERR_NONFINITE;
             }
             status[k] = s;
-            failed += s != rp3_OK;
-#if !(defined(rp3_BATCH_TRANSPOSE) && rp3_BATCH_TRANSPOSE)
-            if (s != rp3_OK) continue;
-            ddtheta[k * (rp3_NDOF) + 0] = res[0 * W + j];
-            ddtheta[k * (rp3_NDOF) + 1] = res[1 * W + j];
-            ddtheta[k * (rp3_NDOF) + 2] = res[2 * W + j];
-            ddtheta[k * (rp3_NDOF) + 3] = res[3 * W + j];
-            ddtheta[k * (rp3_NDOF) + 4] = res[4 * W + j];
-            ddtheta[k * (rp3_NDOF) + 5] = res[5 * W + j];
-#endif
-        }
-#if defined(rp3_BATCH_TRANSPOSE) && rp3_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of the states that succeeded, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w && status[k] == rp3_OK && status[k + 1] == rp3_OK && status[k + 2] == rp3_OK
-                && status[k + 3] == rp3_OK) {
-                int i;
-                rp3_batch_t4(ddtheta + k * (rp3_NDOF) + 0, rp3_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                for (i = 0; i < 4; ++i) ddtheta[(k + i) * (rp3_NDOF) + 4] = res[4 * W + j + i];
-                for (i = 0; i < 4; ++i) ddtheta[(k + i) * (rp3_NDOF) + 5] = res[5 * W + j + i];
-                j += 3;
+            if (s != rp3_OK) {
+                ++failed;
                 continue;
             }
-            if (status[k] != rp3_OK) continue;
             ddtheta[k * (rp3_NDOF) + 0] = res[0 * W + j];
             ddtheta[k * (rp3_NDOF) + 1] = res[1 * W + j];
             ddtheta[k * (rp3_NDOF) + 2] = res[2 * W + j];
@@ -2268,7 +2210,6 @@ long rp3_forward_dynamics_batch(const rp3_params *p, long count,
             ddtheta[k * (rp3_NDOF) + 4] = res[4 * W + j];
             ddtheta[k * (rp3_NDOF) + 5] = res[5 * W + j];
         }
-#endif
     }
     return failed;
 }
@@ -2418,30 +2359,10 @@ long rp3_inverse_dynamics_batch(const rp3_params *p, long count,
                 else s = rp3_ERR_NONFINITE;
             }
             status[k] = s;
-            failed += s != rp3_OK;
-#if !(defined(rp3_BATCH_TRANSPOSE) && rp3_BATCH_TRANSPOSE)
-            if (s != rp3_OK) continue;
-            u[k * (rp3_NDOF) + 0] = res[0 * W + j];
-            u[k * (rp3_NDOF) + 1] = res[1 * W + j];
-            u[k * (rp3_NDOF) + 2] = res[2 * W + j];
-            u[k * (rp3_NDOF) + 3] = res[3 * W + j];
-            u[k * (rp3_NDOF) + 4] = res[4 * W + j];
-            u[k * (rp3_NDOF) + 5] = res[5 * W + j];
-#endif
-        }
-#if defined(rp3_BATCH_TRANSPOSE) && rp3_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of the states that succeeded, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w && status[k] == rp3_OK && status[k + 1] == rp3_OK && status[k + 2] == rp3_OK
-                && status[k + 3] == rp3_OK) {
-                int i;
-                rp3_batch_t4(u + k * (rp3_NDOF) + 0, rp3_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                for (i = 0; i < 4; ++i) u[(k + i) * (rp3_NDOF) + 4] = res[4 * W + j + i];
-                for (i = 0; i < 4; ++i) u[(k + i) * (rp3_NDOF) + 5] = res[5 * W + j + i];
-                j += 3;
+            if (s != rp3_OK) {
+                ++failed;
                 continue;
             }
-            if (status[k] != rp3_OK) continue;
             u[k * (rp3_NDOF) + 0] = res[0 * W + j];
             u[k * (rp3_NDOF) + 1] = res[1 * W + j];
             u[k * (rp3_NDOF) + 2] = res[2 * W + j];
@@ -2449,7 +2370,6 @@ long rp3_inverse_dynamics_batch(const rp3_params *p, long count,
             u[k * (rp3_NDOF) + 4] = res[4 * W + j];
             u[k * (rp3_NDOF) + 5] = res[5 * W + j];
         }
-#endif
     }
     return failed;
 }
@@ -2653,71 +2573,6 @@ long rp3_dynamics_batch(const rp3_params *p, long count,
             if ((bad[j] >> 63) || params_bad) s = rp3_ERR_NONFINITE;
             status[k] = s;
             failed += s != rp3_OK;
-#if !(defined(rp3_BATCH_TRANSPOSE) && rp3_BATCH_TRANSPOSE)
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 0] = res[0 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 1] = res[1 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 6] = res[1 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 2] = res[2 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 12] = res[2 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 3] = res[3 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 18] = res[3 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 4] = res[4 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 24] = res[4 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 5] = res[5 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 30] = res[5 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 7] = res[6 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 8] = res[7 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 13] = res[7 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 9] = res[8 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 19] = res[8 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 10] = res[9 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 25] = res[9 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 11] = res[10 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 31] = res[10 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 14] = res[11 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 15] = res[12 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 20] = res[12 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 16] = res[13 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 26] = res[13 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 17] = res[14 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 32] = res[14 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 21] = res[15 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 22] = res[16 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 27] = res[16 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 23] = res[17 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 33] = res[17 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 28] = res[18 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 29] = res[19 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 34] = res[19 * W + j];
-            inertia[k * (rp3_NDOF * rp3_NDOF) + 35] = res[20 * W + j];
-            Re[k * (rp3_NDOF) + 0] = res[21 * W + j];
-            Re[k * (rp3_NDOF) + 1] = res[22 * W + j];
-            Re[k * (rp3_NDOF) + 2] = res[23 * W + j];
-            Re[k * (rp3_NDOF) + 3] = res[24 * W + j];
-            Re[k * (rp3_NDOF) + 4] = res[25 * W + j];
-            Re[k * (rp3_NDOF) + 5] = res[26 * W + j];
-#endif
-        }
-#if defined(rp3_BATCH_TRANSPOSE) && rp3_BATCH_TRANSPOSE
-        for (j = 0; j < w; ++j) {  /* the results of every state, four at a time */
-            k = k0 + j;
-            if (j + 4 <= w) {
-                int i;
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 0, rp3_NDOF * rp3_NDOF, res + 0 * W + j, res + 1 * W + j, res + 2 * W + j, res + 3 * W + j);
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 4, rp3_NDOF * rp3_NDOF, res + 4 * W + j, res + 5 * W + j, res + 1 * W + j, res + 6 * W + j);
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 8, rp3_NDOF * rp3_NDOF, res + 7 * W + j, res + 8 * W + j, res + 9 * W + j, res + 10 * W + j);
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 12, rp3_NDOF * rp3_NDOF, res + 2 * W + j, res + 7 * W + j, res + 11 * W + j, res + 12 * W + j);
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 16, rp3_NDOF * rp3_NDOF, res + 13 * W + j, res + 14 * W + j, res + 3 * W + j, res + 8 * W + j);
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 20, rp3_NDOF * rp3_NDOF, res + 12 * W + j, res + 15 * W + j, res + 16 * W + j, res + 17 * W + j);
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 24, rp3_NDOF * rp3_NDOF, res + 4 * W + j, res + 9 * W + j, res + 13 * W + j, res + 16 * W + j);
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 28, rp3_NDOF * rp3_NDOF, res + 18 * W + j, res + 19 * W + j, res + 5 * W + j, res + 10 * W + j);
-                rp3_batch_t4(inertia + k * (rp3_NDOF * rp3_NDOF) + 32, rp3_NDOF * rp3_NDOF, res + 14 * W + j, res + 17 * W + j, res + 19 * W + j, res + 20 * W + j);
-                rp3_batch_t4(Re + k * (rp3_NDOF) + 0, rp3_NDOF, res + 21 * W + j, res + 22 * W + j, res + 23 * W + j, res + 24 * W + j);
-                for (i = 0; i < 4; ++i) Re[(k + i) * (rp3_NDOF) + 4] = res[25 * W + j + i];
-                for (i = 0; i < 4; ++i) Re[(k + i) * (rp3_NDOF) + 5] = res[26 * W + j + i];
-                j += 3;
-                continue;
-            }
             inertia[k * (rp3_NDOF * rp3_NDOF) + 0] = res[0 * W + j];
             inertia[k * (rp3_NDOF * rp3_NDOF) + 1] = res[1 * W + j];
             inertia[k * (rp3_NDOF * rp3_NDOF) + 6] = res[1 * W + j];
@@ -2761,7 +2616,6 @@ long rp3_dynamics_batch(const rp3_params *p, long count,
             Re[k * (rp3_NDOF) + 4] = res[25 * W + j];
             Re[k * (rp3_NDOF) + 5] = res[26 * W + j];
         }
-#endif
     }
     return failed;
 }

@@ -105,11 +105,10 @@ def _one(c, single: str, fn: Function) -> dict:
     inputs_bad = _any(bits, state_reads)
 
     store, tables = _stores(c, fn)
-    vector = _vector_stores(c, fn) if c.options.real == "double" else []
-    if not any("_batch_t4(" in line for line in vector):  # under 4 entries an output: no gain
-        vector = []
-    if not tables and any("(i = 0;" in line for line in vector):  # i is the copy's own
-        vector = ["int i;"] + vector
+    # the copy through the index table by 4 x 4 transposes (P_dynamics_batch from N = 11 on):
+    # straight lines of stores are as fast (gcc pairs them), measured at n = 3
+    vector = _vector_stores(c, fn) if c.options.real == "double" and tables else []
+    assert not vector or single == "dynamics", single  # a state that fails is written too
     return dict(name=f"{single}_batch", single=single, ins=ins, outs=outs, state_in=state_in, vector=vector,
                 unused=[a for a in ins if a not in read_args] + (["p"] if not params else []),
                 params=param_lines, param_check=param_check, angles=angles, gather=gather, nin=len(slot_in), lane=lane,
@@ -144,9 +143,9 @@ def _stores(c, fn: Function):
 
 def _vector_stores(c, fn: Function) -> list:
     """The copy of four states' results at once (lanes j..j+3, states k..k+3) through
-    P_batch_t4, the 4 x 4 transpose of doubles in SSE2 or AVX registers (batch.c.jinja): four
-    entries of each state per call, the last E % 4 entries of an output lane by lane.
-    Straight lines up to STRAIGHT_MAX stores per state, beyond a loop over _stores' table."""
+    P_batch_t4, the 4 x 4 transpose of doubles in SSE2 or AVX registers (batch.c.jinja):
+    a loop over _stores' table, four entries of each state per call; the last E % 4
+    entries of an output lane by lane."""
     P, lines = c.P, []
     targets = [(m, slot.arg, int(v[len(slot.arg) + 1:-1])) for m, (slot, _) in enumerate(fn.outputs)
                for v in c.lvalues(slot)]
@@ -155,15 +154,9 @@ def _vector_stores(c, fn: Function) -> list:
         assert sorted(source) == list(range(len(source))), arg  # every entry written once
         size = f"{P}_NDOF * {P}_NDOF" if arg == "inertia" else f"{P}_NDOF"
         whole = len(source) - len(source) % 4
-        at = f"{arg} + k * ({size})"
-        if len(targets) <= STRAIGHT_MAX:
-            for e in range(0, whole, 4):
-                rows = ", ".join(f"res + {source[e + r]} * W + j" for r in range(4))
-                lines.append(f"{P}_batch_t4({at} + {e}, {size}, {rows});")
-        else:
-            table = f"{P}_{fn.name}_batch_{arg}"
-            rows = ", ".join(f"res + {table}[i{f' + {r}' if r else ''}] * W + j" for r in range(4))
-            lines.append(f"for (i = 0; i < {whole}; i += 4) {P}_batch_t4({at} + i, {size}, {rows});")
+        table = f"{P}_{fn.name}_batch_{arg}"
+        rows = ", ".join(f"res + {table}[i{f' + {r}' if r else ''}] * W + j" for r in range(4))
+        lines.append(f"for (i = 0; i < {whole}; i += 4) {P}_batch_t4({arg} + k * ({size}) + i, {size}, {rows});")
         for e in range(whole, len(source)):
             lines.append(f"for (i = 0; i < 4; ++i) {arg}[(k + i) * ({size}) + {e}] = res[{source[e]} * W + j + i];")
     return lines
