@@ -35,7 +35,8 @@ def add_options(p):
     p.add_argument("--batch", type=Path, metavar="FILE.csv", help="many runs in one command: one "
                    "per row of FILE (columns run, the coordinates q1,..,l1,.., their rates dq1,.., "
                    "the numbers L1, mu1, J1xx, gx, ..; docs/simulation.md); a long table to --csv "
-                   "and a summary, no plot")
+                   "and a summary, no plot; exit 1 if a run failed (the files written, the "
+                   "summary says which)")
     p.add_argument("--split", action="store_true", help="--batch: one CSV per run, <csv stem>_<run>.csv, "
                    "instead of the long table")
     p.add_argument("--summary", type=out_file, help="--batch: the per-run summary (default "
