@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import report  # noqa: E402
-from harness import N_STATES, ROOT, TIMED, compile_cost, machine  # noqa: E402
+from harness import EVERY, N_STATES, ROOT, TIMED, compile_cost, machine  # noqa: E402
 
 from gen_rp.description import Robot  # noqa: E402
 from gen_rp.options import Options  # noqa: E402
@@ -38,6 +38,7 @@ QUICK_SIZES = (1, 2, 3, 4, 6)
 COUNT_SIZES = (3, 20)          # instructions per call under callgrind: the goals' n
 COMPILE_SIZES = (10, 20)
 BIG_COMPILE_SIZES = (30, 40)
+EVERY_COMPILE_SIZES = (20,)    # issue 17: rp20 with every function in under 30 s
 SECTIONS = ("derivation", "ops", "speed", "compile")
 MAKE = {(): "make bench", ("--quick",): "make bench-quick", ("--big",): "make bench-big"}
 
@@ -120,7 +121,8 @@ def op_counts(sizes, generated: dict, results: dict) -> str:
     from casadi_model import Chain, op_count
 
     cell = lambda a, c: f"{a} + {c}" if c else f"{a}"  # noqa: E731
-    rows = {"dynamics": [], "kinematics": []}
+    rows = {"dynamics": [], "kinematics": [], "derivatives": []}
+    derivs = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
     names = None
     for n in sizes:
         g = generated.get(n) or generate(Robot(n), TIMED)
@@ -130,15 +132,20 @@ def op_counts(sizes, generated: dict, results: dict) -> str:
         cas = {k: op_count(f) for k, f in Chain(Robot(n)).functions().items()}
         results[n] = dict(ours={k: dict(arithmetic=v.arithmetic, calls=v.calls) for k, v in ops.items()}, casadi=cas)
         ours_kin = [k for k in names if k in ("tip_pose", "tip_jacobian", "gravity", "frame_origins", "tip_bias", "energy")]
-        for part, mine, theirs in (("dynamics", [k for k in names if k not in ours_kin], ["dynamics", "aba", "rnea"]),
-                                   ("kinematics", ours_kin, ["tip_pose", "tip_jacobian", "gravity_rnea", "gravity_dV"])):
+        for part, mine, theirs in (("dynamics", [k for k in names if k not in ours_kin + list(derivs)],
+                                    ["dynamics", "aba", "rnea"]),
+                                   ("kinematics", ours_kin, ["tip_pose", "tip_jacobian", "gravity_rnea", "gravity_dV"]),
+                                   ("derivatives", [k for k in derivs if k in names],
+                                    ["rnea_derivatives", "aba_derivatives"])):
             row = [n] + [cell(ops[k].arithmetic, ops[k].calls) if k in ops else "-" for k in mine]
             row += [cell(cas[k]["adds"] + cas[k]["muls"] + cas[k]["divs"], cas[k]["calls"]) for k in theirs if k in cas]
             rows[part].append((row, [f"ours {k}" for k in mine] + [f"CasADi {k}" for k in theirs if k in cas]))
     out = ["### Operations per function: adds + muls + divs + sin/cos calls",
            "gen-rp's count (pipeline.generate(...).ops; each sine-cosine pair counts as 2 calls) and "
-           "CasADi's SX instructions (`dynamics` is its CRBA + RNEA).\n"]
-    for part in ("dynamics", "kinematics"):
+           "CasADi's SX instructions (`dynamics` is its CRBA + RNEA).  Ours of "
+           "forward_dynamics_derivatives include the functions it calls (P_forward_dynamics, "
+           "P_inverse_dynamics_derivatives, P_mass_matrix).\n"]
+    for part in ("dynamics", "kinematics", "derivatives"):
         header = ["n"] + rows[part][0][1]
         out.append(report.table(header, [r for r, _ in rows[part]]) + "\n")
     return "\n".join(out)
@@ -146,15 +153,19 @@ def op_counts(sizes, generated: dict, results: dict) -> str:
 
 def compile_costs(sizes, generated: dict, results: dict) -> str:
     rows = []
-    for n in sizes:
-        log(f"(compiling rp{n})")
-        c = compile_cost(n, generated.get(n))
-        results[n] = dict(seconds=c.seconds, peak_mb=c.peak_mb, object_bytes=c.size)
-        rows.append([n, f"{c.seconds:.1f}", f"{c.peak_mb:.0f}", f"{c.size / 1024:.0f}", "yes" if c.cached else "no"])
-    return ("### Compile cost of rp<n>.c: gcc -std=c99 -O2 -c (the whole file, every function)\n"
-            "Goal (issue 8): rp40 in under 60 s and 1 GB.  Measured when the object was built; an "
-            "object already in build/bench keeps its first measurement (`cached`).\n\n"
-            + report.table(["n", "seconds", "peak MB", "object KiB", "cached"], rows) + "\n")
+    for n, every in [(n, False) for n in sizes] + [(n, True) for n in EVERY_COMPILE_SIZES]:
+        log(f"(compiling rp{n}{' with every function' if every else ''})")
+        c = compile_cost(n, None if every else generated.get(n), EVERY if every else TIMED)
+        results[f"{n}-every" if every else n] = dict(seconds=c.seconds, peak_mb=c.peak_mb, object_bytes=c.size)
+        goal = "" if not every else ("met" if c.seconds < 30 else "NOT met")
+        rows.append([n, "every function (batches, rk4_step)" if every else "the timed ones", f"{c.seconds:.1f}",
+                     f"{c.peak_mb:.0f}", f"{c.size / 1024:.0f}", "yes" if c.cached else "no", goal])
+    return ("### Compile cost of rp<n>.c: gcc -std=c99 -O2 -c (the whole file)\n"
+            "Goals: rp40 in under 60 s and 1 GB (issue 8, the timed functions); rp20 with every function "
+            "in under 30 s (issue 17).  'the timed ones': every function but the batches and P_rk4_step.  "
+            "Measured when the object was built; an object already in build/bench keeps its first "
+            "measurement (`cached`).\n\n"
+            + report.table(["n", "functions", "seconds", "peak MB", "object KiB", "cached", "30 s goal"], rows) + "\n")
 
 
 # --- main -------------------------------------------------------------------------------------
@@ -215,11 +226,18 @@ def main(argv=None):
         emit(derivation_times())
         emit(seed_op_counts())
         emit("### End to end\n\n" + end_to_end() + simulation())
-    results = dict(machine=info, command=command, speed={}, compile={}, ops={})
+    results = dict(machine=info, command=command, speed={}, compile={}, ops={}, generate_seconds={})
     generated = {}
     if args.sections & {"ops", "speed"}:
-        log("(generating rp1..rp%d)" % max(args.sizes))
-        generated = {n: generate(Robot(n), TIMED) for n in sorted(set(args.sizes) | set(range(1, max(args.sizes) + 1)))}
+        # the timed n only: with the derivatives' forward mode rp20 alone takes minutes to generate
+        log(f"(generating rp{', rp'.join(map(str, sorted(args.sizes)))})")
+        generated = {}
+        for n in sorted(args.sizes):
+            t0 = time.perf_counter()
+            generated[n] = generate(Robot(n), TIMED)
+            results["generate_seconds"][n] = time.perf_counter() - t0
+        emit("- `generate(Robot(n), TIMED)` (derive, CSE, print; the timed functions with their derivatives), s: "
+             + ", ".join(f"rp{n} {t:.1f}" for n, t in results["generate_seconds"].items()) + "\n")
     if "speed" in args.sections:
         res, with_pin, floors = speed.measure(args.sizes, args, generated, log)
         results["speed"] = res

@@ -12,6 +12,8 @@ one of the two), written with Featherstone's spatial algebra in CasADi SX:
                                               the z axes of the revolute joints (angular rows)
     gravity_rnea(theta, p) -> u               RNEA at zero velocity and acceleration
     gravity_dV(theta, p) -> u                 casadi.gradient of the potential V
+    rnea_derivatives(theta, dtheta, ddtheta, p) -> (du_dtheta, du_ddtheta)   casadi.jacobian
+    aba_derivatives(theta, dtheta, u, p) -> (ddtheta, dfd_dtheta, dfd_ddtheta, dfd_du)   of rnea, aba
 
 in gen-rp's coordinate order (Theta = [free q.., free l..]).  The physical parameters are
 inputs, as in the generated C: p holds the numbers of P_params in struct order
@@ -293,6 +295,8 @@ class Chain:
         jac = ca.vertcat(ca.jacobian(position, th), angular)
         g_rnea, _ = self.rnea(q, zero, zero)
         g_dV = ca.gradient(self.potential(q), th)
+        u_th, dd_th = self._theta_order(tau), self._theta_order(qdd)
+        jac_rm = lambda y, x: row_major(ca.densify(ca.jacobian(y, x)))  # noqa: E731
         # dense, row-major outputs: CasADi's C writes only the structural nonzeros, column-major
         row_major = lambda m: ca.reshape(m.T, m.numel(), 1)  # noqa: E731
         two = lambda name, out, names: ca.Function(  # noqa: E731
@@ -308,6 +312,14 @@ class Chain:
             "tip_jacobian": two("tip_jacobian", [row_major(jac)], ["jacobian"]),
             "gravity_rnea": two("gravity_rnea", [self._theta_order(g_rnea)], ["u"]),
             "gravity_dV": two("gravity_dV", [g_dV], ["u"]),
+            # issue 17: the peers of P_inverse_dynamics_derivatives, P_forward_dynamics_derivatives
+            "rnea_derivatives": ca.Function(
+                f"{prefix}_rnea_derivatives", [th, dth, ddth, self.p], [jac_rm(u_th, th), jac_rm(u_th, dth)],
+                ["theta", "dtheta", "ddtheta", "p"], ["du_dtheta", "du_ddtheta"], opts),
+            "aba_derivatives": ca.Function(
+                f"{prefix}_aba_derivatives", [th, dth, u, self.p],
+                [dd_th, jac_rm(dd_th, th), jac_rm(dd_th, dth), jac_rm(dd_th, u)],
+                ["theta", "dtheta", "u", "p"], ["ddtheta", "dfd_dtheta", "dfd_ddtheta", "dfd_du"], opts),
         }
 
     def parameter_values(self) -> np.ndarray:
@@ -328,16 +340,23 @@ def op_count(fn: ca.Function) -> dict:
     return out
 
 
+DERIVATIVES = ("rnea_derivatives", "aba_derivatives")
+
+
 def generate_c(robot: Robot, out_dir, prefix: str = "cas") -> dict:
-    """Write <prefix>.c / <prefix>.h with every function of Chain.functions; return them."""
+    """Write <prefix>.c / <prefix>.h with every function of Chain.functions but the
+    derivatives, and those in <prefix>_deriv.c / .h (a file of their own: its compile is
+    the longest, and cached apart); return them all."""
     from pathlib import Path
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     chain = Chain(robot)
     fns = chain.functions(prefix)
-    cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True})
-    for f in fns.values():
-        cg.add(f)
-    cg.generate(str(out_dir) + "/")
+    for name, keep in ((prefix, lambda k: k not in DERIVATIVES), (f"{prefix}_deriv", lambda k: k in DERIVATIVES)):
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
+        for k, f in fns.items():
+            if keep(k):
+                cg.add(f)
+        cg.generate(str(out_dir) + "/")
     return fns

@@ -34,10 +34,10 @@ from gen_rp.description import Robot
 from gen_rp.options import FUNCTIONS, Options
 from gen_rp.pipeline import Generated, generate
 
-# What make bench times: the per-state functions (the derivatives and batches have benches
-# of their own: bench/batch.py), so the copy without checks stays one pattern to strip.
-TIMED = Options(functions=tuple(f for f in FUNCTIONS if not f.endswith(("_derivatives", "_batch"))
-                                and f != "rk4_step"))
+# What make bench times: the per-state functions and their derivatives (issue 17); the
+# batches have a bench of their own (bench/batch.py), and P_rk4_step is four of the others.
+TIMED = Options(functions=tuple(f for f in FUNCTIONS if not f.endswith("_batch") and f != "rk4_step"))
+EVERY = Options()   # the compile cost of rp20 with every function (issue 17's goal)
 from gen_rp.files import write_files
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -211,6 +211,7 @@ class Harness:
         self.has_ldlt = f"{self.P}_forward_dynamics_ldlt(" in header
         self.has_id = f"{self.P}_inverse_dynamics(" in header
         self.has_kin = all(f"{self.P}_{f}(" in header for f in ("tip_pose", "tip_jacobian", "gravity"))
+        self.has_deriv = all(f"{self.P}_{f}_derivatives(" in header for f in ("inverse_dynamics", "forward_dynamics"))
         self.st = states(robot)
         self.states_path = write_states(self.dir / "states.txt", self.st)
         self.compiled = {}
@@ -222,6 +223,9 @@ class Harness:
         P, out = self.P, self.dir / "unchecked"
         text = self.generated.files[f"{P}.c"]
         stripped = re.sub(rf"^[ \t]*if \(\({P}_expbits\(.*>> 63\) return {P}_ERR_NONFINITE;\n", "", text, flags=re.M)
+        # the derivatives test their results in loops: `bits |= P_expbits(..)`, then `if (bits >> 63)`
+        stripped = re.sub(rf"^[ \t]*(for \(i = 0; i < \d+; \+\+i\) bits \|= {P}_expbits\(.*;|uint64_t bits = 0;"
+                          rf"|if \(bits >> 63\) return {P}_ERR_NONFINITE;)\n", "", stripped, flags=re.M)
         # left: the definition, and the tests of a refused pivot (off the timed path)
         refused = re.findall(rf"^static int {P}_\w+_refused\(.*?\n\}}\n", stripped, flags=re.M | re.S)
         left = stripped.count(f"{P}_expbits(") - sum(r.count(f"{P}_expbits(") for r in refused)
@@ -249,7 +253,7 @@ class Harness:
         obj = compile_object(source, CFLAGS + hook, P + tag, deps=[self.src / f"{P}.h", *deps])
         self.compiled[trig] = obj
         feats = (["-DHAVE_FD_LDLT"] if self.has_ldlt else []) + (["-DHAVE_ID"] if self.has_id else []) + \
-            (["-DHAVE_KIN"] if self.has_kin else [])
+            (["-DHAVE_KIN"] if self.has_kin else []) + (["-DHAVE_DERIV"] if self.has_deriv else [])
         drv = compile_object(BENCH_C / "bench_rp.c", CFLAGS + [f"-DP={P}", f'-DHEADER="{P}.h"', f"-I{self.src}",
                                                                 f"-I{BENCH_C}", *feats, *driver_hook],
                              f"bench_rp-{P}{tag}", deps=[self.src / f"{P}.h", BENCH_C / "timing.h", *deps])
@@ -270,11 +274,12 @@ class Harness:
         if not hasattr(self, "casadi_functions"):
             self.casadi_functions = generate_c(self.robot, out)
         obj = compile_object(out / "cas.c", CFLAGS, f"cas-{self.P}")
-        self.compiled["casadi"] = obj
+        deriv = compile_object(out / "cas_deriv.c", CFLAGS, f"cas_deriv-{self.P}")
+        self.compiled["casadi"], self.compiled["casadi_deriv"] = obj, deriv
         drv = compile_object(BENCH_C / "bench_casadi.c", CFLAGS + [f"-I{out}", f"-I{BENCH_C}"],
-                             f"bench_casadi-{self.P}", deps=[out / "cas.h", BENCH_C / "timing.h"])
+                             f"bench_casadi-{self.P}", deps=[out / "cas.h", out / "cas_deriv.h", BENCH_C / "timing.h"])
         self.cas_states = write_states(self.dir / "states_casadi.txt", self.st, self.chain.parameter_values())
-        return link([drv.path, obj.path], self.dir / "bench_casadi", ["-lm"])
+        return link([drv.path, obj.path, deriv.path], self.dir / "bench_casadi", ["-lm"])
 
     def casadi(self) -> dict:
         exe = self._casadi_exe()
@@ -315,9 +320,16 @@ class Harness:
         res = run_check([exe, model, st], state)
         N = self.robot.ndof
         M = res["M"].reshape(N, N)[np.ix_(k, k)]
-        return dict(M=M.ravel(), **{key: res[key][k] for key in ("bias", "aba", "rnea", "gravity")},
-                    tip_position=res["tip_position"], tip_rotation=res["tip_rotation"],
-                    tip_jacobian=res["tip_jacobian"].reshape(6, N)[:, k].ravel())
+        out = dict(M=M.ravel(), **{key: res[key][k] for key in ("bias", "aba", "rnea", "gravity")},
+                   tip_position=res["tip_position"], tip_rotation=res["tip_rotation"],
+                   tip_jacobian=res["tip_jacobian"].reshape(6, N)[:, k].ravel())
+        if "dtau_dq" in res:   # the derivatives (issue 17); M and Minv: Pinocchio fills the upper triangle
+            sym = lambda a: np.triu(a) + np.triu(a, 1).T  # noqa: E731
+            mats = dict(du_dtheta=res["dtau_dq"], du_ddtheta=res["dtau_dv"], rnea_M=sym(res["rnea_M"].reshape(N, N)),
+                        dfd_dtheta=res["ddq_dq"], dfd_ddtheta=res["ddq_dv"], dfd_du=sym(res["Minv"].reshape(N, N)))
+            out.update({key: m.reshape(N, N)[np.ix_(k, k)].ravel() for key, m in mats.items()},
+                       fdd_ddtheta=res["aba_ddq"][k])
+        return out
 
     def commands(self, pin_exe: Optional[Path] = None) -> dict:
         """Each driver with its input files (the timing and check modes append theirs)."""
@@ -348,10 +360,11 @@ def build_pinocchio() -> Path:
     return exe
 
 
-def compile_cost(n: int, generated: Optional[Generated] = None) -> Compiled:
+def compile_cost(n: int, generated: Optional[Generated] = None, options: Options = TIMED) -> Compiled:
     """gcc -O2 on rp<n>.c: seconds, peak MB, object bytes (cached per source text)."""
     robot = Robot(n)
-    g = generated or generate(robot, TIMED)
-    src = BUILD / "robots" / robot.name / "src"
+    g = generated or generate(robot, options)
+    tag = "" if options == TIMED else "-every"
+    src = BUILD / "robots" / robot.name / f"src{tag}"
     _write_if_changed(g.files, src)
-    return compile_object(src / f"{robot.name}.c", CFLAGS, robot.name)
+    return compile_object(src / f"{robot.name}.c", CFLAGS, robot.name + tag)

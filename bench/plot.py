@@ -1,5 +1,5 @@
 """ns per call against n, one panel per group of the speed tables (bench/report.py GROUPS),
-and a last panel of the ratios Pinocchio / gen-rp with the goals of issues 8 and 16."""
+and a last panel of the ratios Pinocchio / gen-rp with the goals of issues 8, 16 and 17."""
 from __future__ import annotations
 
 import io
@@ -19,7 +19,8 @@ def png(results: dict, title: str) -> bytes:
     import matplotlib.pyplot as plt
 
     ns_ = sorted(results)
-    fig, axes = plt.subplots(2, 3, figsize=(15, 9))
+    rows = (len(GROUPS) + 1 + 2) // 3   # a panel per group and the ratios
+    fig, axes = plt.subplots(rows, 3, figsize=(15, 4.5 * rows))
     timed = [v for r in results.values() for who in STYLE for v in r.get(who, {}).values()]
     for ax, g in zip(axes.flat, GROUPS):
         lines = [("ours", f) for f in g["ours"]] + [("pinocchio", g["pin"])] + [("casadi", c) for c in g["cas"]]

@@ -23,9 +23,19 @@ GROUPS = [
          cas=["tip_pose+tip_jacobian"]),
     dict(title="Gravity (CasADi two ways: the RNEA at zero velocity and acceleration, and casadi.gradient of V)",
          ours=["gravity"], pin="computeGeneralizedGravity", cas=["gravity_rnea", "gravity_dV"]),
+    # issue 17: each pair computes the same outputs (agreement, above)
+    dict(title="Inverse-dynamics derivatives du/dtheta, du/ddtheta (CasADi: casadi.jacobian of its RNEA)",
+         ours=["inverse_dynamics_derivatives"], pin=None, cas=["rnea_derivatives"]),
+    dict(title="The same and I = du/dddtheta, the outputs of Pinocchio's computeRNEADerivatives "
+               "(ours: P_inverse_dynamics_derivatives then P_mass_matrix)",
+         ours=["inverse_dynamics_derivatives+mass_matrix"], pin="computeRNEADerivatives", cas=[]),
+    dict(title="Forward-dynamics derivatives: ddtheta, dFD/dtheta, dFD/ddtheta, I^-1 (Pinocchio: "
+               "computeABADerivatives; CasADi: its ABA and casadi.jacobian of it)",
+         ours=["forward_dynamics_derivatives"], pin="computeABADerivatives", cas=["aba_derivatives"]),
 ]
 DYNAMICS = ["mass_matrix+rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt", "inverse_dynamics"]
 KINEMATICS = ["tip_pose+tip_jacobian", "gravity"]
+DERIVATIVES = ["inverse_dynamics_derivatives", "inverse_dynamics_derivatives+mass_matrix", "forward_dynamics_derivatives"]
 PIN_OF = {f: g["pin"] for g in GROUPS for f in g["ours"]}
 CAS_OF = {f: g["cas"] for g in GROUPS for f in g["ours"]}
 
@@ -34,9 +44,12 @@ PIN_GOALS = {8: {3: dict(dynamics=20, forward_dynamics=20, inverse_dynamics=20),
                  10: dict(dynamics=10, forward_dynamics=10, inverse_dynamics=10),
                  20: dict(dynamics=8, forward_dynamics=10, inverse_dynamics=8)},
              16: {3: {"tip_pose+tip_jacobian": 10, "gravity": 10},
-                  20: {"tip_pose+tip_jacobian": 5, "gravity": 5}}}
+                  20: {"tip_pose+tip_jacobian": 5, "gravity": 5}},
+             17: {n: {"inverse_dynamics_derivatives+mass_matrix": g, "forward_dynamics_derivatives": g}
+                  for n, g in ((3, 10), (10, 5), (20, 5))}}
 CASADI_GOAL = 1.5
-CASADI_FNS = {8: ["dynamics", "forward_dynamics", "inverse_dynamics"], 16: KINEMATICS}
+CASADI_FNS = {8: ["dynamics", "forward_dynamics", "inverse_dynamics"], 16: KINEMATICS,
+              17: ["inverse_dynamics_derivatives", "forward_dynamics_derivatives"]}
 
 
 def pin_goal(n: int, fn: str):
@@ -76,16 +89,17 @@ def best_casadi(r: dict, fn: str):
 
 
 # --- speed ------------------------------------------------------------------------------------
-def speed_tables(results: dict, with_pin: bool) -> str:
-    fns = present(results, DYNAMICS + KINEMATICS)
+def speed_tables(results: dict, has_pin: bool) -> str:
+    fns = present(results, DYNAMICS + KINEMATICS + DERIVATIVES)
     out = ["### C speed, ns per call (same robot, same states, same run)",
            f"Ratios are their ns / ours: above 1 gen-rp is faster; `(<goal)` marks a ratio under its "
-           f"goal (issue 8 for the dynamics, issue 16 for pose, Jacobian and gravity; CasADi >= "
-           f"{CASADI_GOAL}x).\n"]
+           f"goal (issue 8 for the dynamics, issue 16 for pose, Jacobian and gravity, issue 17 for the "
+           f"derivatives; CasADi >= {CASADI_GOAL}x).\n"]
     for g in GROUPS:
         mine = [f for f in g["ours"] if f in fns]
         if not mine:
             continue
+        with_pin = has_pin and g["pin"] is not None
         header = ["n"] + [f"ours {f}" for f in mine] + ([f"Pinocchio {g['pin']}"] if with_pin else []) + \
             [f"CasADi {c}" for c in g["cas"]]
         for f in mine:
@@ -112,7 +126,7 @@ def floor_tables(results: dict, floors: list) -> str:
            "one scalar call per angle; lookup: values computed before timing, looked up per angle "
            "(about a hash and a load), so 'lookup' is the figure with trigonometry nearly free.  "
            f"'sincos' is one pair timed alone.  Each cell: {cols} ns (trig share = 1 - lookup / libm).\n"]
-    for names in (DYNAMICS, KINEMATICS):
+    for names in (DYNAMICS, KINEMATICS, DERIVATIVES):
         fns = present(results, names)
         if not fns:
             continue
@@ -124,7 +138,7 @@ def floor_tables(results: dict, floors: list) -> str:
                 return text + (f" ({max(0.0, 1 - vals[-1] / vals[0]):.0%})" if share else "")
             rows.append([n, cell("sincos", share=False)] + [cell(f) for f in fns])
         out.append(table(["n", "sincos"] + fns, rows) + "\n")
-    fns = [f for f in present(results, DYNAMICS + KINEMATICS) if all(f in r.get("ours_unchecked", {})
+    fns = [f for f in present(results, DYNAMICS + KINEMATICS + DERIVATIVES) if all(f in r.get("ours_unchecked", {})
                                                                       for r in results.values())]
     if fns:
         rows = [[n] + [f"{ns(r['ours'][f])} / {ns(r['ours_unchecked'][f])} "
@@ -147,11 +161,11 @@ def instruction_table(results: dict) -> str:
     rows = []
     for n, r in counted.items():
         ir, ops = r["instructions"], r.get("ops", {})
-        for f in present(results, DYNAMICS + KINEMATICS):
-            for c in CAS_OF[f]:
+        for f in present(results, DYNAMICS + KINEMATICS + DERIVATIVES):
+            for c in CAS_OF[f] or [None]:
                 rows.append([n, f, *_ir(ir["ours"].get(f)), _ir(ir.get("ours_unchecked", {}).get(f))[0],
                              ops.get("ours", {}).get(f, "-"),
-                             *_ir(ir.get("pinocchio", {}).get(PIN_OF[f])), c, *_ir(ir["casadi"].get(c)),
+                             *_ir(ir.get("pinocchio", {}).get(PIN_OF[f])), c or "-", *_ir(ir["casadi"].get(c)),
                              ops.get("casadi", {}).get(c, "-")])
         rows.append([n, "sincos (one pair)", *_ir(ir["ours"].get("sincos"))] + ["-"] * 8)
     return ("### Instructions per call (callgrind, the same drivers and states)\n"

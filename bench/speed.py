@@ -18,6 +18,7 @@ from harness import N_STATES, Harness, build_pinocchio, sleef_available
 from gen_rp.description import Robot
 
 TOLERANCE = 1e-9   # relative to max(1, |value|): beyond it the figures compare unlike things
+DERIVATIVE_KEYS = ("du_dtheta", "du_ddtheta", "fdd_ddtheta", "dfd_dtheta", "dfd_ddtheta", "dfd_du")
 
 
 def _rel(a, b) -> float:
@@ -37,6 +38,11 @@ def _compare(h: Harness, ours: dict, ref: dict, state: int, gravity: list) -> di
             d[key] = _rel(ref[key], ours[key])
         for key in gravity:
             d[key] = _rel(ref[key], ours["gravity"])
+    for key in DERIVATIVE_KEYS:   # issue 17; Pinocchio's RNEA derivatives give I too
+        if key in ours and key in ref:
+            d[key] = _rel(ref[key], ours[key])
+    if "rnea_M" in ref:
+        d["rnea_M"] = _rel(ref["rnea_M"], ours["mass_matrix"])
     return d
 
 
@@ -79,7 +85,8 @@ def measure(sizes, args, generated: dict, log=print) -> tuple:
         log(f"(n = {n}: building, checking the {N_STATES} states)")
         h = harnesses[n] = Harness(Robot(n), generated.get(n), runs=args.runs, target_ms=args.target_ms)
         results[n] = dict(agreement=agreement(h, pin_exe),
-                          functions=dict(ldlt=h.has_ldlt, inverse_dynamics=h.has_id, kinematics=h.has_kin))
+                          functions=dict(ldlt=h.has_ldlt, inverse_dynamics=h.has_id, kinematics=h.has_kin,
+                                         derivatives=h.has_deriv))
         for trig in variants:
             h.check_ours(trig)   # builds the variants before any timing starts
     # Rounds over every n and every implementation, keeping each figure's best: a burst of
@@ -113,13 +120,15 @@ def arithmetic(h: Harness) -> dict:
     P = h.P
     ours = {k[len(P) + 1:]: v.arithmetic for k, v in h.generated.ops.items()}
     cas = {k: sum(op_count(f)[x] for x in ("adds", "muls", "divs")) for k, f in h.casadi_functions.items()}
-    for d, a, b in ((ours, "mass_matrix", "rhs"), (ours, "tip_pose", "tip_jacobian"), (cas, "tip_pose", "tip_jacobian")):
+    for d, a, b in ((ours, "mass_matrix", "rhs"), (ours, "tip_pose", "tip_jacobian"), (cas, "tip_pose", "tip_jacobian"),
+                    (ours, "inverse_dynamics_derivatives", "mass_matrix")):
         if a in d and b in d:
             d[f"{a}+{b}"] = d[a] + d[b]
     cas["crba+rnea"] = cas.get("dynamics")
     pairs = {k[len(P) + 1:]: v.calls // 2 for k, v in h.generated.ops.items()}  # sin and cos count 2 calls
-    for a, b in (("mass_matrix", "rhs"), ("tip_pose", "tip_jacobian")):
-        pairs[f"{a}+{b}"] = pairs[a] + pairs[b]
+    for a, b in (("mass_matrix", "rhs"), ("tip_pose", "tip_jacobian"), ("inverse_dynamics_derivatives", "mass_matrix")):
+        if a in pairs and b in pairs:
+            pairs[f"{a}+{b}"] = pairs[a] + pairs[b]
     return dict(ours=ours, casadi=cas, ours_sincos_pairs=pairs)
 
 

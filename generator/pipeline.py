@@ -14,7 +14,7 @@ from .backends.c.sim import generate_sim
 from .backends.casadi.wrapper import generate_casadi
 from .derive.aba import derive_forward
 from .derive import kinematics
-from .derive.derivatives import inverse_dynamics_derivatives
+from .derive.derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
 from .derive.gibbs_appell import Derivation, derive, derive_inverse
 from .description import Robot
 from .ir import independent_blocks, inertia_slots, lower, matrix_slots, vector_slots
@@ -108,11 +108,10 @@ def _lower_kinematics(robot: Robot, options: Options, say) -> dict:
     return fns
 
 
-# The derivatives (issue 17), row-major [i][j] = d out_i / d in_j.  Lowered: the inverse
-# dynamics' (forward mode through its recursion).  Composed in C (the template of the
-# derivatives in backends/c) from the functions of this table: forward_dynamics_derivatives (FD,
-# inverse_dynamics_derivatives at FD, mass_matrix, an LDL^T solve of 3N right-hand sides)
-# and rk4_step (four of those).
+# The derivatives (issue 17), row-major [i][j] = d out_i / d in_j.  Lowered: the inverse and
+# the forward dynamics' (forward mode through their recursions, the forward one with its
+# pivots as checks).  Composed in C (the template of the derivatives in backends/c):
+# rk4_step (four forward_dynamics_derivatives).
 DERIVATIVE_SPECS = {
     "inverse_dynamics_derivatives": ("p", "theta", "dtheta", "ddtheta", "du_dtheta", "du_ddtheta"),
     "forward_dynamics_derivatives": ("p", "theta", "dtheta", "u", "ddtheta", "dfd_dtheta", "dfd_ddtheta",
@@ -132,7 +131,19 @@ def _lower_derivatives(robot: Robot, options: Options, say) -> dict:
     name = "inverse_dynamics_derivatives"
     fn = lower(robot, name, DERIVATIVE_SPECS[name], jac.definitions, outputs, options.bake)
     fn.blocks = independent_blocks(fn, jac.directions)  # one per direction: fast to compile
-    return {name: fn}
+    fns = {name: fn}
+    if "forward_dynamics_derivatives" in options.wanted():
+        name = "forward_dynamics_derivatives"
+        rec = derive_forward(robot, progress=say)
+        rec = rec.substitute(robot.parameter_values()) if options.bake else rec
+        jac = forward_dynamics_derivatives(robot, rec, progress=say)
+        outputs = [slot for arg, M in jac.matrices.items() for slot in matrix_slots(arg, M)]
+        tol = spd_tolerance(options.real, 2)   # the pivots of P_forward_dynamics, its checks
+        checks = [p - tol * s for p, s in zip(rec.pivots, rec.pivot_scales)]
+        fn = lower(robot, name, DERIVATIVE_SPECS[name], jac.definitions, outputs, options.bake, checks)
+        fn.blocks = independent_blocks(fn, jac.directions)
+        fns[name] = fn
+    return fns
 
 
 def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Optional[Derivation] = None,

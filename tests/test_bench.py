@@ -127,6 +127,9 @@ def test_bench_writes_its_tables_into_the_docs_block(h, tmp_path):
     block = text.split(report.BEGIN)[1].split(report.END)[0]
     assert "python bench/bench.py --sizes 2" in block and harness.machine()["cpu"] in block
     for needle in ("ours tip_pose+tip_jacobian", "CasADi tip_pose+tip_jacobian", "ours gravity",
+                   "ours inverse_dynamics_derivatives", "CasADi rnea_derivatives",
+                   "ours forward_dynamics_derivatives", "CasADi aba_derivatives",
+                   "ours inverse_dynamics_derivatives+mass_matrix",
                    "The NaN/inf checks", "with no checks",
                    "CasADi gravity_rnea", "CasADi gravity_dV", "CasADi/tip_pose+tip_jacobian",
                    "ours tip_jacobian", "Agreement before timing"):
@@ -231,3 +234,90 @@ def test_new_functions_are_picked_up_from_the_header(tmp_path):
     ours, cas = h.check_ours(), h.check_casadi()
     np.testing.assert_allclose(cas["rnea"], ours["inverse_dynamics"], rtol=0, atol=1e-10)
     np.testing.assert_allclose(cas["aba"], ours["forward_dynamics_ldlt"], rtol=0, atol=1e-10)
+
+
+# --- the derivatives (issue 17) ----------------------------------------------------------------
+DERIVATIVE_LABELS = {"inverse_dynamics_derivatives", "inverse_dynamics_derivatives+mass_matrix",
+                     "forward_dynamics_derivatives"}
+
+
+def test_derivative_rows_are_timed(h):
+    assert h.has_deriv
+    _positive(h.ours(), DERIVATIVE_LABELS)
+    _positive(h.casadi(), {"rnea_derivatives", "aba_derivatives"})
+
+
+def test_derivative_agreement_with_casadi(h):
+    """Both drivers print the same derivative outputs, the agreement check covers them, and
+    CasADi's Jacobians of its RNEA and ABA agree with ours."""
+    import speed
+
+    got = speed.agreement(h, None)["casadi"]
+    assert set(speed.DERIVATIVE_KEYS) <= set(got)
+    assert max(got[k] for k in speed.DERIVATIVE_KEYS) < speed.TOLERANCE
+    N = h.robot.ndof
+    ours = h.check_ours(state=3)
+    assert ours["dfd_du"].shape == (N * N,) and ours["fdd_ddtheta"].shape == (N,)
+    # dFD/du = I^-1: the product with our mass matrix is the identity (not a copy of it)
+    I = ours["mass_matrix"].reshape(N, N)
+    np.testing.assert_allclose(ours["dfd_du"].reshape(N, N) @ I, np.eye(N), rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("key", ["du_dtheta", "dfd_dtheta", "dfd_du", "fdd_ddtheta"])
+def test_derivative_agreement_sees_a_difference(h, monkeypatch, key):
+    import speed
+
+    real = h.check_casadi
+
+    def off(state=0):
+        res = real(state)
+        res[key] = res[key] + 1e-6
+        return res
+
+    monkeypatch.setattr(h, "check_casadi", off)
+    assert speed.agreement(h, None)["casadi"][key] > speed.TOLERANCE
+
+
+@pytest.fixture(scope="module")
+def pin_exe():
+    """Pinocchio's driver, built in the checkout's build/bench (minutes the first time, then
+    cached there, as make bench does)."""
+    pytest.importorskip("pinocchio")
+    keep = harness.BUILD
+    harness.BUILD = harness.ROOT / "build" / "bench"
+    try:
+        return harness.build_pinocchio()
+    finally:
+        harness.BUILD = keep
+
+
+def test_pinocchio_derivatives_agree_with_ours(h, pin_exe):
+    """computeRNEADerivatives (with its M) and computeABADerivatives (with ddq and Minv) as
+    the driver prints them, in our coordinate order: equal to ours and to Pinocchio's Python
+    (checks/pinocchio.py) at a bench state, and the agreement check covers them."""
+    import speed
+    from gen_rp.checks.pinocchio import aba_derivatives, rnea_derivatives
+
+    N, st, p = h.robot.ndof, h.st, h.robot.params()
+    pin = h.check_pinocchio(pin_exe, 2)
+    _, dq, dv, M = rnea_derivatives(p, st["theta"][2], st["dtheta"][2], st["ddtheta"][2])
+    dd, fq, fv, Minv = aba_derivatives(p, st["theta"][2], st["dtheta"][2], st["u"][2])
+    for key, ref in (("du_dtheta", dq), ("du_ddtheta", dv), ("rnea_M", M), ("fdd_ddtheta", dd),
+                     ("dfd_dtheta", fq), ("dfd_ddtheta", fv), ("dfd_du", Minv)):
+        np.testing.assert_allclose(pin[key], np.ravel(ref), rtol=0, atol=1e-9, err_msg=key)
+    got = speed.agreement(h, pin_exe)["pinocchio"]
+    assert set(speed.DERIVATIVE_KEYS) | {"rnea_M"} <= set(got)
+    assert max(got.values()) < speed.TOLERANCE
+    _positive(h.pinocchio(pin_exe), {"computeRNEADerivatives", "computeABADerivatives"})
+    real = h.check_pinocchio
+
+    def off(exe, state=0):
+        res = real(exe, state)
+        res["rnea_M"] = res["rnea_M"] + 1e-6
+        return res
+
+    h.check_pinocchio = off
+    try:
+        assert speed.agreement(h, pin_exe)["pinocchio"]["rnea_M"] > speed.TOLERANCE
+    finally:
+        del h.check_pinocchio

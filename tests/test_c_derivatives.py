@@ -235,8 +235,10 @@ def test_functions_bring_what_they_call():
 
 
 def test_sincos_hook(tmp_path):
-    """Every sine and cosine goes through P_SINCOS: once per angle in the lowered function,
-    and in the ones it is composed of (FD 3 + its derivatives' ID 3 + I 2: q1 is not in I)."""
+    """Every sine and cosine goes through P_SINCOS: once per angle in each lowered function
+    (the forward-dynamics derivatives are one since forward mode runs through the ABA
+    recursion), and in the functions each of the RK4 step's four stages calls (with A, B:
+    P_forward_dynamics for the values, P_forward_dynamics_derivatives)."""
     files = generate(Robot(3), Options(functions=("rk4_step",))).files
     write_files(files, tmp_path / "rp3")
     (tmp_path / "hook.h").write_text("extern int hook_calls;\n")
@@ -262,4 +264,4 @@ int main(void) {
                           "-o", str(exe)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
-    assert out == "3 8 32 12", out
+    assert out == "3 3 24 12", out

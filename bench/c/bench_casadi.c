@@ -6,6 +6,7 @@
 #endif
 #include "timing.h"
 #include "cas.h"
+#include "cas_deriv.h"   /* casadi.jacobian of its RNEA and ABA (issue 17) */
 
 /* Work vectors sized by CasADi's own *_work(). */
 typedef struct cas_fn {
@@ -45,13 +46,19 @@ int main(int argc, char **argv)
     cas_fn jac = {cas_tip_jacobian, cas_tip_jacobian_work, 0, 0, 0, 0};
     cas_fn g_rnea = {cas_gravity_rnea, cas_gravity_rnea_work, 0, 0, 0, 0};
     cas_fn g_dV = {cas_gravity_dV, cas_gravity_dV_work, 0, 0, 0, 0};
-    double *M, *out, position[3], rotation[9], *jacobian;
+    cas_fn drnea = {cas_rnea_derivatives, cas_rnea_derivatives_work, 0, 0, 0, 0};
+    cas_fn daba = {cas_aba_derivatives, cas_aba_derivatives_work, 0, 0, 0, 0};
+    double *M, *out, position[3], rotation[9], *jacobian, *d1, *d2, *d3, *dd;
     int N;
     bench_args(argc, argv, &cfg, &st);
     N = st.N;
     M = bench_alloc(N * N);
     out = bench_alloc(N);
     jacobian = bench_alloc(6 * N);
+    d1 = bench_alloc(N * N);
+    d2 = bench_alloc(N * N);
+    d3 = bench_alloc(N * N);
+    dd = bench_alloc(N);
     cas_setup(&dyn);
     cas_setup(&aba);
     cas_setup(&rnea);
@@ -59,6 +66,8 @@ int main(int argc, char **argv)
     cas_setup(&jac);
     cas_setup(&g_rnea);
     cas_setup(&g_dV);
+    cas_setup(&drnea);
+    cas_setup(&daba);
     dyn.res[0] = M;
     dyn.res[1] = out;
     aba.res[0] = out;
@@ -68,6 +77,12 @@ int main(int argc, char **argv)
     jac.res[0] = jacobian;
     g_rnea.res[0] = out;
     g_dV.res[0] = out;
+    drnea.res[0] = d1;
+    drnea.res[1] = d2;
+    daba.res[0] = dd;
+    daba.res[1] = d1;
+    daba.res[2] = d2;
+    daba.res[3] = d3;
 #define TH (st.theta + s_ * N)
 #define DTH (st.dtheta + s_ * N)
 #define U (st.u + s_ * N)
@@ -91,6 +106,14 @@ int main(int argc, char **argv)
         bench_print("gravity_rnea", out, N);
         CALL2(g_dV, TH, st.params);
         bench_print("gravity_dV", out, N);
+        CALL4(drnea, TH, DTH, DDTH, st.params);
+        bench_print("du_dtheta", d1, N * N);
+        bench_print("du_ddtheta", d2, N * N);
+        CALL4(daba, TH, DTH, U, st.params);
+        bench_print("fdd_ddtheta", dd, N);
+        bench_print("dfd_dtheta", d1, N * N);
+        bench_print("dfd_ddtheta", d2, N * N);
+        bench_print("dfd_du", d3, N * N);
         return 0;
     }
     BENCH_TIME(cfg, st, "crba+rnea",
@@ -101,5 +124,7 @@ int main(int argc, char **argv)
     BENCH_TIME(cfg, st, "tip_pose+tip_jacobian", (CALL2(pose, TH, st.params), CALL2(jac, TH, st.params)));
     BENCH_TIME(cfg, st, "gravity_rnea", CALL2(g_rnea, TH, st.params));
     BENCH_TIME(cfg, st, "gravity_dV", CALL2(g_dV, TH, st.params));
+    BENCH_TIME(cfg, st, "rnea_derivatives", CALL4(drnea, TH, DTH, DDTH, st.params));
+    BENCH_TIME(cfg, st, "aba_derivatives", CALL4(daba, TH, DTH, U, st.params));
     return 0;
 }

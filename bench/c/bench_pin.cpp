@@ -1,5 +1,7 @@
 // Pinocchio (C++) on any gen-rp robot: crba + nonLinearEffects, aba, rnea,
-// framesForwardKinematics + computeFrameJacobian at the tip frame, computeGeneralizedGravity; ns per call,
+// framesForwardKinematics + computeFrameJacobian at the tip frame, computeGeneralizedGravity,
+// computeRNEADerivatives (dtau/dq, dtau/dv and M) and computeABADerivatives (ddq, ddq/dq, ddq/dv,
+// Minv; issue 17); ns per call,
 // best of several runs, the same loop and states as bench_rp.c (timing.h).
 // The robot comes from a text file that bench/harness.py writes from
 // gen_rp.pin_reference.build_model(p), so it is the model the tests check:
@@ -15,6 +17,8 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
+#include <pinocchio/algorithm/aba-derivatives.hpp>
 
 #include "timing.h"
 
@@ -106,6 +110,22 @@ int main(int argc, char **argv)
         bench_print("tip_jacobian", Jt.data(), 6 * N);
         x = pin::computeGeneralizedGravity(model, data, q[s_]);
         bench_print("gravity", x.data(), N);
+        // the derivatives: Pinocchio fills the upper triangle of M and Minv; row-major prints
+        pin::computeRNEADerivatives(model, data, q[s_], v[s_], a[s_]);
+        Eigen::MatrixXd D = data.dtau_dq.transpose();
+        bench_print("dtau_dq", D.data(), N * N);
+        D = data.dtau_dv.transpose();
+        bench_print("dtau_dv", D.data(), N * N);
+        D = data.M.transpose();
+        bench_print("rnea_M", D.data(), N * N);
+        pin::computeABADerivatives(model, data, q[s_], v[s_], tau[s_]);
+        bench_print("aba_ddq", data.ddq.data(), N);
+        D = data.ddq_dq.transpose();
+        bench_print("ddq_dq", D.data(), N * N);
+        D = data.ddq_dv.transpose();
+        bench_print("ddq_dv", D.data(), N * N);
+        D = data.Minv.transpose();
+        bench_print("Minv", D.data(), N * N);
         return 0;
     }
     BENCH_TIME(cfg, st, "crba+nonLinearEffects",
@@ -116,5 +136,7 @@ int main(int argc, char **argv)
                (pin::framesForwardKinematics(model, data, q[s_]),
                 pin::computeFrameJacobian(model, data, q[s_], tip, world, J)));
     BENCH_TIME(cfg, st, "computeGeneralizedGravity", pin::computeGeneralizedGravity(model, data, q[s_]));
+    BENCH_TIME(cfg, st, "computeRNEADerivatives", pin::computeRNEADerivatives(model, data, q[s_], v[s_], a[s_]));
+    BENCH_TIME(cfg, st, "computeABADerivatives", pin::computeABADerivatives(model, data, q[s_], v[s_], tau[s_]));
     return 0;
 }

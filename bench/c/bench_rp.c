@@ -2,7 +2,8 @@
  *
  * Built by bench/harness.py with -DP=<prefix> -DHEADER='"<prefix>.h"' and, where the
  * header declares them, -DHAVE_FD_LDLT (P_forward_dynamics_ldlt), -DHAVE_ID
- * (P_inverse_dynamics) and -DHAVE_KIN (P_tip_pose, P_tip_jacobian, P_gravity).  BENCH_SINCOS is the sine/cosine pair timed alone, the same
+ * (P_inverse_dynamics), -DHAVE_KIN (P_tip_pose, P_tip_jacobian, P_gravity) and -DHAVE_DERIV
+ * (P_inverse_dynamics_derivatives, P_forward_dynamics_derivatives, issue 17).  BENCH_SINCOS is the sine/cosine pair timed alone, the same
  * binding as the P_SINCOS of the build (libm's by default); with -DBENCH_TRIG_TABLE the
  * driver owns the lookup table of trig_table.h and fills it before timing.
  * Usage: bench_rp STATES [RUNS TARGET_MS | check [STATE]] */
@@ -37,6 +38,9 @@ int main(int argc, char **argv)
 #ifdef HAVE_KIN
     double position[3], rotation[9], *jacobian;
 #endif
+#ifdef HAVE_DERIV
+    double *d1, *d2, *d3, *dd;
+#endif
     int N, status = 0;
     bench_args(argc, argv, &cfg, &st);
     N = st.N;
@@ -45,6 +49,12 @@ int main(int argc, char **argv)
     out = bench_alloc(N);
 #ifdef HAVE_KIN
     jacobian = bench_alloc(6 * N);
+#endif
+#ifdef HAVE_DERIV
+    d1 = bench_alloc(N * N);
+    d2 = bench_alloc(N * N);
+    d3 = bench_alloc(N * N);
+    dd = bench_alloc(N);
 #endif
     F(default_params)(&p);
 #ifdef BENCH_TRIG_TABLE
@@ -86,6 +96,16 @@ int main(int argc, char **argv)
         status |= F(gravity)(&p, TH, out);
         bench_print("gravity", out, N);
 #endif
+#ifdef HAVE_DERIV
+        status |= F(inverse_dynamics_derivatives)(&p, TH, DTH, DDTH, d1, d2);
+        bench_print("du_dtheta", d1, N * N);
+        bench_print("du_ddtheta", d2, N * N);
+        status |= F(forward_dynamics_derivatives)(&p, TH, DTH, U, dd, d1, d2, d3);
+        bench_print("fdd_ddtheta", dd, N);
+        bench_print("dfd_dtheta", d1, N * N);
+        bench_print("dfd_ddtheta", d2, N * N);
+        bench_print("dfd_du", d3, N * N);
+#endif
         printf("status %d\n", status);
         return 0;
     }
@@ -105,6 +125,10 @@ int main(int argc, char **argv)
             status |= F(tip_jacobian)(&p, TH, jacobian);
             status |= F(gravity)(&p, TH, out);
 #endif
+#ifdef HAVE_DERIV
+            status |= F(inverse_dynamics_derivatives)(&p, TH, DTH, DDTH, d1, d2);
+            status |= F(forward_dynamics_derivatives)(&p, TH, DTH, U, dd, d1, d2, d3);
+#endif
         }
         if (status) bench_die("a function failed at a benchmark state");
     }
@@ -122,6 +146,15 @@ int main(int argc, char **argv)
     BENCH_TIME(cfg, st, "tip_pose+tip_jacobian",
                ((void)F(tip_pose)(&p, TH, position, rotation), (void)F(tip_jacobian)(&p, TH, jacobian)));
     BENCH_TIME(cfg, st, "gravity", (void)F(gravity)(&p, TH, out));
+#endif
+#ifdef HAVE_DERIV
+    BENCH_TIME(cfg, st, "inverse_dynamics_derivatives",
+               (void)F(inverse_dynamics_derivatives)(&p, TH, DTH, DDTH, d1, d2));
+    /* Pinocchio's computeRNEADerivatives gives M (du/dddtheta) too */
+    BENCH_TIME(cfg, st, "inverse_dynamics_derivatives+mass_matrix",
+               ((void)F(inverse_dynamics_derivatives)(&p, TH, DTH, DDTH, d1, d2), F(mass_matrix)(&p, TH, d3)));
+    BENCH_TIME(cfg, st, "forward_dynamics_derivatives",
+               (void)F(forward_dynamics_derivatives)(&p, TH, DTH, U, dd, d1, d2, d3));
 #endif
     {
         double acc = 0;

@@ -16,9 +16,9 @@
  * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics_derivatives: 169 adds, 246 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_derivatives: 459 adds, 646 muls, 6 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
- * mixed3_forward_dynamics_derivatives: 461 adds, 673 muls, 21 divs, 14 calls (sin/cos included in calls)
- * mixed3_rk4_step: 3468 adds, 4469 muls, 85 divs, 56 calls (sin/cos included in calls)
+ * mixed3_rk4_step: 3896 adds, 5009 muls, 37 divs, 32 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_batch: 109 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics_batch: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_dynamics_batch: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -1450,74 +1450,1067 @@ int mixed3_inverse_dynamics_derivatives(const mixed3_params *p, const mixed3_rea
     return mixed3_OK;
 }
 
-/* L D L^T of the symmetric a (L overwrites its strict lower triangle, D goes to d): 0, or 1
- * if a pivot is not clearly positive. */
-static int mixed3_deriv_ldlt(mixed3_real a[mixed3_NDOF * mixed3_NDOF], mixed3_real d[mixed3_NDOF])
+/* d/d theta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_0(const mixed3_real *v, mixed3_real *res)
 {
-    int i, j, k;
-    for (j = 0; j < 4; ++j) {
-        mixed3_real dj = a[j * 4 + j];
-        for (k = 0; k < j; ++k) dj -= a[j * 4 + k] * a[j * 4 + k] * d[k];
-        if (!(dj > 7.105427357601002e-15 * fabs(a[j * 4 + j]))) return 1;
-        d[j] = dj;
-        for (i = j + 1; i < 4; ++i) {
-            mixed3_real w = a[i * 4 + j];
-            for (k = 0; k < j; ++k) w -= a[i * 4 + k] * a[j * 4 + k] * d[k];
-            a[i * 4 + j] = w / dj;
-        }
-    }
-    return 0;
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real l3 = v[3];
+    const mixed3_real dq3 = v[5];
+    const mixed3_real c2_4 = v[11];
+    const mixed3_real x2 = v[12];
+    const mixed3_real x3 = v[13];
+    const mixed3_real x6 = v[17];
+    const mixed3_real Dp_c3_3_wp3_y = v[18];
+    const mixed3_real x7 = v[19];
+    const mixed3_real x8 = v[21];
+    const mixed3_real x9 = v[23];
+    const mixed3_real m3 = v[25];
+    const mixed3_real Dp_b3_0_wp3_x = v[29];
+    const mixed3_real Dp_b3_0_wp3_y = v[30];
+    const mixed3_real Dp_b3_1_wp3_x = v[32];
+    const mixed3_real Dp_b3_1_wp3_y = v[33];
+    const mixed3_real Dp_b3_2_wp3_x = v[35];
+    const mixed3_real Dp_b3_2_wp3_y = v[36];
+    const mixed3_real x30 = v[38];
+    const mixed3_real Dp_b3_3_wp3_y = v[39];
+    const mixed3_real x31 = v[40];
+    const mixed3_real x32 = v[43];
+    const mixed3_real x35 = v[45];
+    const mixed3_real Di3_qq = v[52];
+    const mixed3_real Di3_ll = v[53];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real Ia3_00 = v[58];
+    const mixed3_real Ia3_01 = v[59];
+    const mixed3_real Ia3_04 = v[60];
+    const mixed3_real Ia3_11 = v[61];
+    const mixed3_real Ia3_14 = v[62];
+    const mixed3_real Ia3_44 = v[63];
+    const mixed3_real pa3_0 = v[64];
+    const mixed3_real pa3_1 = v[66];
+    const mixed3_real pa3_3 = v[69];
+    const mixed3_real pa3_4 = v[70];
+    const mixed3_real x45 = v[72];
+    const mixed3_real Ic3h_01 = v[73];
+    const mixed3_real x46 = v[74];
+    const mixed3_real x47 = v[75];
+    const mixed3_real x48 = v[76];
+    const mixed3_real Ic3h_11 = v[77];
+    const mixed3_real x49 = v[78];
+    const mixed3_real x50 = v[79];
+    const mixed3_real x51 = v[80];
+    const mixed3_real x52 = v[81];
+    const mixed3_real Ic3z_13 = v[82];
+    const mixed3_real Ic3z_34 = v[83];
+    const mixed3_real x56 = v[86];
+    const mixed3_real It2_33 = v[88];
+    const mixed3_real uj2l = v[89];
+    const mixed3_real Di2_ll = v[90];
+    const mixed3_real Dp_Di2_ll_It2_33 = v[91];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Dp_Di1_qq_It1_22 = v[95];
+    const mixed3_real x61 = v[98];
+    const mixed3_real Dp_dd1q_Ia2_25 = v[101];
+    const mixed3_real Dp_dd1q_It2_24 = v[102];
+    const mixed3_real x62 = v[103];
+    const mixed3_real Dp_dd2l_Ic3z_13 = v[104];
+    const mixed3_real Dp_dd2l_Ic3z_34 = v[105];
+    const mixed3_real Dp_dd2l_It2_33 = v[106];
+    const mixed3_real x72 = v[108];
+    const mixed3_real x73 = v[109];
+    const mixed3_real x74 = v[110];
+    const mixed3_real x75 = v[111];
+    const mixed3_real Dt1_c3_0 = -dq3*x2;
+    const mixed3_real Dt1_c3_1 = -dq3*x3;
+    const mixed3_real Dt1_c3_3 = -Dp_c3_3_wp3_y*x2;
+    const mixed3_real Dt1_c3_4 = -x2*x9 + x3*x6;
+    const mixed3_real Dt1_c3_5 = x2*x8 + x3*x7;
+    const mixed3_real Dt1_b3_0 = Dp_b3_0_wp3_x*x3 - Dp_b3_0_wp3_y*x2;
+    const mixed3_real Dt1_b3_1 = Dp_b3_1_wp3_x*x3 - Dp_b3_1_wp3_y*x2;
+    const mixed3_real Dt1_b3_2 = Dp_b3_2_wp3_x*x3 - Dp_b3_2_wp3_y*x2;
+    const mixed3_real Dt1_b3_3 = -Dp_b3_3_wp3_y*x2;
+    const mixed3_real Dt1_b3_4 = -x2*x32 + x3*x30;
+    const mixed3_real Dt1_b3_5 = x3*x31;
+    const mixed3_real Dt1_pt3_1 = Dt1_b3_1 - Dt1_b3_5*l3;
+    const mixed3_real Dt1_pt3_2 = Dt1_b3_2 + Dt1_b3_4*l3;
+    const mixed3_real Dt1_pa3_0 = Dt1_b3_0 + Dt1_c3_0*Ia3_00 + Dt1_c3_1*Ia3_01 + Dt1_c3_4*Ia3_04 - Dt1_pt3_2*x38;
+    const mixed3_real Dt1_pa3_1 = Dt1_c3_0*Ia3_01 + Dt1_c3_1*Ia3_11 + Dt1_c3_4*Ia3_14 - Dt1_c3_5*x35 + Dt1_pt3_1 - Dt1_pt3_2*x39;
+    const mixed3_real Dt1_pa3_3 = -Dt1_b3_3*x40 + Dt1_b3_3;
+    const mixed3_real Dt1_pa3_4 = Dt1_b3_4 + Dt1_c3_0*Ia3_04 + Dt1_c3_1*Ia3_14 + Dt1_c3_4*Ia3_44 - Dt1_pt3_2*x41;
+    const mixed3_real Dt1_pa3_5 = Dt1_b3_5 - Dt1_c3_1*x35 + Dt1_c3_5*m3;
+    const mixed3_real Dt1_Ic3h_01 = Ia3_00*c3 - x46;
+    const mixed3_real Dt1_Ic3h_11 = -Ia3_11*s3 + x45;
+    const mixed3_real Dt1_Ic3z_11 = Dt1_Ic3h_01*s3 + Dt1_Ic3h_11*c3 + Ic3h_01*c3 - Ic3h_11*s3;
+    const mixed3_real Dt1_Ic3z_13 = c3*x47 - c3*x50 - s3*x48 - s3*x49;
+    const mixed3_real Dt1_Ic3z_14 = c3*x48 + c3*x49 + s3*x47 - s3*x50;
+    const mixed3_real Dt1_Ic3z_15 = s3*x35;
+    const mixed3_real Dt1_Ic3z_33 = -c3*x51 + s3*x52;
+    const mixed3_real Dt1_Ic3z_34 = -c3*x52 - s3*x51;
+    const mixed3_real Dt1_pc3t_1 = Dt1_pa3_0*s3 + Dt1_pa3_1*c3 + c3*pa3_0 - pa3_1*s3;
+    const mixed3_real Dt1_pc3t_3 = Dt1_pa3_3*c3 - Dt1_pa3_4*s3 - c3*pa3_4 - pa3_3*s3;
+    const mixed3_real Dt1_It2_22 = Dt1_Ic3z_11 - Dt1_Ic3z_15*x56;
+    const mixed3_real Dt1_pt2_2 = -Dt1_pa3_5*l2 + Dt1_pc3t_1;
+    const mixed3_real Dt1_Di2_ll = Dp_Di2_ll_It2_33*Dt1_Ic3z_33;
+    const mixed3_real Dt1_W2_2l = Di2_ll*Dt1_Ic3z_13 + Dt1_Di2_ll*Ic3z_13;
+    const mixed3_real Dt1_W2_3l = Di2_ll*Dt1_Ic3z_33 + Dt1_Di2_ll*It2_33;
+    const mixed3_real Dt1_Ia2_22 = -Dt1_Ic3z_13*x57 + Dt1_It2_22 - Dt1_W2_2l*Ic3z_13;
+    const mixed3_real Dt1_Ia2_25 = Dt1_Ic3z_14 - Dt1_Ic3z_34*x57 - Dt1_W2_2l*Ic3z_34;
+    const mixed3_real Dt1_pa2_2 = -Dt1_Ic3z_15*c2_4 + Dt1_W2_2l*uj2l - Dt1_pc3t_3*x57 + Dt1_pt2_2;
+    const mixed3_real Dt1_pa2_3 = Dt1_W2_3l*uj2l - Dt1_pc3t_3*x58 + Dt1_pc3t_3;
+    const mixed3_real Dt1_pt1_2 = Dt1_pa2_2 + 0.4*Dt1_pa2_3;
+    const mixed3_real Dt1_Di1_qq = Dp_Di1_qq_It1_22*Dt1_Ia2_22;
+    const mixed3_real Dt1_dd1q = -Di1_qq*Dt1_pt1_2 + Dp_dd1q_Ia2_25*Dt1_Ia2_25 - Dp_dd1q_It2_24*Dt1_Ic3z_15 + Dt1_Di1_qq*x61;
+    const mixed3_real x63 = 0.4*Dt1_dd1q;
+    const mixed3_real Dt1_dd2l = -Di2_ll*Dt1_pc3t_3 + Dp_dd2l_Ic3z_13*Dt1_Ic3z_13 + Dp_dd2l_Ic3z_34*Dt1_Ic3z_34 + Dp_dd2l_It2_33*Dt1_Ic3z_33 + Dt1_Di2_ll*x62 - Dt1_dd1q*x57 - x58*x63;
+    const mixed3_real Dt1_a2_3 = Dt1_dd2l + x63;
+    const mixed3_real Dt1_ar3_0 = Dt1_dd1q*s3 + x73;
+    const mixed3_real Dt1_ar3_1 = Dt1_dd1q*c3 - x72;
+    const mixed3_real Dt1_ar3_3 = Dt1_a2_3*c3 - x75;
+    const mixed3_real Dt1_ar3_4 = -Dt1_a2_3*s3 - x74;
+    const mixed3_real Dt1_ap3_0 = Dt1_ar3_0 + Dt1_c3_0;
+    const mixed3_real Dt1_ap3_1 = Dt1_ar3_1 + Dt1_c3_1;
+    const mixed3_real Dt1_ap3_3 = Dt1_ar3_3 + Dt1_c3_3;
+    const mixed3_real Dt1_ap3_4 = Dt1_ar3_4 + Dt1_c3_4;
+    const mixed3_real Dt1_dd3q = -Di3_qq*Dt1_pt3_2 - Dt1_ap3_0*x38 - Dt1_ap3_1*x39 - Dt1_ap3_4*x41;
+    const mixed3_real Dt1_dd3l = -Di3_ll*Dt1_b3_3 - Dt1_ap3_3*x40;
+    res[5] = Dt1_dd1q;
+    res[9] = Dt1_dd3q;
+    res[13] = Dt1_dd2l;
+    res[17] = Dt1_dd3l;
 }
 
-/* b <- s (L D L^T)^-1 b for the NDOF x NDOF row-major b, all columns at once. */
-static void mixed3_deriv_solve(const mixed3_real a[mixed3_NDOF * mixed3_NDOF], const mixed3_real d[mixed3_NDOF],
-        mixed3_real b[mixed3_NDOF * mixed3_NDOF], const mixed3_real s)
+/* d/d dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_1(const mixed3_real *v, mixed3_real *res)
 {
-    int i, k, c;
-    for (i = 0; i < 4; ++i) {  /* L y = b */
-        for (k = 0; k < i; ++k) {
-            const mixed3_real l = a[i * 4 + k];
-            for (c = 0; c < 4; ++c) b[i * 4 + c] -= l * b[k * 4 + c];
-        }
-    }
-    for (i = 0; i < 4; ++i) {  /* D z = y, with the sign s */
-        const mixed3_real r = s / d[i];
-        for (c = 0; c < 4; ++c) b[i * 4 + c] *= r;
-    }
-    for (i = 4 - 1; i >= 0; --i) {  /* L^T x = z */
-        for (k = i + 1; k < 4; ++k) {
-            const mixed3_real l = a[k * 4 + i];
-            for (c = 0; c < 4; ++c) b[i * 4 + c] -= l * b[k * 4 + c];
-        }
-    }
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real l3 = v[3];
+    const mixed3_real dq1 = v[4];
+    const mixed3_real dq3 = v[5];
+    const mixed3_real dl2 = v[6];
+    const mixed3_real Dp_c2_3_dq1 = v[10];
+    const mixed3_real x6 = v[17];
+    const mixed3_real Dp_c3_3_wp3_y = v[18];
+    const mixed3_real x7 = v[19];
+    const mixed3_real x8 = v[21];
+    const mixed3_real x9 = v[23];
+    const mixed3_real m3 = v[25];
+    const mixed3_real Dp_b2_3_dq1 = v[28];
+    const mixed3_real Dp_b3_0_wp3_x = v[29];
+    const mixed3_real Dp_b3_0_wp3_y = v[30];
+    const mixed3_real Dp_b3_1_wp3_x = v[32];
+    const mixed3_real Dp_b3_1_wp3_y = v[33];
+    const mixed3_real Dp_b3_2_wp3_x = v[35];
+    const mixed3_real Dp_b3_2_wp3_y = v[36];
+    const mixed3_real x30 = v[38];
+    const mixed3_real Dp_b3_3_wp3_y = v[39];
+    const mixed3_real x31 = v[40];
+    const mixed3_real x32 = v[43];
+    const mixed3_real x35 = v[45];
+    const mixed3_real Di3_qq = v[52];
+    const mixed3_real Di3_ll = v[53];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real Ia3_00 = v[58];
+    const mixed3_real Ia3_01 = v[59];
+    const mixed3_real Ia3_04 = v[60];
+    const mixed3_real Ia3_11 = v[61];
+    const mixed3_real Ia3_14 = v[62];
+    const mixed3_real Ia3_44 = v[63];
+    const mixed3_real x55 = v[85];
+    const mixed3_real Di2_ll = v[90];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Dp_dd1q_ap1_3 = v[99];
+    const mixed3_real Dv0_c3_0 = c3*dq3;
+    const mixed3_real Dv0_c3_1 = -dq3*s3;
+    const mixed3_real Dv0_c3_3 = Dp_c3_3_wp3_y*c3;
+    const mixed3_real Dv0_c3_4 = c3*x9 + s3*x6;
+    const mixed3_real Dv0_c3_5 = -c3*x8 + s3*x7;
+    const mixed3_real Dv0_b3_0 = Dp_b3_0_wp3_x*s3 + Dp_b3_0_wp3_y*c3;
+    const mixed3_real Dv0_b3_1 = Dp_b3_1_wp3_x*s3 + Dp_b3_1_wp3_y*c3;
+    const mixed3_real Dv0_b3_2 = Dp_b3_2_wp3_x*s3 + Dp_b3_2_wp3_y*c3;
+    const mixed3_real Dv0_b3_3 = Dp_b3_3_wp3_y*c3;
+    const mixed3_real Dv0_b3_4 = c3*x32 + s3*x30;
+    const mixed3_real Dv0_b3_5 = s3*x31;
+    const mixed3_real Dv0_pt3_1 = Dv0_b3_1 - Dv0_b3_5*l3;
+    const mixed3_real Dv0_pt3_2 = Dv0_b3_2 + Dv0_b3_4*l3;
+    const mixed3_real Dv0_pa3_0 = Dv0_b3_0 + Dv0_c3_0*Ia3_00 + Dv0_c3_1*Ia3_01 + Dv0_c3_4*Ia3_04 - Dv0_pt3_2*x38;
+    const mixed3_real Dv0_pa3_1 = Dv0_c3_0*Ia3_01 + Dv0_c3_1*Ia3_11 + Dv0_c3_4*Ia3_14 - Dv0_c3_5*x35 + Dv0_pt3_1 - Dv0_pt3_2*x39;
+    const mixed3_real Dv0_pa3_3 = -Dv0_b3_3*x40 + Dv0_b3_3;
+    const mixed3_real Dv0_pa3_4 = Dv0_b3_4 + Dv0_c3_0*Ia3_04 + Dv0_c3_1*Ia3_14 + Dv0_c3_4*Ia3_44 - Dv0_pt3_2*x41;
+    const mixed3_real Dv0_pa3_5 = Dv0_b3_5 - Dv0_c3_1*x35 + Dv0_c3_5*m3;
+    const mixed3_real Dv0_pc3t_1 = Dv0_pa3_0*s3 + Dv0_pa3_1*c3;
+    const mixed3_real Dv0_pc3t_3 = Dv0_pa3_3*c3 - Dv0_pa3_4*s3;
+    const mixed3_real Dv0_pt2_2 = -Dv0_pa3_5*l2 + Dv0_pc3t_1;
+    const mixed3_real Dv0_pt2_3 = Dp_b2_3_dq1 + Dv0_pc3t_3;
+    const mixed3_real Dv0_pa2_2 = Dv0_pt2_2 - Dv0_pt2_3*x57 + 2.0*dl2*x55;
+    const mixed3_real Dv0_pa2_3 = -Dv0_pt2_3*x58 + Dv0_pt2_3;
+    const mixed3_real Dv0_pt1_2 = Dv0_pa2_2 + 0.4*Dv0_pa2_3;
+    const mixed3_real Dv0_dd1q = -Di1_qq*Dv0_pt1_2 - 0.8*Dp_dd1q_ap1_3*dq1;
+    const mixed3_real Dv0_ap2_3 = Dp_c2_3_dq1 + 0.4*Dv0_dd1q;
+    const mixed3_real Dv0_dd2l = -Di2_ll*Dv0_pt2_3 - Dv0_ap2_3*x58 - Dv0_dd1q*x57;
+    const mixed3_real Dv0_a2_3 = Dv0_ap2_3 + Dv0_dd2l;
+    const mixed3_real Dv0_ar3_0 = Dv0_dd1q*s3;
+    const mixed3_real Dv0_ar3_1 = Dv0_dd1q*c3;
+    const mixed3_real Dv0_ar3_3 = Dv0_a2_3*c3;
+    const mixed3_real Dv0_ar3_4 = -Dv0_a2_3*s3;
+    const mixed3_real Dv0_ap3_0 = Dv0_ar3_0 + Dv0_c3_0;
+    const mixed3_real Dv0_ap3_1 = Dv0_ar3_1 + Dv0_c3_1;
+    const mixed3_real Dv0_ap3_3 = Dv0_ar3_3 + Dv0_c3_3;
+    const mixed3_real Dv0_ap3_4 = Dv0_ar3_4 + Dv0_c3_4;
+    const mixed3_real Dv0_dd3q = -Di3_qq*Dv0_pt3_2 - Dv0_ap3_0*x38 - Dv0_ap3_1*x39 - Dv0_ap3_4*x41;
+    const mixed3_real Dv0_dd3l = -Di3_ll*Dv0_b3_3 - Dv0_ap3_3*x40;
+    res[20] = Dv0_dd1q;
+    res[24] = Dv0_dd3q;
+    res[28] = Dv0_dd2l;
+    res[32] = Dv0_dd3l;
 }
 
-/* dFD/dx = -I^-1 dID/dx at ddtheta = FD(x), dFD/du = I^-1; outputs written only on success. */
+/* d/d dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_2(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real l3 = v[3];
+    const mixed3_real dl3 = v[7];
+    const mixed3_real x2 = v[12];
+    const mixed3_real x3 = v[13];
+    const mixed3_real Dp_c3_3_dq3 = v[20];
+    const mixed3_real x8 = v[21];
+    const mixed3_real x9 = v[23];
+    const mixed3_real m3 = v[25];
+    const mixed3_real Dp_b3_0_dq3 = v[31];
+    const mixed3_real Dp_b3_1_dq3 = v[34];
+    const mixed3_real Dp_b3_2_dq3 = v[37];
+    const mixed3_real Dp_b3_3_dq3 = v[41];
+    const mixed3_real x32 = v[43];
+    const mixed3_real x35 = v[45];
+    const mixed3_real Di3_qq = v[52];
+    const mixed3_real Di3_ll = v[53];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real Ia3_00 = v[58];
+    const mixed3_real Ia3_01 = v[59];
+    const mixed3_real Ia3_04 = v[60];
+    const mixed3_real Ia3_11 = v[61];
+    const mixed3_real Ia3_14 = v[62];
+    const mixed3_real Ia3_44 = v[63];
+    const mixed3_real Di2_ll = v[90];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Dv1_pt3_1 = Dp_b3_1_dq3 - l3*x32;
+    const mixed3_real Dv1_pa3_0 = Dp_b3_0_dq3 - Dp_b3_2_dq3*x38 + Ia3_00*x3 - Ia3_01*x2 + Ia3_04*x8;
+    const mixed3_real Dv1_pa3_1 = -Dp_b3_2_dq3*x39 + Dv1_pt3_1 + Ia3_01*x3 - Ia3_11*x2 + Ia3_14*x8 - x35*x9;
+    const mixed3_real Dv1_pa3_3 = -Dp_b3_3_dq3*x40 + Dp_b3_3_dq3;
+    const mixed3_real Dv1_pa3_4 = -Dp_b3_2_dq3*x41 + Ia3_04*x3 - Ia3_14*x2 + 2.0*Ia3_44*dl3;
+    const mixed3_real Dv1_pa3_5 = m3*x9 + x2*x35 + x32;
+    const mixed3_real Dv1_pc3t_1 = Dv1_pa3_0*s3 + Dv1_pa3_1*c3;
+    const mixed3_real Dv1_pc3t_3 = Dv1_pa3_3*c3 - Dv1_pa3_4*s3;
+    const mixed3_real Dv1_pt2_2 = -Dv1_pa3_5*l2 + Dv1_pc3t_1;
+    const mixed3_real Dv1_pa2_2 = -Dv1_pc3t_3*x57 + Dv1_pt2_2;
+    const mixed3_real Dv1_pa2_3 = -Dv1_pc3t_3*x58 + Dv1_pc3t_3;
+    const mixed3_real Dv1_pt1_2 = Dv1_pa2_2 + 0.4*Dv1_pa2_3;
+    const mixed3_real Dv1_dd1q = -Di1_qq*Dv1_pt1_2;
+    const mixed3_real x65 = 0.4*Dv1_dd1q;
+    const mixed3_real Dv1_dd2l = -Di2_ll*Dv1_pc3t_3 - Dv1_dd1q*x57 - x58*x65;
+    const mixed3_real Dv1_a2_3 = Dv1_dd2l + x65;
+    const mixed3_real Dv1_ar3_0 = Dv1_dd1q*s3;
+    const mixed3_real Dv1_ar3_1 = Dv1_dd1q*c3;
+    const mixed3_real Dv1_ar3_3 = Dv1_a2_3*c3;
+    const mixed3_real Dv1_ar3_4 = -Dv1_a2_3*s3;
+    const mixed3_real Dv1_ap3_0 = Dv1_ar3_0 + x3;
+    const mixed3_real Dv1_ap3_1 = Dv1_ar3_1 - x2;
+    const mixed3_real Dv1_ap3_3 = Dp_c3_3_dq3 + Dv1_ar3_3;
+    const mixed3_real Dv1_ap3_4 = Dv1_ar3_4 + x8;
+    const mixed3_real Dv1_dd3q = -Di3_qq*Dp_b3_2_dq3 - Dv1_ap3_0*x38 - Dv1_ap3_1*x39 - Dv1_ap3_4*x41;
+    const mixed3_real Dv1_dd3l = -Di3_ll*Dp_b3_3_dq3 - Dv1_ap3_3*x40;
+    res[21] = Dv1_dd1q;
+    res[25] = Dv1_dd3q;
+    res[29] = Dv1_dd2l;
+    res[33] = Dv1_dd3l;
+}
+
+/* d/d theta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_3(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real c2_4 = v[11];
+    const mixed3_real c3_0 = v[14];
+    const mixed3_real x4 = v[15];
+    const mixed3_real x5 = v[16];
+    const mixed3_real c3_4 = v[22];
+    const mixed3_real x10 = v[24];
+    const mixed3_real m3 = v[25];
+    const mixed3_real IP3_xz = v[26];
+    const mixed3_real IP3_yz = v[27];
+    const mixed3_real b3_4 = v[42];
+    const mixed3_real b3_5 = v[44];
+    const mixed3_real x35 = v[45];
+    const mixed3_real x37 = v[46];
+    const mixed3_real It3_22 = v[47];
+    const mixed3_real uj3q = v[48];
+    const mixed3_real uj3l = v[49];
+    const mixed3_real rdet3 = v[50];
+    const mixed3_real Dp_rdet3_det3 = v[51];
+    const mixed3_real Di3_qq = v[52];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real Ia3_04 = v[60];
+    const mixed3_real Ia3_14 = v[62];
+    const mixed3_real Ia3_44 = v[63];
+    const mixed3_real x43 = v[67];
+    const mixed3_real Ic3z_13 = v[82];
+    const mixed3_real Ic3z_34 = v[83];
+    const mixed3_real x56 = v[86];
+    const mixed3_real It2_33 = v[88];
+    const mixed3_real uj2l = v[89];
+    const mixed3_real Di2_ll = v[90];
+    const mixed3_real Dp_Di2_ll_It2_33 = v[91];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Dp_Di1_qq_It1_22 = v[95];
+    const mixed3_real x61 = v[98];
+    const mixed3_real Dp_dd1q_Ia2_25 = v[101];
+    const mixed3_real Dp_dd1q_It2_24 = v[102];
+    const mixed3_real x62 = v[103];
+    const mixed3_real Dp_dd2l_Ic3z_13 = v[104];
+    const mixed3_real Dp_dd2l_Ic3z_34 = v[105];
+    const mixed3_real Dp_dd2l_It2_33 = v[106];
+    const mixed3_real x76 = v[112];
+    const mixed3_real Dp_dd3q_It3_24 = v[113];
+    const mixed3_real x77 = v[114];
+    const mixed3_real Dt3_det3 = m3*x37;
+    const mixed3_real Dt3_rdet3 = Dp_rdet3_det3*Dt3_det3;
+    const mixed3_real Dt3_Di3_qq = Dt3_rdet3*m3;
+    const mixed3_real Dt3_Di3_ll = Dt3_rdet3*It3_22 + rdet3*x37;
+    const mixed3_real Dt3_W3_0q = Dt3_Di3_qq*IP3_xz;
+    const mixed3_real Dt3_W3_1q = Dt3_Di3_qq*IP3_yz;
+    const mixed3_real Dt3_W3_3l = Dt3_Di3_ll*m3;
+    const mixed3_real Dt3_W3_4q = Di3_qq*m3 + Dt3_Di3_qq*x35;
+    const mixed3_real Dt3_Ia3_00 = -Dt3_W3_0q*IP3_xz;
+    const mixed3_real Dt3_Ia3_01 = -Dt3_W3_0q*IP3_yz;
+    const mixed3_real Dt3_Ia3_04 = -Dt3_W3_0q*x35 - m3*x38;
+    const mixed3_real Dt3_Ia3_11 = -Dt3_W3_1q*IP3_yz + x37;
+    const mixed3_real Dt3_Ia3_14 = -Dt3_W3_1q*x35 - m3*x39;
+    const mixed3_real Dt3_Ia3_44 = -Dt3_W3_4q*x35 - m3*x41;
+    const mixed3_real Dt3_pa3_0 = Dt3_Ia3_00*c3_0 - Dt3_Ia3_01*x4 + Dt3_Ia3_04*c3_4 + Dt3_W3_0q*uj3q + Ia3_04*x10 - b3_4*x38;
+    const mixed3_real Dt3_pa3_1 = Dt3_Ia3_01*c3_0 - Dt3_Ia3_11*x4 + Dt3_Ia3_14*c3_4 + Dt3_W3_1q*uj3q + Ia3_14*x10 - b3_4*x39 - b3_5 - x35*x4 - x43;
+    const mixed3_real Dt3_pa3_3 = Dt3_W3_3l*uj3l;
+    const mixed3_real Dt3_pa3_4 = Dt3_Ia3_04*c3_0 - Dt3_Ia3_14*x4 + Dt3_Ia3_44*c3_4 + Dt3_W3_4q*uj3q + Ia3_44*x10 - b3_4*x41;
+    const mixed3_real Dt3_pa3_5 = 2.0*m3*x4;
+    const mixed3_real Dt3_Ic3h_01 = Dt3_Ia3_00*s3 + Dt3_Ia3_01*c3;
+    const mixed3_real Dt3_Ic3h_03 = -Dt3_Ia3_04*s3;
+    const mixed3_real Dt3_Ic3h_04 = Dt3_Ia3_04*c3;
+    const mixed3_real Dt3_Ic3h_11 = Dt3_Ia3_01*s3 + Dt3_Ia3_11*c3;
+    const mixed3_real Dt3_Ic3h_13 = -Dt3_Ia3_14*s3;
+    const mixed3_real Dt3_Ic3h_14 = Dt3_Ia3_14*c3;
+    const mixed3_real Dt3_Ic3h_43 = -Dt3_Ia3_44*s3;
+    const mixed3_real Dt3_Ic3h_44 = Dt3_Ia3_44*c3;
+    const mixed3_real Dt3_Ic3z_11 = Dt3_Ic3h_01*s3 + Dt3_Ic3h_11*c3;
+    const mixed3_real Dt3_Ic3z_13 = Dt3_Ic3h_03*s3 + Dt3_Ic3h_13*c3;
+    const mixed3_real Dt3_Ic3z_14 = Dt3_Ic3h_04*s3 + Dt3_Ic3h_14*c3;
+    const mixed3_real Dt3_Ic3z_15 = -c3*m3;
+    const mixed3_real Dt3_Ic3z_33 = -Dt3_Ic3h_43*s3;
+    const mixed3_real Dt3_Ic3z_34 = -Dt3_Ic3h_44*s3;
+    const mixed3_real Dt3_pc3t_1 = Dt3_pa3_0*s3 + Dt3_pa3_1*c3;
+    const mixed3_real Dt3_pc3t_3 = Dt3_pa3_3*c3 - Dt3_pa3_4*s3;
+    const mixed3_real Dt3_It2_22 = Dt3_Ic3z_11 - Dt3_Ic3z_15*x56;
+    const mixed3_real Dt3_pt2_2 = -Dt3_pa3_5*l2 + Dt3_pc3t_1;
+    const mixed3_real Dt3_Di2_ll = Dp_Di2_ll_It2_33*Dt3_Ic3z_33;
+    const mixed3_real Dt3_W2_2l = Di2_ll*Dt3_Ic3z_13 + Dt3_Di2_ll*Ic3z_13;
+    const mixed3_real Dt3_W2_3l = Di2_ll*Dt3_Ic3z_33 + Dt3_Di2_ll*It2_33;
+    const mixed3_real Dt3_Ia2_22 = -Dt3_Ic3z_13*x57 + Dt3_It2_22 - Dt3_W2_2l*Ic3z_13;
+    const mixed3_real Dt3_Ia2_25 = Dt3_Ic3z_14 - Dt3_Ic3z_34*x57 - Dt3_W2_2l*Ic3z_34;
+    const mixed3_real Dt3_pa2_2 = -Dt3_Ic3z_15*c2_4 + Dt3_W2_2l*uj2l - Dt3_pc3t_3*x57 + Dt3_pt2_2;
+    const mixed3_real Dt3_pa2_3 = Dt3_W2_3l*uj2l - Dt3_pc3t_3*x58 + Dt3_pc3t_3;
+    const mixed3_real Dt3_pt1_2 = Dt3_pa2_2 + 0.4*Dt3_pa2_3;
+    const mixed3_real Dt3_Di1_qq = Dp_Di1_qq_It1_22*Dt3_Ia2_22;
+    const mixed3_real Dt3_dd1q = -Di1_qq*Dt3_pt1_2 + Dp_dd1q_Ia2_25*Dt3_Ia2_25 - Dp_dd1q_It2_24*Dt3_Ic3z_15 + Dt3_Di1_qq*x61;
+    const mixed3_real x64 = 0.4*Dt3_dd1q;
+    const mixed3_real Dt3_dd2l = -Di2_ll*Dt3_pc3t_3 + Dp_dd2l_Ic3z_13*Dt3_Ic3z_13 + Dp_dd2l_Ic3z_34*Dt3_Ic3z_34 + Dp_dd2l_It2_33*Dt3_Ic3z_33 + Dt3_Di2_ll*x62 - Dt3_dd1q*x57 - x58*x64;
+    const mixed3_real Dt3_a2_3 = Dt3_dd2l + x64;
+    const mixed3_real Dt3_ar3_0 = Dt3_dd1q*s3;
+    const mixed3_real Dt3_ar3_1 = Dt3_dd1q*c3;
+    const mixed3_real Dt3_ar3_3 = Dt3_a2_3*c3;
+    const mixed3_real Dt3_ar3_4 = -Dt3_a2_3*s3;
+    const mixed3_real Dt3_ap3_3 = Dt3_ar3_3 + x5;
+    const mixed3_real Dt3_ap3_4 = Dt3_ar3_4 + x10;
+    const mixed3_real Dt3_dd3q = -Di3_qq*b3_4 + Dp_dd3q_It3_24*m3 + Dt3_Di3_qq*x76 - Dt3_ap3_4*x41 - Dt3_ar3_0*x38 - Dt3_ar3_1*x39;
+    const mixed3_real Dt3_dd3l = Dt3_Di3_ll*x77 - Dt3_ap3_3*x40;
+    res[7] = Dt3_dd1q;
+    res[11] = Dt3_dd3q;
+    res[15] = Dt3_dd2l;
+    res[19] = Dt3_dd3l;
+}
+
+/* d/d dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_4(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real l2 = v[2];
+    const mixed3_real m3 = v[25];
+    const mixed3_real x35 = v[45];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real Ia3_04 = v[60];
+    const mixed3_real Ia3_14 = v[62];
+    const mixed3_real Ia3_44 = v[63];
+    const mixed3_real x42 = v[65];
+    const mixed3_real x44 = v[68];
+    const mixed3_real Di2_ll = v[90];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Dv3_pa3_0 = Ia3_04*x42;
+    const mixed3_real Dv3_pa3_1 = Ia3_14*x42 + x35*x44;
+    const mixed3_real Dv3_pa3_4 = Ia3_44*x42;
+    const mixed3_real Dv3_pa3_5 = -m3*x44;
+    const mixed3_real Dv3_pc3t_1 = Dv3_pa3_0*s3 + Dv3_pa3_1*c3;
+    const mixed3_real Dv3_pc3t_3 = -Dv3_pa3_4*s3;
+    const mixed3_real Dv3_pt2_2 = -Dv3_pa3_5*l2 + Dv3_pc3t_1;
+    const mixed3_real Dv3_pa2_2 = -Dv3_pc3t_3*x57 + Dv3_pt2_2;
+    const mixed3_real Dv3_pa2_3 = -Dv3_pc3t_3*x58 + Dv3_pc3t_3;
+    const mixed3_real Dv3_pt1_2 = Dv3_pa2_2 + 0.4*Dv3_pa2_3;
+    const mixed3_real Dv3_dd1q = -Di1_qq*Dv3_pt1_2;
+    const mixed3_real x67 = 0.4*Dv3_dd1q;
+    const mixed3_real Dv3_dd2l = -Di2_ll*Dv3_pc3t_3 - Dv3_dd1q*x57 - x58*x67;
+    const mixed3_real Dv3_a2_3 = Dv3_dd2l + x67;
+    const mixed3_real Dv3_ar3_0 = Dv3_dd1q*s3;
+    const mixed3_real Dv3_ar3_1 = Dv3_dd1q*c3;
+    const mixed3_real Dv3_ar3_3 = Dv3_a2_3*c3;
+    const mixed3_real Dv3_ar3_4 = -Dv3_a2_3*s3;
+    const mixed3_real Dv3_ap3_4 = Dv3_ar3_4 + x42;
+    const mixed3_real Dv3_dd3q = -Dv3_ap3_4*x41 - Dv3_ar3_0*x38 - Dv3_ar3_1*x39;
+    const mixed3_real Dv3_dd3l = -Dv3_ar3_3*x40;
+    res[23] = Dv3_dd1q;
+    res[27] = Dv3_dd3q;
+    res[31] = Dv3_dd2l;
+    res[35] = Dv3_dd3l;
+}
+
+/* d/d u[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_5(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real Di3_qq = v[52];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real Di2_ll = v[90];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Du1_pc3t_1 = c3*x39 + s3*x38;
+    const mixed3_real Du1_pc3t_3 = -s3*x41;
+    const mixed3_real Du1_pa2_2 = Du1_pc3t_1 - Du1_pc3t_3*x57;
+    const mixed3_real Du1_pa2_3 = -Du1_pc3t_3*x58 + Du1_pc3t_3;
+    const mixed3_real Du1_pt1_2 = Du1_pa2_2 + 0.4*Du1_pa2_3;
+    const mixed3_real Du1_dd1q = -Di1_qq*Du1_pt1_2;
+    const mixed3_real x69 = 0.4*Du1_dd1q;
+    const mixed3_real Du1_dd2l = -Di2_ll*Du1_pc3t_3 - Du1_dd1q*x57 - x58*x69;
+    const mixed3_real Du1_a2_3 = Du1_dd2l + x69;
+    const mixed3_real Du1_ar3_0 = Du1_dd1q*s3;
+    const mixed3_real Du1_ar3_1 = Du1_dd1q*c3;
+    const mixed3_real Du1_ar3_3 = Du1_a2_3*c3;
+    const mixed3_real Du1_ar3_4 = -Du1_a2_3*s3;
+    const mixed3_real Du1_dd3q = Di3_qq - Du1_ar3_0*x38 - Du1_ar3_1*x39 - Du1_ar3_4*x41;
+    const mixed3_real Du1_dd3l = -Du1_ar3_3*x40;
+    res[37] = Du1_dd1q;
+    res[41] = Du1_dd3q;
+    res[45] = Du1_dd2l;
+    res[49] = Du1_dd3l;
+}
+
+/* d/d u[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_6(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real Di3_ll = v[53];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real Di2_ll = v[90];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Du3_pc3t_3 = c3*x40;
+    const mixed3_real Du3_pa2_2 = -Du3_pc3t_3*x57;
+    const mixed3_real Du3_pa2_3 = -Du3_pc3t_3*x58 + Du3_pc3t_3;
+    const mixed3_real Du3_pt1_2 = Du3_pa2_2 + 0.4*Du3_pa2_3;
+    const mixed3_real Du3_dd1q = -Di1_qq*Du3_pt1_2;
+    const mixed3_real x71 = 0.4*Du3_dd1q;
+    const mixed3_real Du3_dd2l = -Di2_ll*Du3_pc3t_3 - Du3_dd1q*x57 - x58*x71;
+    const mixed3_real Du3_a2_3 = Du3_dd2l + x71;
+    const mixed3_real Du3_ar3_0 = Du3_dd1q*s3;
+    const mixed3_real Du3_ar3_1 = Du3_dd1q*c3;
+    const mixed3_real Du3_ar3_3 = Du3_a2_3*c3;
+    const mixed3_real Du3_ar3_4 = -Du3_a2_3*s3;
+    const mixed3_real Du3_dd3q = -Du3_ar3_0*x38 - Du3_ar3_1*x39 - Du3_ar3_4*x41;
+    const mixed3_real Du3_dd3l = Di3_ll - Du3_ar3_3*x40;
+    res[39] = Du3_dd1q;
+    res[43] = Du3_dd3q;
+    res[47] = Du3_dd2l;
+    res[51] = Du3_dd3l;
+}
+
+/* d/d theta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_7(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real x0 = v[8];
+    const mixed3_real c2_4 = v[11];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real pa3_5 = v[71];
+    const mixed3_real x53 = v[84];
+    const mixed3_real Dp_It2_22_l2 = v[87];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Dp_Di1_qq_It1_22 = v[95];
+    const mixed3_real x61 = v[98];
+    const mixed3_real Dp_dd1q_It2_24 = v[102];
+    const mixed3_real Dt2_pa2_2 = c2_4*x53 - pa3_5;
+    const mixed3_real Dt2_Di1_qq = Dp_Di1_qq_It1_22*Dp_It2_22_l2;
+    const mixed3_real Dt2_dd1q = -Di1_qq*Dt2_pa2_2 + Dp_dd1q_It2_24*x53 + Dt2_Di1_qq*x61;
+    const mixed3_real Dt2_ap2_3 = 0.4*Dt2_dd1q - x0;
+    const mixed3_real Dt2_dd2l = -Dt2_ap2_3*x58 - Dt2_dd1q*x57;
+    const mixed3_real Dt2_a2_3 = Dt2_ap2_3 + Dt2_dd2l;
+    const mixed3_real Dt2_ar3_0 = Dt2_dd1q*s3;
+    const mixed3_real Dt2_ar3_1 = Dt2_dd1q*c3;
+    const mixed3_real Dt2_ar3_3 = Dt2_a2_3*c3;
+    const mixed3_real Dt2_ar3_4 = -Dt2_a2_3*s3;
+    const mixed3_real Dt2_dd3q = -Dt2_ar3_0*x38 - Dt2_ar3_1*x39 - Dt2_ar3_4*x41;
+    const mixed3_real Dt2_dd3l = -Dt2_ar3_3*x40;
+    res[6] = Dt2_dd1q;
+    res[10] = Dt2_dd3q;
+    res[14] = Dt2_dd2l;
+    res[18] = Dt2_dd3l;
+}
+
+/* d/d dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_8(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real x1 = v[9];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real x55 = v[85];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Dv2_pa2_2 = x1*x55;
+    const mixed3_real Dv2_dd1q = -Di1_qq*Dv2_pa2_2;
+    const mixed3_real x66 = 0.4*Dv2_dd1q;
+    const mixed3_real Dv2_dd2l = -Dv2_dd1q*x57 - x58*x66;
+    const mixed3_real Dv2_a2_3 = Dv2_dd2l + x66;
+    const mixed3_real Dv2_ar3_0 = Dv2_dd1q*s3;
+    const mixed3_real Dv2_ar3_1 = Dv2_dd1q*c3;
+    const mixed3_real Dv2_ar3_3 = Dv2_a2_3*c3;
+    const mixed3_real Dv2_ar3_4 = -Dv2_a2_3*s3;
+    const mixed3_real Dv2_dd3q = -Dv2_ar3_0*x38 - Dv2_ar3_1*x39 - Dv2_ar3_4*x41;
+    const mixed3_real Dv2_dd3l = -Dv2_ar3_3*x40;
+    res[22] = Dv2_dd1q;
+    res[26] = Dv2_dd3q;
+    res[30] = Dv2_dd2l;
+    res[34] = Dv2_dd3l;
+}
+
+/* d/d u[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_9(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real Di2_ll = v[90];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real Du2_pt1_2 = x57 + 0.4*x58;
+    const mixed3_real Du2_dd1q = -Di1_qq*Du2_pt1_2;
+    const mixed3_real x70 = 0.4*Du2_dd1q;
+    const mixed3_real Du2_dd2l = Di2_ll - Du2_dd1q*x57 - x58*x70;
+    const mixed3_real Du2_a2_3 = Du2_dd2l + x70;
+    const mixed3_real Du2_ar3_0 = Du2_dd1q*s3;
+    const mixed3_real Du2_ar3_1 = Du2_dd1q*c3;
+    const mixed3_real Du2_ar3_3 = Du2_a2_3*c3;
+    const mixed3_real Du2_ar3_4 = -Du2_a2_3*s3;
+    const mixed3_real Du2_dd3q = -Du2_ar3_0*x38 - Du2_ar3_1*x39 - Du2_ar3_4*x41;
+    const mixed3_real Du2_dd3l = -Du2_ar3_3*x40;
+    res[38] = Du2_dd1q;
+    res[42] = Du2_dd3q;
+    res[46] = Du2_dd2l;
+    res[50] = Du2_dd3l;
+}
+
+/* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_10(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real x59 = v[96];
+    const mixed3_real x60 = v[97];
+    const mixed3_real Dp_dd1q_ap1_3 = v[99];
+    const mixed3_real Dp_dd1q_ar1_4 = v[100];
+    const mixed3_real Dt0_dd1q = Dp_dd1q_ap1_3*x60 + Dp_dd1q_ar1_4*x59;
+    const mixed3_real Dt0_a1_4 = 0.4*Dt0_dd1q + x59;
+    const mixed3_real Dt0_dd2l = -Dt0_a1_4*x58 - Dt0_dd1q*x57;
+    const mixed3_real Dt0_a2_3 = Dt0_a1_4 + Dt0_dd2l;
+    const mixed3_real Dt0_ar3_0 = Dt0_dd1q*s3;
+    const mixed3_real Dt0_ar3_1 = Dt0_dd1q*c3;
+    const mixed3_real Dt0_ar3_3 = Dt0_a2_3*c3;
+    const mixed3_real Dt0_ar3_4 = -Dt0_a2_3*s3;
+    const mixed3_real Dt0_dd3q = -Dt0_ar3_0*x38 - Dt0_ar3_1*x39 - Dt0_ar3_4*x41;
+    const mixed3_real Dt0_dd3l = -Dt0_ar3_3*x40;
+    res[4] = Dt0_dd1q;
+    res[8] = Dt0_dd3q;
+    res[12] = Dt0_dd2l;
+    res[16] = Dt0_dd3l;
+}
+
+/* d/d u[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void mixed3_forward_dynamics_derivatives_11(const mixed3_real *v, mixed3_real *res)
+{
+    const mixed3_real s3 = v[0];
+    const mixed3_real c3 = v[1];
+    const mixed3_real x38 = v[54];
+    const mixed3_real x39 = v[55];
+    const mixed3_real x40 = v[56];
+    const mixed3_real x41 = v[57];
+    const mixed3_real x57 = v[92];
+    const mixed3_real x58 = v[93];
+    const mixed3_real Di1_qq = v[94];
+    const mixed3_real x68 = v[107];
+    const mixed3_real Du0_dd2l = -Di1_qq*x57 - x58*x68;
+    const mixed3_real Du0_a2_3 = Du0_dd2l + x68;
+    const mixed3_real Du0_ar3_0 = Di1_qq*s3;
+    const mixed3_real Du0_ar3_1 = Di1_qq*c3;
+    const mixed3_real Du0_ar3_3 = Du0_a2_3*c3;
+    const mixed3_real Du0_ar3_4 = -Du0_a2_3*s3;
+    const mixed3_real Du0_dd3q = -Du0_ar3_0*x38 - Du0_ar3_1*x39 - Du0_ar3_4*x41;
+    const mixed3_real Du0_dd3l = -Du0_ar3_3*x40;
+    res[40] = Du0_dd3q;
+    res[44] = Du0_dd2l;
+    res[48] = Du0_dd3l;
+}
+
+/* ddtheta = FD and dFD/dtheta, dFD/ddtheta, dFD/du = I^-1 (row-major [i][j] = dFD_i/dx_j)
+ * by forward mode through the O(n) articulated-body recursion of P_forward_dynamics, a
+ * function per direction; its pivots are the checks; written only on success. */
 int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF],
         mixed3_real dfd_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_ddtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_du[mixed3_NDOF * mixed3_NDOF])
 {
-    mixed3_real dd[4], a[16], d[4], jq[16], jv[16], minv[16];
+    mixed3_real v[115], res[52];
     uint64_t bits = 0;
-    int i, status = mixed3_forward_dynamics(p, theta, dtheta, u, dd);
-    if (status) return status;
-    status = mixed3_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);
-    if (status) return status;
-    mixed3_mass_matrix(p, theta, a);
-    if (mixed3_deriv_ldlt(a, d)) return mixed3_ERR_NOT_SPD;
-    for (i = 0; i < 16; ++i) minv[i] = 0.0;
-    for (i = 0; i < 4; ++i) minv[i * 4 + i] = 1.0;
-    mixed3_deriv_solve(a, d, jq, -1.0);
-    mixed3_deriv_solve(a, d, jv, -1.0);
-    mixed3_deriv_solve(a, d, minv, 1.0);
-    for (i = 0; i < 16; ++i) bits |= mixed3_expbits(jq[i]) | mixed3_expbits(jv[i]) | mixed3_expbits(minv[i]);
+    int i;
+    if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(u[0]) | mixed3_expbits(u[1]) | mixed3_expbits(u[2]) | mixed3_expbits(u[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
+    mixed3_real s1, c1;
+    mixed3_SINCOS(theta[0], s1, c1);
+    mixed3_real s3, c3;
+    mixed3_SINCOS(theta[1], s3, c3);
+    const mixed3_real l2 = theta[2];
+    const mixed3_real l3 = theta[3];
+    const mixed3_real dq1 = dtheta[0];
+    const mixed3_real dq3 = dtheta[1];
+    const mixed3_real dl2 = dtheta[2];
+    const mixed3_real dl3 = dtheta[3];
+    const mixed3_real tau1 = u[0];
+    const mixed3_real tau3 = u[1];
+    const mixed3_real F2 = u[2];
+    const mixed3_real F3 = u[3];
+    const mixed3_real gx = p->gravity[0];
+    const mixed3_real gy = p->gravity[1];
+    const mixed3_real gz = p->gravity[2];
+    const mixed3_real L1 = p->L[0];
+    const mixed3_real L2 = p->L[1];
+    const mixed3_real L3 = p->L[2];
+    const mixed3_real mu1 = p->mu[0];
+    const mixed3_real mu2 = p->mu[1];
+    const mixed3_real mu3 = p->mu[2];
+    const mixed3_real J1zz = p->J[0][2][2];
+    const mixed3_real J2zz = p->J[1][2][2];
+    const mixed3_real J3xx = p->J[2][0][0];
+    const mixed3_real J3xy = p->J[2][0][1];
+    const mixed3_real J3xz = p->J[2][0][2];
+    const mixed3_real J3yy = p->J[2][1][1];
+    const mixed3_real J3yz = p->J[2][1][2];
+    const mixed3_real J3zz = p->J[2][2][2];
+    const mixed3_real mt1 = p->tip_mass[0];
+    const mixed3_real mt2 = p->tip_mass[1];
+    const mixed3_real mt3 = p->tip_mass[2];
+    const mixed3_real x0 = (dq1*dq1);
+    const mixed3_real c1_3 = -0.4*x0;
+    const mixed3_real c2_3 = -l2*x0;
+    const mixed3_real x1 = 2.0*dq1;
+    const mixed3_real Dp_c2_3_dq1 = -l2*x1;
+    const mixed3_real c2_4 = dl2*x1;
+    const mixed3_real x2 = dq1*s3;
+    const mixed3_real x3 = c3*dq1;
+    const mixed3_real c3_0 = dq3*x3;
+    const mixed3_real x4 = dq3*x2;
+    const mixed3_real x5 = -(dq3*dq3) - (x3*x3);
+    const mixed3_real c3_3 = l3*x5;
+    const mixed3_real x6 = l3*x3;
+    const mixed3_real Dp_c3_3_wp3_y = -2.0*x6;
+    const mixed3_real x7 = dq3*l3;
+    const mixed3_real Dp_c3_3_dq3 = -2.0*x7;
+    const mixed3_real x8 = 2.0*dl3;
+    const mixed3_real c3_4 = dq3*x8 + x2*x6;
+    const mixed3_real x9 = l3*x2;
+    const mixed3_real x10 = x2*x3;
+    const mixed3_real c3_5 = dq3*l3*x2 - x3*x8;
+    const mixed3_real mr1 = L1*mu1;
+    const mixed3_real m1 = mr1 + mt1;
+    const mixed3_real hx1 = -(1.0/2.0)*L1*mr1;
+    const mixed3_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+    const mixed3_real IP1_zz = Ir1 + J1zz*L1;
+    const mixed3_real mr2 = L2*mu2;
+    const mixed3_real m2 = mr2 + mt2;
+    const mixed3_real hx2 = -(1.0/2.0)*L2*mr2;
+    const mixed3_real Ir2 = ((1.0/3.0))*(L2*L2)*mr2;
+    const mixed3_real IP2_zz = Ir2 + J2zz*L2;
+    const mixed3_real mr3 = L3*mu3;
+    const mixed3_real m3 = mr3 + mt3;
+    const mixed3_real hx3 = -(1.0/2.0)*L3*mr3;
+    const mixed3_real Ir3 = ((1.0/3.0))*(L3*L3)*mr3;
+    const mixed3_real IP3_xx = J3xx*L3;
+    const mixed3_real IP3_xy = J3xy*L3;
+    const mixed3_real IP3_xz = J3xz*L3;
+    const mixed3_real IP3_yy = Ir3 + J3yy*L3;
+    const mixed3_real IP3_yz = J3yz*L3;
+    const mixed3_real IP3_zz = Ir3 + J3zz*L3;
+    const mixed3_real b2_3 = -hx2*x0;
+    const mixed3_real x11 = 2.0*hx2;
+    const mixed3_real Dp_b2_3_dq1 = -dq1*x11;
+    const mixed3_real x12 = IP3_yz*dq3;
+    const mixed3_real x13 = IP3_xy*x2;
+    const mixed3_real x14 = IP3_yy*x3;
+    const mixed3_real x15 = x13 + x14;
+    const mixed3_real x16 = x12 + x15;
+    const mixed3_real x17 = IP3_yz*x3;
+    const mixed3_real x18 = IP3_xz*x2;
+    const mixed3_real x19 = IP3_zz*dq3;
+    const mixed3_real x20 = x18 + x19;
+    const mixed3_real x21 = x17 + x20;
+    const mixed3_real b3_0 = -dq3*x16 + x21*x3;
+    const mixed3_real x22 = IP3_xy*dq3;
+    const mixed3_real x23 = IP3_xz*x3;
+    const mixed3_real Dp_b3_0_wp3_x = -x22 + x23;
+    const mixed3_real Dp_b3_0_wp3_y = -IP3_yy*dq3 + 2.0*x17 + x20;
+    const mixed3_real Dp_b3_0_dq3 = IP3_zz*x3 - 2.0*x12 - x15;
+    const mixed3_real x24 = IP3_xz*dq3;
+    const mixed3_real x25 = IP3_xx*x2;
+    const mixed3_real x26 = IP3_xy*x3;
+    const mixed3_real x27 = x25 + x26;
+    const mixed3_real x28 = x24 + x27;
+    const mixed3_real b3_1 = dq3*x28 - x2*x21;
+    const mixed3_real Dp_b3_1_wp3_x = IP3_xx*dq3 - x17 - 2.0*x18 - x19;
+    const mixed3_real x29 = -IP3_yz*x2;
+    const mixed3_real Dp_b3_1_wp3_y = x22 + x29;
+    const mixed3_real Dp_b3_1_dq3 = -IP3_zz*x2 + 2.0*x24 + x27;
+    const mixed3_real b3_2 = x16*x2 - x28*x3;
+    const mixed3_real Dp_b3_2_wp3_x = -IP3_xx*x3 + x12 + 2.0*x13 + x14;
+    const mixed3_real Dp_b3_2_wp3_y = IP3_yy*x2 - x24 - x25 - 2.0*x26;
+    const mixed3_real Dp_b3_2_dq3 = -x23 - x29;
+    const mixed3_real b3_3 = hx3*x5;
+    const mixed3_real x30 = hx3*x3;
+    const mixed3_real Dp_b3_3_wp3_y = -2.0*x30;
+    const mixed3_real x31 = dq3*hx3;
+    const mixed3_real Dp_b3_3_dq3 = -2.0*x31;
+    const mixed3_real b3_4 = hx3*x10;
+    const mixed3_real x32 = hx3*x2;
+    const mixed3_real b3_5 = hx3*x4;
+    const mixed3_real x33 = hx3*l3;
+    const mixed3_real x34 = l3*m3;
+    const mixed3_real x35 = hx3 + x34;
+    const mixed3_real It3_11 = IP3_yy + l3*x35 + x33;
+    const mixed3_real x37 = 2.0*hx3 + 2.0*x34;
+    const mixed3_real It3_22 = IP3_zz + l3*x35 + x33;
+    const mixed3_real pt3_1 = b3_1 - b3_5*l3;
+    const mixed3_real pt3_2 = b3_2 + b3_4*l3;
+    const mixed3_real uj3q = -pt3_2 + tau3;
+    const mixed3_real uj3l = F3 - b3_3;
+    const mixed3_real det3 = It3_22*m3;
+    const mixed3_real rdet3 = (1.0/det3);
+    const mixed3_real Dp_rdet3_det3 = -1.0/(det3*det3);
+    const mixed3_real Di3_qq = m3*rdet3;
+    const mixed3_real Di3_ll = It3_22*rdet3;
+    const mixed3_real x38 = Di3_qq*IP3_xz;
+    const mixed3_real x39 = Di3_qq*IP3_yz;
+    const mixed3_real x40 = Di3_ll*m3;
+    const mixed3_real x41 = Di3_qq*x35;
+    const mixed3_real Ia3_00 = IP3_xx - IP3_xz*x38;
+    const mixed3_real Ia3_01 = IP3_xy - IP3_yz*x38;
+    const mixed3_real Ia3_04 = -x35*x38;
+    const mixed3_real Ia3_11 = -IP3_yz*x39 + It3_11;
+    const mixed3_real Ia3_14 = -x35*x39;
+    const mixed3_real Ia3_44 = m3 - x35*x41;
+    const mixed3_real pa3_0 = Ia3_00*c3_0 - Ia3_01*x4 + Ia3_04*c3_4 + b3_0 + uj3q*x38;
+    const mixed3_real x42 = 2.0*dq3;
+    const mixed3_real pa3_1 = Ia3_01*c3_0 - Ia3_11*x4 + Ia3_14*c3_4 - c3_5*x35 + pt3_1 + uj3q*x39;
+    const mixed3_real x43 = c3_5*m3;
+    const mixed3_real x44 = 2.0*x3;
+    const mixed3_real pa3_3 = b3_3 + uj3l*x40;
+    const mixed3_real pa3_4 = Ia3_04*c3_0 - Ia3_14*x4 + Ia3_44*c3_4 + b3_4 + uj3q*x41;
+    const mixed3_real pa3_5 = b3_5 + x35*x4 + x43;
+    const mixed3_real x45 = Ia3_01*c3;
+    const mixed3_real Ic3h_01 = Ia3_00*s3 + x45;
+    const mixed3_real x46 = Ia3_01*s3;
+    const mixed3_real x47 = -Ia3_04*s3;
+    const mixed3_real x48 = Ia3_04*c3;
+    const mixed3_real Ic3h_11 = Ia3_11*c3 + x46;
+    const mixed3_real x49 = -Ia3_14*s3;
+    const mixed3_real x50 = Ia3_14*c3;
+    const mixed3_real x51 = -Ia3_44*s3;
+    const mixed3_real x52 = Ia3_44*c3;
+    const mixed3_real Ic3z_11 = Ic3h_01*s3 + Ic3h_11*c3;
+    const mixed3_real Ic3z_13 = c3*x49 + s3*x47;
+    const mixed3_real Ic3z_14 = c3*x50 + s3*x48;
+    const mixed3_real Ic3z_15 = -c3*x35;
+    const mixed3_real Ic3z_33 = -s3*x51;
+    const mixed3_real Ic3z_34 = -s3*x52;
+    const mixed3_real pc3t_1 = c3*pa3_1 + pa3_0*s3;
+    const mixed3_real pc3t_3 = c3*pa3_3 - pa3_4*s3;
+    const mixed3_real x53 = m2 + m3;
+    const mixed3_real x54 = l2*x53;
+    const mixed3_real x55 = -Ic3z_15 + hx2 + x54;
+    const mixed3_real It2_22 = IP2_zz + Ic3z_11 + l2*x55 + l2*(-Ic3z_15 + hx2);
+    const mixed3_real x56 = 2.0*l2;
+    const mixed3_real Dp_It2_22_l2 = -2.0*Ic3z_15 + x11 + 2.0*x54;
+    const mixed3_real It2_33 = Ic3z_33 + m2;
+    const mixed3_real pt2_2 = -l2*pa3_5 + pc3t_1;
+    const mixed3_real pt2_3 = b2_3 + pc3t_3;
+    const mixed3_real uj2l = F2 - pt2_3;
+    const mixed3_real Di2_ll = (1.0/It2_33);
+    const mixed3_real Dp_Di2_ll_It2_33 = -1.0/(It2_33*It2_33);
+    const mixed3_real x57 = Di2_ll*Ic3z_13;
+    const mixed3_real x58 = Di2_ll*It2_33;
+    const mixed3_real Ia2_22 = -Ic3z_13*x57 + It2_22;
+    const mixed3_real Ia2_25 = Ic3z_14 - Ic3z_34*x57;
+    const mixed3_real pa2_2 = c2_4*x55 + pt2_2 + uj2l*x57;
+    const mixed3_real pa2_3 = pt2_3 + uj2l*x58;
+    const mixed3_real It1_22 = IP1_zz + Ia2_22 + 0.8*hx1 + 0.16000000000000003*m1;
+    const mixed3_real It1_24 = hx1 + 0.4*m1;
+    const mixed3_real pt1_2 = pa2_2 + 0.4*pa2_3;
+    const mixed3_real uj1q = -pt1_2 + tau1;
+    const mixed3_real Di1_qq = (1.0/It1_22);
+    const mixed3_real Dp_Di1_qq_It1_22 = -1.0/(It1_22*It1_22);
+    const mixed3_real x59 = c1*gx + gy*s1;
+    const mixed3_real x60 = -c1*gy + gx*s1;
+    const mixed3_real ap1_3 = c1_3 - x59;
+    const mixed3_real x61 = Ia2_25*gz - It1_24*x60 + ap1_3*x55 + uj1q;
+    const mixed3_real dd1q = Di1_qq*x61;
+    const mixed3_real Dp_dd1q_ap1_3 = Di1_qq*x55;
+    const mixed3_real Dp_dd1q_ar1_4 = -Di1_qq*It1_24;
+    const mixed3_real Dp_dd1q_Ia2_25 = Di1_qq*gz;
+    const mixed3_real Dp_dd1q_It2_24 = Di1_qq*ap1_3;
+    const mixed3_real a1_4 = 0.4*dd1q + x60;
+    const mixed3_real ap2_3 = a1_4 + c2_3;
+    const mixed3_real x62 = -Ic3z_13*dd1q + Ic3z_34*gz - It2_33*ap2_3 + uj2l;
+    const mixed3_real dd2l = Di2_ll*x62;
+    const mixed3_real Dp_dd2l_Ic3z_13 = -Di2_ll*dd1q;
+    const mixed3_real Dp_dd2l_Ic3z_34 = Di2_ll*gz;
+    const mixed3_real Dp_dd2l_It2_33 = -Di2_ll*ap2_3;
+    const mixed3_real x68 = 0.4*Di1_qq;
+    const mixed3_real a2_3 = ap2_3 + dd2l;
+    const mixed3_real x72 = dd1q*s3;
+    const mixed3_real x73 = c3*dd1q;
+    const mixed3_real x74 = a2_3*c3 - gz*s3;
+    const mixed3_real x75 = a2_3*s3 + c3*gz;
+    const mixed3_real ap3_0 = c3_0 + x72;
+    const mixed3_real ap3_1 = -x4 + x73;
+    const mixed3_real ap3_3 = c3_3 + x74;
+    const mixed3_real ap3_4 = c3_4 - x75;
+    const mixed3_real x76 = -IP3_xz*ap3_0 - IP3_yz*ap3_1 - ap3_4*x35 + uj3q;
+    const mixed3_real dd3q = Di3_qq*x76;
+    const mixed3_real Dp_dd3q_It3_24 = -Di3_qq*ap3_4;
+    const mixed3_real x77 = -ap3_3*m3 + uj3l;
+    const mixed3_real dd3l = Di3_ll*x77;
+    if (!(It3_22 > 0.0)) return mixed3_ERR_NOT_SPD;
+    if (!(det3 > 0.0)) return mixed3_ERR_NOT_SPD;
+    if (!(It2_33 > 0.0)) return mixed3_ERR_NOT_SPD;
+    if (!(It1_22 > 0.0)) return mixed3_ERR_NOT_SPD;
+    v[0] = s3;
+    v[1] = c3;
+    v[2] = l2;
+    v[3] = l3;
+    v[4] = dq1;
+    v[5] = dq3;
+    v[6] = dl2;
+    v[7] = dl3;
+    v[8] = x0;
+    v[9] = x1;
+    v[10] = Dp_c2_3_dq1;
+    v[11] = c2_4;
+    v[12] = x2;
+    v[13] = x3;
+    v[14] = c3_0;
+    v[15] = x4;
+    v[16] = x5;
+    v[17] = x6;
+    v[18] = Dp_c3_3_wp3_y;
+    v[19] = x7;
+    v[20] = Dp_c3_3_dq3;
+    v[21] = x8;
+    v[22] = c3_4;
+    v[23] = x9;
+    v[24] = x10;
+    v[25] = m3;
+    v[26] = IP3_xz;
+    v[27] = IP3_yz;
+    v[28] = Dp_b2_3_dq1;
+    v[29] = Dp_b3_0_wp3_x;
+    v[30] = Dp_b3_0_wp3_y;
+    v[31] = Dp_b3_0_dq3;
+    v[32] = Dp_b3_1_wp3_x;
+    v[33] = Dp_b3_1_wp3_y;
+    v[34] = Dp_b3_1_dq3;
+    v[35] = Dp_b3_2_wp3_x;
+    v[36] = Dp_b3_2_wp3_y;
+    v[37] = Dp_b3_2_dq3;
+    v[38] = x30;
+    v[39] = Dp_b3_3_wp3_y;
+    v[40] = x31;
+    v[41] = Dp_b3_3_dq3;
+    v[42] = b3_4;
+    v[43] = x32;
+    v[44] = b3_5;
+    v[45] = x35;
+    v[46] = x37;
+    v[47] = It3_22;
+    v[48] = uj3q;
+    v[49] = uj3l;
+    v[50] = rdet3;
+    v[51] = Dp_rdet3_det3;
+    v[52] = Di3_qq;
+    v[53] = Di3_ll;
+    v[54] = x38;
+    v[55] = x39;
+    v[56] = x40;
+    v[57] = x41;
+    v[58] = Ia3_00;
+    v[59] = Ia3_01;
+    v[60] = Ia3_04;
+    v[61] = Ia3_11;
+    v[62] = Ia3_14;
+    v[63] = Ia3_44;
+    v[64] = pa3_0;
+    v[65] = x42;
+    v[66] = pa3_1;
+    v[67] = x43;
+    v[68] = x44;
+    v[69] = pa3_3;
+    v[70] = pa3_4;
+    v[71] = pa3_5;
+    v[72] = x45;
+    v[73] = Ic3h_01;
+    v[74] = x46;
+    v[75] = x47;
+    v[76] = x48;
+    v[77] = Ic3h_11;
+    v[78] = x49;
+    v[79] = x50;
+    v[80] = x51;
+    v[81] = x52;
+    v[82] = Ic3z_13;
+    v[83] = Ic3z_34;
+    v[84] = x53;
+    v[85] = x55;
+    v[86] = x56;
+    v[87] = Dp_It2_22_l2;
+    v[88] = It2_33;
+    v[89] = uj2l;
+    v[90] = Di2_ll;
+    v[91] = Dp_Di2_ll_It2_33;
+    v[92] = x57;
+    v[93] = x58;
+    v[94] = Di1_qq;
+    v[95] = Dp_Di1_qq_It1_22;
+    v[96] = x59;
+    v[97] = x60;
+    v[98] = x61;
+    v[99] = Dp_dd1q_ap1_3;
+    v[100] = Dp_dd1q_ar1_4;
+    v[101] = Dp_dd1q_Ia2_25;
+    v[102] = Dp_dd1q_It2_24;
+    v[103] = x62;
+    v[104] = Dp_dd2l_Ic3z_13;
+    v[105] = Dp_dd2l_Ic3z_34;
+    v[106] = Dp_dd2l_It2_33;
+    v[107] = x68;
+    v[108] = x72;
+    v[109] = x73;
+    v[110] = x74;
+    v[111] = x75;
+    v[112] = x76;
+    v[113] = Dp_dd3q_It3_24;
+    v[114] = x77;
+    mixed3_forward_dynamics_derivatives_0(v, res);
+    mixed3_forward_dynamics_derivatives_1(v, res);
+    mixed3_forward_dynamics_derivatives_2(v, res);
+    mixed3_forward_dynamics_derivatives_3(v, res);
+    mixed3_forward_dynamics_derivatives_4(v, res);
+    mixed3_forward_dynamics_derivatives_5(v, res);
+    mixed3_forward_dynamics_derivatives_6(v, res);
+    mixed3_forward_dynamics_derivatives_7(v, res);
+    mixed3_forward_dynamics_derivatives_8(v, res);
+    mixed3_forward_dynamics_derivatives_9(v, res);
+    mixed3_forward_dynamics_derivatives_10(v, res);
+    mixed3_forward_dynamics_derivatives_11(v, res);
+    res[0] = dd1q;
+    res[1] = dd3q;
+    res[2] = dd2l;
+    res[3] = dd3l;
+    res[36] = Di1_qq;
+    for (i = 0; i < 52; ++i) bits |= mixed3_expbits(res[i]);
     if (bits >> 63) return mixed3_ERR_NONFINITE;
-    for (i = 0; i < 4; ++i) ddtheta[i] = dd[i];
-    for (i = 0; i < 16; ++i) {
-        dfd_dtheta[i] = jq[i];
-        dfd_ddtheta[i] = jv[i];
-        dfd_du[i] = minv[i];
-    }
+    for (i = 0; i < 4; ++i) ddtheta[i] = res[0 + i];
+    for (i = 0; i < 16; ++i) dfd_dtheta[i] = res[4 + i];
+    for (i = 0; i < 16; ++i) dfd_ddtheta[i] = res[20 + i];
+    for (i = 0; i < 16; ++i) dfd_du[i] = res[36 + i];
     return mixed3_OK;
 }
 
@@ -1568,7 +2561,7 @@ static int mixed3_rk4_values(const mixed3_params *p, const mixed3_real x[2 * mix
 int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF], const mixed3_real u[mixed3_NDOF],
         const mixed3_real dt, mixed3_real x_next[2 * mixed3_NDOF], mixed3_real A[4 * mixed3_NDOF * mixed3_NDOF], mixed3_real B[2 * mixed3_NDOF * mixed3_NDOF])
 {
-    mixed3_real xs[8], k[8], acc[8], fq[16], fv[16], minv[16];
+    mixed3_real xs[8], k[8], acc[8], dd[4], fq[16], fv[16], minv[16];
     mixed3_real px[64], kx[32], ax[64], qu[32], ku[16], bu[32];
     const mixed3_real half = 0.5 * dt, sixth = dt / 6.0;
     uint64_t bits = mixed3_expbits(dt);
@@ -1581,7 +2574,10 @@ int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF]
     /* stage 1 */
     for (i = 0; i < 8; ++i) xs[i] = x[i];
     for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
-    status = mixed3_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = mixed3_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    status = mixed3_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] = k[i];
     for (i = 0; i < 4; ++i) {  /* P = 1: kx = [F_theta F_dtheta], ku = I^-1 (Q = 0) */
@@ -1607,7 +2603,10 @@ int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF]
     /* stage 2 */
     for (i = 0; i < 8; ++i) xs[i] = x[i] + half * k[i];
     for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
-    status = mixed3_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = mixed3_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    status = mixed3_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
     for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
@@ -1640,7 +2639,10 @@ int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF]
     /* stage 3 */
     for (i = 0; i < 8; ++i) xs[i] = x[i] + half * k[i];
     for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
-    status = mixed3_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = mixed3_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    status = mixed3_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
     for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
@@ -1673,7 +2675,10 @@ int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF]
     /* stage 4 */
     for (i = 0; i < 8; ++i) xs[i] = x[i] + dt * k[i];
     for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
-    status = mixed3_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = mixed3_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    status = mixed3_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += k[i];
     for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */

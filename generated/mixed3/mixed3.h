@@ -16,9 +16,9 @@
  * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics_derivatives: 169 adds, 246 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_derivatives: 459 adds, 646 muls, 6 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
- * mixed3_forward_dynamics_derivatives: 461 adds, 673 muls, 21 divs, 14 calls (sin/cos included in calls)
- * mixed3_rk4_step: 3468 adds, 4469 muls, 85 divs, 56 calls (sin/cos included in calls)
+ * mixed3_rk4_step: 3896 adds, 5009 muls, 37 divs, 32 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_batch: 109 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics_batch: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_dynamics_batch: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -103,16 +103,18 @@ int mixed3_gravity(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
 int mixed3_inverse_dynamics_derivatives(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real ddtheta[mixed3_NDOF],
         mixed3_real du_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real du_ddtheta[mixed3_NDOF * mixed3_NDOF]);
-/* ddtheta = P_forward_dynamics and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1,
- * by dFD/dx = -I^-1 dID/dx at ddtheta (Carpentier & Mansard, RSS 2018): an LDL^T of I and
- * 3 NDOF right-hand sides, O(NDOF^3); the rest O(n^2). */
+/* ddtheta = P_forward_dynamics (its value to rounding: the same recursion, computed here)
+ * and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1, by forward-mode
+ * differentiation of its articulated-body recursion: O(n) per column, O(n^2) in all;
+ * P_ERR_NOT_SPD where P_forward_dynamics refuses a pivot. */
 int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
         const mixed3_real dtheta[mixed3_NDOF], const mixed3_real u[mixed3_NDOF], mixed3_real ddtheta[mixed3_NDOF],
         mixed3_real dfd_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_ddtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_du[mixed3_NDOF * mixed3_NDOF]);
 /* One classical RK4 step of length dt of x' = (dtheta, FD(theta, dtheta, u)), x = [theta;
  * dtheta], u held, no stops; A = dx_next/dx (2 NDOF x 2 NDOF) and B = dx_next/du (2 NDOF x
  * NDOF), the exact derivatives of the step, unless NULL.  On error x_next, A and B are
- * untouched.  With A or B: four P_forward_dynamics_derivatives, O(NDOF^3). */
+ * untouched.  With A or B: four P_forward_dynamics and P_forward_dynamics_derivatives,
+ * and the products of the chain rule, O(NDOF^3). */
 int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF], const mixed3_real u[mixed3_NDOF],
         mixed3_real dt, mixed3_real x_next[2 * mixed3_NDOF], mixed3_real A[4 * mixed3_NDOF * mixed3_NDOF],
         mixed3_real B[2 * mixed3_NDOF * mixed3_NDOF]);

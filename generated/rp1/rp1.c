@@ -16,9 +16,9 @@
  * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics_derivatives: 8 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_forward_dynamics_derivatives: 24 adds, 50 muls, 2 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
- * rp1_forward_dynamics_derivatives: 37 adds, 80 muls, 8 divs, 6 calls (sin/cos included in calls)
- * rp1_rk4_step: 432 adds, 633 muls, 33 divs, 24 calls (sin/cos included in calls)
+ * rp1_rk4_step: 432 adds, 617 muls, 13 divs, 16 calls (sin/cos included in calls)
  * rp1_forward_dynamics_batch: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics_batch: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_dynamics_batch: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
@@ -488,74 +488,159 @@ int rp1_inverse_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
     return rp1_OK;
 }
 
-/* L D L^T of the symmetric a (L overwrites its strict lower triangle, D goes to d): 0, or 1
- * if a pivot is not clearly positive. */
-static int rp1_deriv_ldlt(rp1_real a[rp1_NDOF * rp1_NDOF], rp1_real d[rp1_NDOF])
+/* d/d theta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp1_forward_dynamics_derivatives_0(const rp1_real *v, rp1_real *res)
 {
-    int i, j, k;
-    for (j = 0; j < 2; ++j) {
-        rp1_real dj = a[j * 2 + j];
-        for (k = 0; k < j; ++k) dj -= a[j * 2 + k] * a[j * 2 + k] * d[k];
-        if (!(dj > 3.552713678800501e-15 * fabs(a[j * 2 + j]))) return 1;
-        d[j] = dj;
-        for (i = j + 1; i < 2; ++i) {
-            rp1_real w = a[i * 2 + j];
-            for (k = 0; k < j; ++k) w -= a[i * 2 + k] * a[j * 2 + k] * d[k];
-            a[i * 2 + j] = w / dj;
-        }
-    }
-    return 0;
+    const rp1_real x0 = v[1];
+    const rp1_real mr1 = v[4];
+    const rp1_real It1_22 = v[6];
+    const rp1_real Dp_It1_22_l1 = v[7];
+    const rp1_real rdet1 = v[8];
+    const rp1_real Dp_rdet1_det1 = v[9];
+    const rp1_real x7 = v[13];
+    const rp1_real Dp_dd1q_It1_24 = v[15];
+    const rp1_real x8 = v[16];
+    const rp1_real Dp_dd1l_ap1_3 = v[17];
+    const rp1_real Dt1_det1 = Dp_It1_22_l1*mr1;
+    const rp1_real Dt1_rdet1 = Dp_rdet1_det1*Dt1_det1;
+    const rp1_real Dt1_Di1_qq = Dt1_rdet1*mr1;
+    const rp1_real Dt1_Di1_ll = Dp_It1_22_l1*rdet1 + Dt1_rdet1*It1_22;
+    const rp1_real Dt1_dd1q = Dp_dd1q_It1_24*mr1 + Dt1_Di1_qq*x7;
+    const rp1_real Dt1_dd1l = -Dp_dd1l_ap1_3*x0 + Dt1_Di1_ll*x8;
+    res[3] = Dt1_dd1q;
+    res[5] = Dt1_dd1l;
 }
 
-/* b <- s (L D L^T)^-1 b for the NDOF x NDOF row-major b, all columns at once. */
-static void rp1_deriv_solve(const rp1_real a[rp1_NDOF * rp1_NDOF], const rp1_real d[rp1_NDOF],
-        rp1_real b[rp1_NDOF * rp1_NDOF], const rp1_real s)
+/* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp1_forward_dynamics_derivatives_1(const rp1_real *v, rp1_real *res)
 {
-    int i, k, c;
-    for (i = 0; i < 2; ++i) {  /* L y = b */
-        for (k = 0; k < i; ++k) {
-            const rp1_real l = a[i * 2 + k];
-            for (c = 0; c < 2; ++c) b[i * 2 + c] -= l * b[k * 2 + c];
-        }
-    }
-    for (i = 0; i < 2; ++i) {  /* D z = y, with the sign s */
-        const rp1_real r = s / d[i];
-        for (c = 0; c < 2; ++c) b[i * 2 + c] *= r;
-    }
-    for (i = 2 - 1; i >= 0; --i) {  /* L^T x = z */
-        for (k = i + 1; k < 2; ++k) {
-            const rp1_real l = a[k * 2 + i];
-            for (c = 0; c < 2; ++c) b[i * 2 + c] -= l * b[k * 2 + c];
-        }
-    }
+    const rp1_real x5 = v[11];
+    const rp1_real x6 = v[12];
+    const rp1_real Dp_dd1q_ap1_4 = v[14];
+    const rp1_real Dp_dd1l_ap1_3 = v[17];
+    const rp1_real Dt0_dd1q = Dp_dd1q_ap1_4*x5;
+    const rp1_real Dt0_dd1l = Dp_dd1l_ap1_3*x6;
+    res[2] = Dt0_dd1q;
+    res[4] = Dt0_dd1l;
 }
 
-/* dFD/dx = -I^-1 dID/dx at ddtheta = FD(x), dFD/du = I^-1; outputs written only on success. */
+/* d/d dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp1_forward_dynamics_derivatives_2(const rp1_real *v, rp1_real *res)
+{
+    const rp1_real dl1 = v[0];
+    const rp1_real Dp_c1_3_dq1 = v[3];
+    const rp1_real Dp_b1_3_dq1 = v[5];
+    const rp1_real Di1_ll = v[10];
+    const rp1_real Dp_dd1q_ap1_4 = v[14];
+    const rp1_real Dp_dd1l_ap1_3 = v[17];
+    const rp1_real Dv0_dd1q = 2.0*Dp_dd1q_ap1_4*dl1;
+    const rp1_real Dv0_dd1l = -Di1_ll*Dp_b1_3_dq1 + Dp_c1_3_dq1*Dp_dd1l_ap1_3;
+    res[6] = Dv0_dd1q;
+    res[8] = Dv0_dd1l;
+}
+
+/* d/d dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp1_forward_dynamics_derivatives_3(const rp1_real *v, rp1_real *res)
+{
+    const rp1_real x1 = v[2];
+    const rp1_real Dp_dd1q_ap1_4 = v[14];
+    const rp1_real Dv1_dd1q = Dp_dd1q_ap1_4*x1;
+    res[7] = Dv1_dd1q;
+}
+
+/* ddtheta = FD and dFD/dtheta, dFD/ddtheta, dFD/du = I^-1 (row-major [i][j] = dFD_i/dx_j)
+ * by forward mode through the O(n) articulated-body recursion of P_forward_dynamics, a
+ * function per direction; its pivots are the checks; written only on success. */
 int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF],
         rp1_real dfd_dtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_ddtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_du[rp1_NDOF * rp1_NDOF])
 {
-    rp1_real dd[2], a[4], d[2], jq[4], jv[4], minv[4];
+    rp1_real v[18], res[14];
     uint64_t bits = 0;
-    int i, status = rp1_forward_dynamics(p, theta, dtheta, u, dd);
-    if (status) return status;
-    status = rp1_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);
-    if (status) return status;
-    rp1_mass_matrix(p, theta, a);
-    if (rp1_deriv_ldlt(a, d)) return rp1_ERR_NOT_SPD;
-    for (i = 0; i < 4; ++i) minv[i] = 0.0;
-    for (i = 0; i < 2; ++i) minv[i * 2 + i] = 1.0;
-    rp1_deriv_solve(a, d, jq, -1.0);
-    rp1_deriv_solve(a, d, jv, -1.0);
-    rp1_deriv_solve(a, d, minv, 1.0);
-    for (i = 0; i < 4; ++i) bits |= rp1_expbits(jq[i]) | rp1_expbits(jv[i]) | rp1_expbits(minv[i]);
+    int i;
+    if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(u[0]) | rp1_expbits(u[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
+    rp1_real s1, c1;
+    rp1_SINCOS(theta[0], s1, c1);
+    const rp1_real l1 = theta[1];
+    const rp1_real dq1 = dtheta[0];
+    const rp1_real dl1 = dtheta[1];
+    const rp1_real tau1 = u[0];
+    const rp1_real F1 = u[1];
+    const rp1_real gx = p->gravity[0];
+    const rp1_real gy = p->gravity[1];
+    const rp1_real L1 = p->L[0];
+    const rp1_real mu1 = p->mu[0];
+    const rp1_real J1zz = p->J[0][2][2];
+    const rp1_real x0 = (dq1*dq1);
+    const rp1_real c1_3 = -l1*x0;
+    const rp1_real x1 = 2.0*dq1;
+    const rp1_real Dp_c1_3_dq1 = -l1*x1;
+    const rp1_real c1_4 = dl1*x1;
+    const rp1_real mr1 = L1*mu1;
+    const rp1_real hx1 = -(1.0/2.0)*L1*mr1;
+    const rp1_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+    const rp1_real IP1_zz = Ir1 + J1zz*L1;
+    const rp1_real b1_3 = -hx1*x0;
+    const rp1_real x2 = 2.0*hx1;
+    const rp1_real Dp_b1_3_dq1 = -dq1*x2;
+    const rp1_real x3 = l1*mr1;
+    const rp1_real x4 = hx1 + x3;
+    const rp1_real It1_22 = IP1_zz + hx1*l1 + l1*x4;
+    const rp1_real Dp_It1_22_l1 = x2 + 2.0*x3;
+    const rp1_real uj1l = F1 - b1_3;
+    const rp1_real det1 = It1_22*mr1;
+    const rp1_real rdet1 = (1.0/det1);
+    const rp1_real Dp_rdet1_det1 = -1.0/(det1*det1);
+    const rp1_real Di1_qq = mr1*rdet1;
+    const rp1_real Di1_ll = It1_22*rdet1;
+    const rp1_real x5 = c1*gx + gy*s1;
+    const rp1_real x6 = -c1*gy + gx*s1;
+    const rp1_real ap1_3 = c1_3 - x5;
+    const rp1_real ap1_4 = c1_4 + x6;
+    const rp1_real x7 = -ap1_4*x4 + tau1;
+    const rp1_real dd1q = Di1_qq*x7;
+    const rp1_real Dp_dd1q_ap1_4 = -Di1_qq*x4;
+    const rp1_real Dp_dd1q_It1_24 = -Di1_qq*ap1_4;
+    const rp1_real x8 = -ap1_3*mr1 + uj1l;
+    const rp1_real dd1l = Di1_ll*x8;
+    const rp1_real Dp_dd1l_ap1_3 = -Di1_ll*mr1;
+    if (!(It1_22 > 0.0)) return rp1_ERR_NOT_SPD;
+    if (!(det1 > 0.0)) return rp1_ERR_NOT_SPD;
+    v[0] = dl1;
+    v[1] = x0;
+    v[2] = x1;
+    v[3] = Dp_c1_3_dq1;
+    v[4] = mr1;
+    v[5] = Dp_b1_3_dq1;
+    v[6] = It1_22;
+    v[7] = Dp_It1_22_l1;
+    v[8] = rdet1;
+    v[9] = Dp_rdet1_det1;
+    v[10] = Di1_ll;
+    v[11] = x5;
+    v[12] = x6;
+    v[13] = x7;
+    v[14] = Dp_dd1q_ap1_4;
+    v[15] = Dp_dd1q_It1_24;
+    v[16] = x8;
+    v[17] = Dp_dd1l_ap1_3;
+    rp1_forward_dynamics_derivatives_0(v, res);
+    rp1_forward_dynamics_derivatives_1(v, res);
+    rp1_forward_dynamics_derivatives_2(v, res);
+    rp1_forward_dynamics_derivatives_3(v, res);
+    res[0] = dd1q;
+    res[1] = dd1l;
+    res[9] = 0.0;
+    res[10] = Di1_qq;
+    res[11] = 0.0;
+    res[12] = 0.0;
+    res[13] = Di1_ll;
+    for (i = 0; i < 14; ++i) bits |= rp1_expbits(res[i]);
     if (bits >> 63) return rp1_ERR_NONFINITE;
-    for (i = 0; i < 2; ++i) ddtheta[i] = dd[i];
-    for (i = 0; i < 4; ++i) {
-        dfd_dtheta[i] = jq[i];
-        dfd_ddtheta[i] = jv[i];
-        dfd_du[i] = minv[i];
-    }
+    for (i = 0; i < 2; ++i) ddtheta[i] = res[0 + i];
+    for (i = 0; i < 4; ++i) dfd_dtheta[i] = res[2 + i];
+    for (i = 0; i < 4; ++i) dfd_ddtheta[i] = res[6 + i];
+    for (i = 0; i < 4; ++i) dfd_du[i] = res[10 + i];
     return rp1_OK;
 }
 
@@ -606,7 +691,7 @@ static int rp1_rk4_values(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], c
 int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_real u[rp1_NDOF],
         const rp1_real dt, rp1_real x_next[2 * rp1_NDOF], rp1_real A[4 * rp1_NDOF * rp1_NDOF], rp1_real B[2 * rp1_NDOF * rp1_NDOF])
 {
-    rp1_real xs[4], k[4], acc[4], fq[4], fv[4], minv[4];
+    rp1_real xs[4], k[4], acc[4], dd[2], fq[4], fv[4], minv[4];
     rp1_real px[16], kx[8], ax[16], qu[8], ku[4], bu[8];
     const rp1_real half = 0.5 * dt, sixth = dt / 6.0;
     uint64_t bits = rp1_expbits(dt);
@@ -619,7 +704,10 @@ int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_
     /* stage 1 */
     for (i = 0; i < 4; ++i) xs[i] = x[i];
     for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
-    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, &k[2], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = rp1_forward_dynamics(p, xs, &xs[2], u, &k[2]);
+    if (status) return status;
+    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 4; ++i) acc[i] = k[i];
     for (i = 0; i < 2; ++i) {  /* P = 1: kx = [F_theta F_dtheta], ku = I^-1 (Q = 0) */
@@ -645,7 +733,10 @@ int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_
     /* stage 2 */
     for (i = 0; i < 4; ++i) xs[i] = x[i] + half * k[i];
     for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
-    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, &k[2], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = rp1_forward_dynamics(p, xs, &xs[2], u, &k[2]);
+    if (status) return status;
+    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 4; ++i) acc[i] += 2.0 * k[i];
     for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */
@@ -678,7 +769,10 @@ int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_
     /* stage 3 */
     for (i = 0; i < 4; ++i) xs[i] = x[i] + half * k[i];
     for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
-    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, &k[2], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = rp1_forward_dynamics(p, xs, &xs[2], u, &k[2]);
+    if (status) return status;
+    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 4; ++i) acc[i] += 2.0 * k[i];
     for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */
@@ -711,7 +805,10 @@ int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_
     /* stage 4 */
     for (i = 0; i < 4; ++i) xs[i] = x[i] + dt * k[i];
     for (i = 0; i < 2; ++i) k[i] = xs[2 + i];
-    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, &k[2], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = rp1_forward_dynamics(p, xs, &xs[2], u, &k[2]);
+    if (status) return status;
+    status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 4; ++i) acc[i] += k[i];
     for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */

@@ -16,9 +16,9 @@
  * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics_derivatives: 8 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
+ * rp1_forward_dynamics_derivatives: 24 adds, 50 muls, 2 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
- * rp1_forward_dynamics_derivatives: 37 adds, 80 muls, 8 divs, 6 calls (sin/cos included in calls)
- * rp1_rk4_step: 432 adds, 633 muls, 33 divs, 24 calls (sin/cos included in calls)
+ * rp1_rk4_step: 432 adds, 617 muls, 13 divs, 16 calls (sin/cos included in calls)
  * rp1_forward_dynamics_batch: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics_batch: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_dynamics_batch: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
@@ -100,16 +100,18 @@ int rp1_gravity(const rp1_params *p, const rp1_real theta[rp1_NDOF],
 int rp1_inverse_dynamics_derivatives(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real ddtheta[rp1_NDOF],
         rp1_real du_dtheta[rp1_NDOF * rp1_NDOF], rp1_real du_ddtheta[rp1_NDOF * rp1_NDOF]);
-/* ddtheta = P_forward_dynamics and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1,
- * by dFD/dx = -I^-1 dID/dx at ddtheta (Carpentier & Mansard, RSS 2018): an LDL^T of I and
- * 3 NDOF right-hand sides, O(NDOF^3); the rest O(n^2). */
+/* ddtheta = P_forward_dynamics (its value to rounding: the same recursion, computed here)
+ * and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1, by forward-mode
+ * differentiation of its articulated-body recursion: O(n) per column, O(n^2) in all;
+ * P_ERR_NOT_SPD where P_forward_dynamics refuses a pivot. */
 int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[rp1_NDOF],
         const rp1_real dtheta[rp1_NDOF], const rp1_real u[rp1_NDOF], rp1_real ddtheta[rp1_NDOF],
         rp1_real dfd_dtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_ddtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_du[rp1_NDOF * rp1_NDOF]);
 /* One classical RK4 step of length dt of x' = (dtheta, FD(theta, dtheta, u)), x = [theta;
  * dtheta], u held, no stops; A = dx_next/dx (2 NDOF x 2 NDOF) and B = dx_next/du (2 NDOF x
  * NDOF), the exact derivatives of the step, unless NULL.  On error x_next, A and B are
- * untouched.  With A or B: four P_forward_dynamics_derivatives, O(NDOF^3). */
+ * untouched.  With A or B: four P_forward_dynamics and P_forward_dynamics_derivatives,
+ * and the products of the chain rule, O(NDOF^3). */
 int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_real u[rp1_NDOF],
         rp1_real dt, rp1_real x_next[2 * rp1_NDOF], rp1_real A[4 * rp1_NDOF * rp1_NDOF],
         rp1_real B[2 * rp1_NDOF * rp1_NDOF]);

@@ -16,9 +16,9 @@
  * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics_derivatives: 68 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_forward_dynamics_derivatives: 228 adds, 375 muls, 4 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
- * rp2_forward_dynamics_derivatives: 286 adds, 440 muls, 20 divs, 14 calls (sin/cos included in calls)
- * rp2_rk4_step: 2768 adds, 3537 muls, 81 divs, 56 calls (sin/cos included in calls)
+ * rp2_rk4_step: 2736 adds, 3597 muls, 25 divs, 32 calls (sin/cos included in calls)
  * rp2_forward_dynamics_batch: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics_batch: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_dynamics_batch: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -1009,74 +1009,703 @@ int rp2_inverse_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
     return rp2_OK;
 }
 
-/* L D L^T of the symmetric a (L overwrites its strict lower triangle, D goes to d): 0, or 1
- * if a pivot is not clearly positive. */
-static int rp2_deriv_ldlt(rp2_real a[rp2_NDOF * rp2_NDOF], rp2_real d[rp2_NDOF])
+/* d/d theta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_0(const rp2_real *v, rp2_real *res)
 {
-    int i, j, k;
-    for (j = 0; j < 4; ++j) {
-        rp2_real dj = a[j * 4 + j];
-        for (k = 0; k < j; ++k) dj -= a[j * 4 + k] * a[j * 4 + k] * d[k];
-        if (!(dj > 7.105427357601002e-15 * fabs(a[j * 4 + j]))) return 1;
-        d[j] = dj;
-        for (i = j + 1; i < 4; ++i) {
-            rp2_real w = a[i * 4 + j];
-            for (k = 0; k < j; ++k) w -= a[i * 4 + k] * a[j * 4 + k] * d[k];
-            a[i * 4 + j] = w / dj;
-        }
-    }
-    return 0;
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real tau2 = v[4];
+    const rp2_real x3 = v[9];
+    const rp2_real c2_4 = v[13];
+    const rp2_real mr2 = v[14];
+    const rp2_real x9 = v[16];
+    const rp2_real It2_22 = v[17];
+    const rp2_real Dp_It2_22_l2 = v[18];
+    const rp2_real uj2l = v[19];
+    const rp2_real rdet2 = v[20];
+    const rp2_real Dp_rdet2_det2 = v[21];
+    const rp2_real Di2_qq = v[22];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real It1_22 = v[37];
+    const rp2_real Dp_It1_22_Ic2z_44 = v[38];
+    const rp2_real It1_23 = v[40];
+    const rp2_real It1_33 = v[41];
+    const rp2_real x25 = v[42];
+    const rp2_real rdet1 = v[43];
+    const rp2_real Dp_rdet1_det1 = v[44];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Di1_ll = v[47];
+    const rp2_real x28 = v[50];
+    const rp2_real x29 = v[51];
+    const rp2_real x30 = v[55];
+    const rp2_real Dp_dd1q_It1_23 = v[56];
+    const rp2_real Dp_dd1q_It1_24 = v[57];
+    const rp2_real x31 = v[58];
+    const rp2_real Dp_dd1l_Ic2z_34 = v[61];
+    const rp2_real Dp_dd1l_It1_33 = v[62];
+    const rp2_real x34 = v[66];
+    const rp2_real Dp_dd2q_It2_22 = v[67];
+    const rp2_real Dp_dd2q_It2_24 = v[68];
+    const rp2_real x35 = v[69];
+    const rp2_real Dt3_det2 = Dp_It2_22_l2*mr2;
+    const rp2_real Dt3_rdet2 = Dp_rdet2_det2*Dt3_det2;
+    const rp2_real Dt3_Di2_qq = Dt3_rdet2*mr2;
+    const rp2_real Dt3_Di2_ll = Dp_It2_22_l2*rdet2 + Dt3_rdet2*It2_22;
+    const rp2_real Dt3_W2_2q = Di2_qq*Dp_It2_22_l2 + Dt3_Di2_qq*It2_22;
+    const rp2_real Dt3_W2_3l = Dt3_Di2_ll*mr2;
+    const rp2_real Dt3_W2_4q = Di2_qq*mr2 + Dt3_Di2_qq*x9;
+    const rp2_real Dt3_Ia2_44 = -Dt3_W2_4q*x9 - mr2*x12;
+    const rp2_real Dt3_pa2_2 = Dt3_W2_2q*tau2;
+    const rp2_real Dt3_pa2_3 = Dt3_W2_3l*uj2l;
+    const rp2_real Dt3_pa2_4 = Dt3_Ia2_44*c2_4 + Dt3_W2_4q*tau2;
+    const rp2_real Dt3_Ic2h_43 = -Dt3_Ia2_44*s2;
+    const rp2_real Dt3_Ic2h_44 = Dt3_Ia2_44*c2;
+    const rp2_real Dt3_Ic2z_33 = -Dt3_Ic2h_43*s2;
+    const rp2_real Dt3_Ic2z_34 = -Dt3_Ic2h_44*s2;
+    const rp2_real Dt3_Ic2z_44 = Dt3_Ic2h_44*c2;
+    const rp2_real Dt3_pc2t_3 = Dt3_pa2_3*c2 - Dt3_pa2_4*s2;
+    const rp2_real Dt3_pc2t_4 = Dt3_pa2_3*s2 + Dt3_pa2_4*c2;
+    const rp2_real Dt3_It1_22 = Dp_It1_22_Ic2z_44*Dt3_Ic2z_44;
+    const rp2_real Dt3_It1_23 = Dt3_Ic2z_34*l1;
+    const rp2_real Dt3_It1_24 = Dt3_Ic2z_44*l1;
+    const rp2_real Dt3_pt1_2 = Dt3_pa2_2 + Dt3_pc2t_4*l1;
+    const rp2_real Dt3_det1 = Dt3_Ic2z_33*It1_22 + Dt3_It1_22*It1_33 - Dt3_It1_23*x25;
+    const rp2_real Dt3_rdet1 = Dp_rdet1_det1*Dt3_det1;
+    const rp2_real Dt3_Di1_qq = Dt3_Ic2z_33*rdet1 + Dt3_rdet1*It1_33;
+    const rp2_real Dt3_Di1_ql = -Dt3_It1_23*rdet1 - Dt3_rdet1*It1_23;
+    const rp2_real Dt3_Di1_ll = Dt3_It1_22*rdet1 + Dt3_rdet1*It1_22;
+    const rp2_real Dt3_dd1q = -Di1_ql*Dt3_pc2t_3 - Di1_qq*Dt3_pt1_2 + Dp_dd1q_It1_23*Dt3_It1_23 + Dp_dd1q_It1_24*Dt3_It1_24 + Dt3_Di1_ql*x28 + Dt3_Di1_qq*x29 + Dt3_Ic2z_33*x31 + Dt3_Ic2z_34*x30;
+    const rp2_real Dt3_dd1l = -Di1_ll*Dt3_pc2t_3 - Di1_ql*Dt3_pt1_2 + Dp_dd1l_Ic2z_34*Dt3_Ic2z_34 + Dp_dd1l_It1_33*Dt3_Ic2z_33 + Dt3_Di1_ll*x28 + Dt3_Di1_ql*x29 + Dt3_It1_23*x31 + Dt3_It1_24*x30;
+    const rp2_real Dt3_a1_4 = Dt3_dd1q*l1;
+    const rp2_real Dt3_ar2_3 = Dt3_a1_4*s2 + Dt3_dd1l*c2;
+    const rp2_real Dt3_ar2_4 = Dt3_a1_4*c2 - Dt3_dd1l*s2;
+    const rp2_real Dt3_ap2_3 = Dt3_ar2_3 - x3;
+    const rp2_real Dt3_dd2q = Dp_It2_22_l2*Dp_dd2q_It2_22 + Dp_dd2q_It2_24*mr2 + Dt3_Di2_qq*x34 - Dt3_ar2_4*x12 - Dt3_dd1q*x10;
+    const rp2_real Dt3_dd2l = Dt3_Di2_ll*x35 - Dt3_ap2_3*x11;
+    res[7] = Dt3_dd1q;
+    res[11] = Dt3_dd2q;
+    res[15] = Dt3_dd1l;
+    res[19] = Dt3_dd2l;
 }
 
-/* b <- s (L D L^T)^-1 b for the NDOF x NDOF row-major b, all columns at once. */
-static void rp2_deriv_solve(const rp2_real a[rp2_NDOF * rp2_NDOF], const rp2_real d[rp2_NDOF],
-        rp2_real b[rp2_NDOF * rp2_NDOF], const rp2_real s)
+/* d/d dtheta[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_1(const rp2_real *v, rp2_real *res)
 {
-    int i, k, c;
-    for (i = 0; i < 4; ++i) {  /* L y = b */
-        for (k = 0; k < i; ++k) {
-            const rp2_real l = a[i * 4 + k];
-            for (c = 0; c < 4; ++c) b[i * 4 + c] -= l * b[k * 4 + c];
-        }
-    }
-    for (i = 0; i < 4; ++i) {  /* D z = y, with the sign s */
-        const rp2_real r = s / d[i];
-        for (c = 0; c < 4; ++c) b[i * 4 + c] *= r;
-    }
-    for (i = 4 - 1; i >= 0; --i) {  /* L^T x = z */
-        for (k = i + 1; k < 4; ++k) {
-            const rp2_real l = a[k * 4 + i];
-            for (c = 0; c < 4; ++c) b[i * 4 + c] -= l * b[k * 4 + c];
-        }
-    }
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real x4 = v[10];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real Ia2_44 = v[27];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Di1_ll = v[47];
+    const rp2_real Dv3_pa2_4 = Ia2_44*x4;
+    const rp2_real Dv3_pc2t_3 = -Dv3_pa2_4*s2;
+    const rp2_real Dv3_pc2t_4 = Dv3_pa2_4*c2;
+    const rp2_real Dv3_pt1_2 = Dv3_pc2t_4*l1;
+    const rp2_real Dv3_dd1q = -Di1_ql*Dv3_pc2t_3 - Di1_qq*Dv3_pt1_2;
+    const rp2_real Dv3_dd1l = -Di1_ll*Dv3_pc2t_3 - Di1_ql*Dv3_pt1_2;
+    const rp2_real Dv3_a1_4 = Dv3_dd1q*l1;
+    const rp2_real Dv3_ar2_3 = Dv3_a1_4*s2 + Dv3_dd1l*c2;
+    const rp2_real Dv3_ar2_4 = Dv3_a1_4*c2 - Dv3_dd1l*s2;
+    const rp2_real Dv3_ap2_4 = Dv3_ar2_4 + x4;
+    const rp2_real Dv3_dd2q = -Dv3_ap2_4*x12 - Dv3_dd1q*x10;
+    const rp2_real Dv3_dd2l = -Dv3_ar2_3*x11;
+    res[23] = Dv3_dd1q;
+    res[27] = Dv3_dd2q;
+    res[31] = Dv3_dd1l;
+    res[35] = Dv3_dd2l;
 }
 
-/* dFD/dx = -I^-1 dID/dx at ddtheta = FD(x), dFD/du = I^-1; outputs written only on success. */
+/* d/d theta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_2(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real x15 = v[30];
+    const rp2_real x16 = v[31];
+    const rp2_real x17 = v[32];
+    const rp2_real x18 = v[33];
+    const rp2_real x19 = v[34];
+    const rp2_real x20 = v[35];
+    const rp2_real It1_22 = v[37];
+    const rp2_real Dp_It1_22_Ic2z_44 = v[38];
+    const rp2_real It1_23 = v[40];
+    const rp2_real It1_33 = v[41];
+    const rp2_real x25 = v[42];
+    const rp2_real rdet1 = v[43];
+    const rp2_real Dp_rdet1_det1 = v[44];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Di1_ll = v[47];
+    const rp2_real x28 = v[50];
+    const rp2_real x29 = v[51];
+    const rp2_real x30 = v[55];
+    const rp2_real Dp_dd1q_It1_23 = v[56];
+    const rp2_real Dp_dd1q_It1_24 = v[57];
+    const rp2_real x31 = v[58];
+    const rp2_real Dp_dd1l_Ic2z_34 = v[61];
+    const rp2_real Dp_dd1l_It1_33 = v[62];
+    const rp2_real a1_4 = v[63];
+    const rp2_real x32 = v[64];
+    const rp2_real x33 = v[65];
+    const rp2_real Dt1_Ic2z_33 = -c2*x15 + s2*x16;
+    const rp2_real Dt1_Ic2z_34 = -s2*x15 - x18;
+    const rp2_real Dt1_Ic2z_44 = c2*x15 + x17;
+    const rp2_real Dt1_It1_22 = Dp_It1_22_Ic2z_44*Dt1_Ic2z_44;
+    const rp2_real Dt1_It1_23 = Dt1_Ic2z_34*l1;
+    const rp2_real Dt1_It1_24 = Dt1_Ic2z_44*l1;
+    const rp2_real Dt1_pt1_2 = l1*x19;
+    const rp2_real Dt1_det1 = Dt1_Ic2z_33*It1_22 + Dt1_It1_22*It1_33 - Dt1_It1_23*x25;
+    const rp2_real Dt1_rdet1 = Dp_rdet1_det1*Dt1_det1;
+    const rp2_real Dt1_Di1_qq = Dt1_Ic2z_33*rdet1 + Dt1_rdet1*It1_33;
+    const rp2_real Dt1_Di1_ql = -Dt1_It1_23*rdet1 - Dt1_rdet1*It1_23;
+    const rp2_real Dt1_Di1_ll = Dt1_It1_22*rdet1 + Dt1_rdet1*It1_22;
+    const rp2_real Dt1_dd1q = Di1_ql*x20 - Di1_qq*Dt1_pt1_2 + Dp_dd1q_It1_23*Dt1_It1_23 + Dp_dd1q_It1_24*Dt1_It1_24 + Dt1_Di1_ql*x28 + Dt1_Di1_qq*x29 + Dt1_Ic2z_33*x31 + Dt1_Ic2z_34*x30;
+    const rp2_real Dt1_dd1l = Di1_ll*x20 - Di1_ql*Dt1_pt1_2 + Dp_dd1l_Ic2z_34*Dt1_Ic2z_34 + Dp_dd1l_It1_33*Dt1_Ic2z_33 + Dt1_Di1_ll*x28 + Dt1_Di1_ql*x29 + Dt1_It1_23*x31 + Dt1_It1_24*x30;
+    const rp2_real Dt1_a1_4 = Dt1_dd1q*l1;
+    const rp2_real Dt1_ar2_3 = Dt1_a1_4*s2 + Dt1_dd1l*c2 + a1_4*c2 - x33;
+    const rp2_real Dt1_ar2_4 = Dt1_a1_4*c2 - Dt1_dd1l*s2 - x32;
+    const rp2_real Dt1_dd2q = -Dt1_ar2_4*x12 - Dt1_dd1q*x10;
+    const rp2_real Dt1_dd2l = -Dt1_ar2_3*x11;
+    res[5] = Dt1_dd1q;
+    res[9] = Dt1_dd2q;
+    res[13] = Dt1_dd1l;
+    res[17] = Dt1_dd2l;
+}
+
+/* d/d dtheta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_3(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real dl1 = v[3];
+    const rp2_real Dp_c1_3_dq1 = v[7];
+    const rp2_real x2 = v[8];
+    const rp2_real Dp_c2_3_w2_z = v[11];
+    const rp2_real x5 = v[12];
+    const rp2_real Dp_b1_3_dq1 = v[15];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real x13 = v[28];
+    const rp2_real x14 = v[29];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Di1_ll = v[47];
+    const rp2_real Dp_dd1q_ap1_3 = v[53];
+    const rp2_real Dp_dd1q_ap1_4 = v[54];
+    const rp2_real Dp_dd1l_ap1_3 = v[59];
+    const rp2_real Dp_dd1l_ap1_4 = v[60];
+    const rp2_real x36 = v[70];
+    const rp2_real Dv0_pc2t_3 = c2*x13 - s2*x14;
+    const rp2_real Dv0_pc2t_4 = c2*x14 + s2*x13;
+    const rp2_real Dv0_pt1_2 = Dv0_pc2t_4*l1;
+    const rp2_real Dv0_pt1_3 = Dp_b1_3_dq1 + Dv0_pc2t_3;
+    const rp2_real Dv0_dd1q = -Di1_ql*Dv0_pt1_3 - Di1_qq*Dv0_pt1_2 + Dp_c1_3_dq1*Dp_dd1q_ap1_3 + 2.0*Dp_dd1q_ap1_4*dl1;
+    const rp2_real Dv0_dd1l = -Di1_ll*Dv0_pt1_3 - Di1_ql*Dv0_pt1_2 + Dp_c1_3_dq1*Dp_dd1l_ap1_3 + 2.0*Dp_dd1l_ap1_4*dl1;
+    const rp2_real Dv0_a1_3 = Dp_c1_3_dq1 + Dv0_dd1l;
+    const rp2_real Dv0_a1_4 = Dv0_dd1q*l1 + x2;
+    const rp2_real Dv0_ar2_3 = Dv0_a1_3*c2 + Dv0_a1_4*s2;
+    const rp2_real Dv0_ar2_4 = -Dv0_a1_3*s2 + Dv0_a1_4*c2;
+    const rp2_real Dv0_ap2_3 = Dp_c2_3_w2_z + Dv0_ar2_3;
+    const rp2_real Dv0_ap2_4 = Dv0_ar2_4 + x5;
+    const rp2_real Dv0_dd2q = -Dv0_ap2_4*x12 - Dv0_dd1q*x10;
+    const rp2_real Dv0_dd2l = -Dv0_ap2_3*x11 - x36;
+    res[20] = Dv0_dd1q;
+    res[24] = Dv0_dd2q;
+    res[28] = Dv0_dd1l;
+    res[32] = Dv0_dd2l;
+}
+
+/* d/d dtheta[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_4(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real Dp_c2_3_w2_z = v[11];
+    const rp2_real x5 = v[12];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real x13 = v[28];
+    const rp2_real x14 = v[29];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Di1_ll = v[47];
+    const rp2_real x36 = v[70];
+    const rp2_real Dv1_pc2t_3 = c2*x13 - s2*x14;
+    const rp2_real Dv1_pc2t_4 = c2*x14 + s2*x13;
+    const rp2_real Dv1_pt1_2 = Dv1_pc2t_4*l1;
+    const rp2_real Dv1_dd1q = -Di1_ql*Dv1_pc2t_3 - Di1_qq*Dv1_pt1_2;
+    const rp2_real Dv1_dd1l = -Di1_ll*Dv1_pc2t_3 - Di1_ql*Dv1_pt1_2;
+    const rp2_real Dv1_a1_4 = Dv1_dd1q*l1;
+    const rp2_real Dv1_ar2_3 = Dv1_a1_4*s2 + Dv1_dd1l*c2;
+    const rp2_real Dv1_ar2_4 = Dv1_a1_4*c2 - Dv1_dd1l*s2;
+    const rp2_real Dv1_ap2_3 = Dp_c2_3_w2_z + Dv1_ar2_3;
+    const rp2_real Dv1_ap2_4 = Dv1_ar2_4 + x5;
+    const rp2_real Dv1_dd2q = -Dv1_ap2_4*x12 - Dv1_dd1q*x10;
+    const rp2_real Dv1_dd2l = -Dv1_ap2_3*x11 - x36;
+    res[21] = Dv1_dd1q;
+    res[25] = Dv1_dd2q;
+    res[29] = Dv1_dd1l;
+    res[33] = Dv1_dd2l;
+}
+
+/* d/d u[1]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_5(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real Di2_qq = v[22];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Di1_ll = v[47];
+    const rp2_real Du1_pc2t_3 = -s2*x12;
+    const rp2_real Du1_pc2t_4 = c2*x12;
+    const rp2_real Du1_pt1_2 = Du1_pc2t_4*l1 + x10;
+    const rp2_real Du1_dd1q = -Di1_ql*Du1_pc2t_3 - Di1_qq*Du1_pt1_2;
+    const rp2_real Du1_dd1l = -Di1_ll*Du1_pc2t_3 - Di1_ql*Du1_pt1_2;
+    const rp2_real Du1_a1_4 = Du1_dd1q*l1;
+    const rp2_real Du1_ar2_3 = Du1_a1_4*s2 + Du1_dd1l*c2;
+    const rp2_real Du1_ar2_4 = Du1_a1_4*c2 - Du1_dd1l*s2;
+    const rp2_real Du1_dd2q = Di2_qq - Du1_ar2_4*x12 - Du1_dd1q*x10;
+    const rp2_real Du1_dd2l = -Du1_ar2_3*x11;
+    res[37] = Du1_dd1q;
+    res[41] = Du1_dd2q;
+    res[45] = Du1_dd1l;
+    res[49] = Du1_dd2l;
+}
+
+/* d/d u[3]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_6(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real Di2_ll = v[23];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Di1_ll = v[47];
+    const rp2_real Du3_pc2t_3 = c2*x11;
+    const rp2_real Du3_pc2t_4 = s2*x11;
+    const rp2_real Du3_pt1_2 = Du3_pc2t_4*l1;
+    const rp2_real Du3_dd1q = -Di1_ql*Du3_pc2t_3 - Di1_qq*Du3_pt1_2;
+    const rp2_real Du3_dd1l = -Di1_ll*Du3_pc2t_3 - Di1_ql*Du3_pt1_2;
+    const rp2_real Du3_a1_4 = Du3_dd1q*l1;
+    const rp2_real Du3_ar2_3 = Du3_a1_4*s2 + Du3_dd1l*c2;
+    const rp2_real Du3_ar2_4 = Du3_a1_4*c2 - Du3_dd1l*s2;
+    const rp2_real Du3_dd2q = -Du3_ar2_4*x12 - Du3_dd1q*x10;
+    const rp2_real Du3_dd2l = Di2_ll - Du3_ar2_3*x11;
+    res[39] = Du3_dd1q;
+    res[43] = Du3_dd2q;
+    res[47] = Du3_dd1l;
+    res[51] = Du3_dd2l;
+}
+
+/* d/d theta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_7(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real x0 = v[5];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real x17 = v[32];
+    const rp2_real x20 = v[35];
+    const rp2_real x21 = v[36];
+    const rp2_real It1_22 = v[37];
+    const rp2_real Dp_It1_22_l1 = v[39];
+    const rp2_real It1_23 = v[40];
+    const rp2_real It1_33 = v[41];
+    const rp2_real x25 = v[42];
+    const rp2_real rdet1 = v[43];
+    const rp2_real Dp_rdet1_det1 = v[44];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real x28 = v[50];
+    const rp2_real x29 = v[51];
+    const rp2_real dd1q = v[52];
+    const rp2_real Dp_dd1q_ap1_3 = v[53];
+    const rp2_real x30 = v[55];
+    const rp2_real Dp_dd1q_It1_23 = v[56];
+    const rp2_real Dp_dd1q_It1_24 = v[57];
+    const rp2_real x31 = v[58];
+    const rp2_real Dp_dd1l_ap1_3 = v[59];
+    const rp2_real Dt2_det1 = Dp_It1_22_l1*It1_33 - x17*x25;
+    const rp2_real Dt2_rdet1 = Dp_rdet1_det1*Dt2_det1;
+    const rp2_real Dt2_Di1_qq = Dt2_rdet1*It1_33;
+    const rp2_real Dt2_Di1_ql = -Dt2_rdet1*It1_23 - rdet1*x17;
+    const rp2_real Dt2_Di1_ll = Dp_It1_22_l1*rdet1 + Dt2_rdet1*It1_22;
+    const rp2_real Dt2_dd1q = -Di1_qq*x20 + Dp_dd1q_It1_23*x17 + Dp_dd1q_It1_24*x21 - Dp_dd1q_ap1_3*x0 + Dt2_Di1_ql*x28 + Dt2_Di1_qq*x29;
+    const rp2_real Dt2_dd1l = -Di1_ql*x20 - Dp_dd1l_ap1_3*x0 + Dt2_Di1_ll*x28 + Dt2_Di1_ql*x29 + x17*x31 + x21*x30;
+    const rp2_real Dt2_a1_3 = Dt2_dd1l - x0;
+    const rp2_real Dt2_a1_4 = Dt2_dd1q*l1 + dd1q;
+    const rp2_real Dt2_ar2_3 = Dt2_a1_3*c2 + Dt2_a1_4*s2;
+    const rp2_real Dt2_ar2_4 = -Dt2_a1_3*s2 + Dt2_a1_4*c2;
+    const rp2_real Dt2_dd2q = -Dt2_ar2_4*x12 - Dt2_dd1q*x10;
+    const rp2_real Dt2_dd2l = -Dt2_ar2_3*x11;
+    res[6] = Dt2_dd1q;
+    res[10] = Dt2_dd2q;
+    res[14] = Dt2_dd1l;
+    res[18] = Dt2_dd2l;
+}
+
+/* d/d theta[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_8(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real x26 = v[48];
+    const rp2_real x27 = v[49];
+    const rp2_real Dp_dd1q_ap1_3 = v[53];
+    const rp2_real Dp_dd1q_ap1_4 = v[54];
+    const rp2_real Dp_dd1l_ap1_3 = v[59];
+    const rp2_real Dp_dd1l_ap1_4 = v[60];
+    const rp2_real Dt0_dd1q = Dp_dd1q_ap1_3*x27 + Dp_dd1q_ap1_4*x26;
+    const rp2_real Dt0_dd1l = Dp_dd1l_ap1_3*x27 + Dp_dd1l_ap1_4*x26;
+    const rp2_real Dt0_a1_3 = Dt0_dd1l + x27;
+    const rp2_real Dt0_a1_4 = Dt0_dd1q*l1 + x26;
+    const rp2_real Dt0_ar2_3 = Dt0_a1_3*c2 + Dt0_a1_4*s2;
+    const rp2_real Dt0_ar2_4 = -Dt0_a1_3*s2 + Dt0_a1_4*c2;
+    const rp2_real Dt0_dd2q = -Dt0_ar2_4*x12 - Dt0_dd1q*x10;
+    const rp2_real Dt0_dd2l = -Dt0_ar2_3*x11;
+    res[4] = Dt0_dd1q;
+    res[8] = Dt0_dd2q;
+    res[12] = Dt0_dd1l;
+    res[16] = Dt0_dd2l;
+}
+
+/* d/d dtheta[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_9(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real x1 = v[6];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real Dp_dd1q_ap1_4 = v[54];
+    const rp2_real Dp_dd1l_ap1_4 = v[60];
+    const rp2_real Dv2_dd1q = Dp_dd1q_ap1_4*x1;
+    const rp2_real Dv2_dd1l = Dp_dd1l_ap1_4*x1;
+    const rp2_real Dv2_a1_4 = Dv2_dd1q*l1 + x1;
+    const rp2_real Dv2_ar2_3 = Dv2_a1_4*s2 + Dv2_dd1l*c2;
+    const rp2_real Dv2_ar2_4 = Dv2_a1_4*c2 - Dv2_dd1l*s2;
+    const rp2_real Dv2_dd2q = -Dv2_ar2_4*x12 - Dv2_dd1q*x10;
+    const rp2_real Dv2_dd2l = -Dv2_ar2_3*x11;
+    res[22] = Dv2_dd1q;
+    res[26] = Dv2_dd2q;
+    res[30] = Dv2_dd1l;
+    res[34] = Dv2_dd2l;
+}
+
+/* d/d u[0]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_10(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real Di1_qq = v[45];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Du0_a1_4 = Di1_qq*l1;
+    const rp2_real Du0_ar2_3 = Di1_ql*c2 + Du0_a1_4*s2;
+    const rp2_real Du0_ar2_4 = -Di1_ql*s2 + Du0_a1_4*c2;
+    const rp2_real Du0_dd2q = -Di1_qq*x10 - Du0_ar2_4*x12;
+    const rp2_real Du0_dd2l = -Du0_ar2_3*x11;
+    res[40] = Du0_dd2q;
+    res[48] = Du0_dd2l;
+}
+
+/* d/d u[2]: one direction of forward mode (v: what it reads of the shared part). */
+static void rp2_forward_dynamics_derivatives_11(const rp2_real *v, rp2_real *res)
+{
+    const rp2_real s2 = v[0];
+    const rp2_real c2 = v[1];
+    const rp2_real l1 = v[2];
+    const rp2_real x10 = v[24];
+    const rp2_real x11 = v[25];
+    const rp2_real x12 = v[26];
+    const rp2_real Di1_ql = v[46];
+    const rp2_real Di1_ll = v[47];
+    const rp2_real Du2_a1_4 = Di1_ql*l1;
+    const rp2_real Du2_ar2_3 = Di1_ll*c2 + Du2_a1_4*s2;
+    const rp2_real Du2_ar2_4 = -Di1_ll*s2 + Du2_a1_4*c2;
+    const rp2_real Du2_dd2q = -Di1_ql*x10 - Du2_ar2_4*x12;
+    const rp2_real Du2_dd2l = -Du2_ar2_3*x11;
+    res[42] = Du2_dd2q;
+    res[50] = Du2_dd2l;
+}
+
+/* ddtheta = FD and dFD/dtheta, dFD/ddtheta, dFD/du = I^-1 (row-major [i][j] = dFD_i/dx_j)
+ * by forward mode through the O(n) articulated-body recursion of P_forward_dynamics, a
+ * function per direction; its pivots are the checks; written only on success. */
 int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF],
         rp2_real dfd_dtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_ddtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_du[rp2_NDOF * rp2_NDOF])
 {
-    rp2_real dd[4], a[16], d[4], jq[16], jv[16], minv[16];
+    rp2_real v[71], res[52];
     uint64_t bits = 0;
-    int i, status = rp2_forward_dynamics(p, theta, dtheta, u, dd);
-    if (status) return status;
-    status = rp2_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);
-    if (status) return status;
-    rp2_mass_matrix(p, theta, a);
-    if (rp2_deriv_ldlt(a, d)) return rp2_ERR_NOT_SPD;
-    for (i = 0; i < 16; ++i) minv[i] = 0.0;
-    for (i = 0; i < 4; ++i) minv[i * 4 + i] = 1.0;
-    rp2_deriv_solve(a, d, jq, -1.0);
-    rp2_deriv_solve(a, d, jv, -1.0);
-    rp2_deriv_solve(a, d, minv, 1.0);
-    for (i = 0; i < 16; ++i) bits |= rp2_expbits(jq[i]) | rp2_expbits(jv[i]) | rp2_expbits(minv[i]);
+    int i;
+    if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(u[0]) | rp2_expbits(u[1]) | rp2_expbits(u[2]) | rp2_expbits(u[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
+    rp2_real s1, c1;
+    rp2_SINCOS(theta[0], s1, c1);
+    rp2_real s2, c2;
+    rp2_SINCOS(theta[1], s2, c2);
+    const rp2_real l1 = theta[2];
+    const rp2_real l2 = theta[3];
+    const rp2_real dq1 = dtheta[0];
+    const rp2_real dq2 = dtheta[1];
+    const rp2_real dl1 = dtheta[2];
+    const rp2_real dl2 = dtheta[3];
+    const rp2_real tau1 = u[0];
+    const rp2_real tau2 = u[1];
+    const rp2_real F1 = u[2];
+    const rp2_real F2 = u[3];
+    const rp2_real gx = p->gravity[0];
+    const rp2_real gy = p->gravity[1];
+    const rp2_real L1 = p->L[0];
+    const rp2_real L2 = p->L[1];
+    const rp2_real mu1 = p->mu[0];
+    const rp2_real mu2 = p->mu[1];
+    const rp2_real J1zz = p->J[0][2][2];
+    const rp2_real J2zz = p->J[1][2][2];
+    const rp2_real x0 = (dq1*dq1);
+    const rp2_real c1_3 = -l1*x0;
+    const rp2_real x1 = 2.0*dq1;
+    const rp2_real Dp_c1_3_dq1 = -l1*x1;
+    const rp2_real x2 = 2.0*dl1;
+    const rp2_real c1_4 = dq1*x2;
+    const rp2_real w2_z = dq1 + dq2;
+    const rp2_real x3 = (w2_z*w2_z);
+    const rp2_real c2_3 = -l2*x3;
+    const rp2_real x4 = 2.0*w2_z;
+    const rp2_real Dp_c2_3_w2_z = -l2*x4;
+    const rp2_real x5 = 2.0*dl2;
+    const rp2_real c2_4 = w2_z*x5;
+    const rp2_real mr1 = L1*mu1;
+    const rp2_real hx1 = -(1.0/2.0)*L1*mr1;
+    const rp2_real Ir1 = ((1.0/3.0))*(L1*L1)*mr1;
+    const rp2_real IP1_zz = Ir1 + J1zz*L1;
+    const rp2_real mr2 = L2*mu2;
+    const rp2_real hx2 = -(1.0/2.0)*L2*mr2;
+    const rp2_real Ir2 = ((1.0/3.0))*(L2*L2)*mr2;
+    const rp2_real IP2_zz = Ir2 + J2zz*L2;
+    const rp2_real b1_3 = -hx1*x0;
+    const rp2_real x6 = 2.0*hx1;
+    const rp2_real Dp_b1_3_dq1 = -dq1*x6;
+    const rp2_real b2_3 = -hx2*x3;
+    const rp2_real x7 = 2.0*hx2;
+    const rp2_real Dp_b2_3_w2_z = -w2_z*x7;
+    const rp2_real x8 = l2*mr2;
+    const rp2_real x9 = hx2 + x8;
+    const rp2_real It2_22 = IP2_zz + hx2*l2 + l2*x9;
+    const rp2_real Dp_It2_22_l2 = x7 + 2.0*x8;
+    const rp2_real uj2l = F2 - b2_3;
+    const rp2_real det2 = It2_22*mr2;
+    const rp2_real rdet2 = (1.0/det2);
+    const rp2_real Dp_rdet2_det2 = -1.0/(det2*det2);
+    const rp2_real Di2_qq = mr2*rdet2;
+    const rp2_real Di2_ll = It2_22*rdet2;
+    const rp2_real x10 = Di2_qq*It2_22;
+    const rp2_real x11 = Di2_ll*mr2;
+    const rp2_real x12 = Di2_qq*x9;
+    const rp2_real Ia2_44 = mr2 - x12*x9;
+    const rp2_real pa2_2 = tau2*x10;
+    const rp2_real pa2_3 = b2_3 + uj2l*x11;
+    const rp2_real x13 = -Dp_b2_3_w2_z*x11 + Dp_b2_3_w2_z;
+    const rp2_real pa2_4 = Ia2_44*c2_4 + tau2*x12;
+    const rp2_real x14 = Ia2_44*x5;
+    const rp2_real x15 = -Ia2_44*s2;
+    const rp2_real x16 = Ia2_44*c2;
+    const rp2_real Ic2z_33 = -s2*x15;
+    const rp2_real x17 = -s2*x16;
+    const rp2_real x18 = c2*x16;
+    const rp2_real x19 = c2*pa2_3 - pa2_4*s2;
+    const rp2_real x20 = c2*pa2_4 + pa2_3*s2;
+    const rp2_real x21 = mr1 + x18;
+    const rp2_real x22 = l1*x21;
+    const rp2_real x23 = hx1 + x22;
+    const rp2_real It1_22 = IP1_zz + hx1*l1 + l1*x23;
+    const rp2_real Dp_It1_22_Ic2z_44 = (l1*l1);
+    const rp2_real Dp_It1_22_l1 = 2.0*x22 + x6;
+    const rp2_real It1_23 = l1*x17;
+    const rp2_real It1_33 = Ic2z_33 + mr1;
+    const rp2_real pt1_2 = l1*x20 + pa2_2;
+    const rp2_real pt1_3 = b1_3 + x19;
+    const rp2_real uj1q = -pt1_2 + tau1;
+    const rp2_real uj1l = F1 - pt1_3;
+    const rp2_real x24 = It1_22*It1_33;
+    const rp2_real det1 = -(It1_23*It1_23) + x24;
+    const rp2_real x25 = 2.0*It1_23;
+    const rp2_real rdet1 = (1.0/det1);
+    const rp2_real Dp_rdet1_det1 = -1.0/(det1*det1);
+    const rp2_real Di1_qq = It1_33*rdet1;
+    const rp2_real Di1_ql = -It1_23*rdet1;
+    const rp2_real Di1_ll = It1_22*rdet1;
+    const rp2_real x26 = c1*gx + gy*s1;
+    const rp2_real x27 = -c1*gy + gx*s1;
+    const rp2_real ap1_3 = c1_3 - x26;
+    const rp2_real ap1_4 = c1_4 + x27;
+    const rp2_real x28 = -It1_33*ap1_3 - ap1_4*x17 + uj1l;
+    const rp2_real x29 = -It1_23*ap1_3 - ap1_4*x23 + uj1q;
+    const rp2_real dd1q = Di1_ql*x28 + Di1_qq*x29;
+    const rp2_real Dp_dd1q_ap1_3 = -Di1_ql*It1_33 - Di1_qq*It1_23;
+    const rp2_real Dp_dd1q_ap1_4 = -Di1_ql*x17 - Di1_qq*x23;
+    const rp2_real x30 = -Di1_ql*ap1_4;
+    const rp2_real Dp_dd1q_It1_23 = -Di1_qq*ap1_3;
+    const rp2_real Dp_dd1q_It1_24 = -Di1_qq*ap1_4;
+    const rp2_real x31 = -Di1_ql*ap1_3;
+    const rp2_real dd1l = Di1_ll*x28 + Di1_ql*x29;
+    const rp2_real Dp_dd1l_ap1_3 = -Di1_ll*It1_33 - Di1_ql*It1_23;
+    const rp2_real Dp_dd1l_ap1_4 = -Di1_ll*x17 - Di1_ql*x23;
+    const rp2_real Dp_dd1l_Ic2z_34 = -Di1_ll*ap1_4;
+    const rp2_real Dp_dd1l_It1_33 = -Di1_ll*ap1_3;
+    const rp2_real a1_3 = ap1_3 + dd1l;
+    const rp2_real a1_4 = ap1_4 + dd1q*l1;
+    const rp2_real x32 = a1_3*c2 + a1_4*s2;
+    const rp2_real x33 = a1_3*s2;
+    const rp2_real ar2_4 = a1_4*c2 - x33;
+    const rp2_real ap2_3 = c2_3 + x32;
+    const rp2_real ap2_4 = ar2_4 + c2_4;
+    const rp2_real x34 = -It2_22*dd1q - ap2_4*x9 + tau2;
+    const rp2_real dd2q = Di2_qq*x34;
+    const rp2_real Dp_dd2q_It2_22 = -Di2_qq*dd1q;
+    const rp2_real Dp_dd2q_It2_24 = -Di2_qq*ap2_4;
+    const rp2_real x35 = -ap2_3*mr2 + uj2l;
+    const rp2_real dd2l = Di2_ll*x35;
+    const rp2_real x36 = Di2_ll*Dp_b2_3_w2_z;
+    if (!(It2_22 > 0.0)) return rp2_ERR_NOT_SPD;
+    if (!(det2 > 0.0)) return rp2_ERR_NOT_SPD;
+    if (!(It1_22 > 0.0)) return rp2_ERR_NOT_SPD;
+    if (!(det1 - 3.552713678800501e-15*x24 > 0.0)) return rp2_ERR_NOT_SPD;
+    v[0] = s2;
+    v[1] = c2;
+    v[2] = l1;
+    v[3] = dl1;
+    v[4] = tau2;
+    v[5] = x0;
+    v[6] = x1;
+    v[7] = Dp_c1_3_dq1;
+    v[8] = x2;
+    v[9] = x3;
+    v[10] = x4;
+    v[11] = Dp_c2_3_w2_z;
+    v[12] = x5;
+    v[13] = c2_4;
+    v[14] = mr2;
+    v[15] = Dp_b1_3_dq1;
+    v[16] = x9;
+    v[17] = It2_22;
+    v[18] = Dp_It2_22_l2;
+    v[19] = uj2l;
+    v[20] = rdet2;
+    v[21] = Dp_rdet2_det2;
+    v[22] = Di2_qq;
+    v[23] = Di2_ll;
+    v[24] = x10;
+    v[25] = x11;
+    v[26] = x12;
+    v[27] = Ia2_44;
+    v[28] = x13;
+    v[29] = x14;
+    v[30] = x15;
+    v[31] = x16;
+    v[32] = x17;
+    v[33] = x18;
+    v[34] = x19;
+    v[35] = x20;
+    v[36] = x21;
+    v[37] = It1_22;
+    v[38] = Dp_It1_22_Ic2z_44;
+    v[39] = Dp_It1_22_l1;
+    v[40] = It1_23;
+    v[41] = It1_33;
+    v[42] = x25;
+    v[43] = rdet1;
+    v[44] = Dp_rdet1_det1;
+    v[45] = Di1_qq;
+    v[46] = Di1_ql;
+    v[47] = Di1_ll;
+    v[48] = x26;
+    v[49] = x27;
+    v[50] = x28;
+    v[51] = x29;
+    v[52] = dd1q;
+    v[53] = Dp_dd1q_ap1_3;
+    v[54] = Dp_dd1q_ap1_4;
+    v[55] = x30;
+    v[56] = Dp_dd1q_It1_23;
+    v[57] = Dp_dd1q_It1_24;
+    v[58] = x31;
+    v[59] = Dp_dd1l_ap1_3;
+    v[60] = Dp_dd1l_ap1_4;
+    v[61] = Dp_dd1l_Ic2z_34;
+    v[62] = Dp_dd1l_It1_33;
+    v[63] = a1_4;
+    v[64] = x32;
+    v[65] = x33;
+    v[66] = x34;
+    v[67] = Dp_dd2q_It2_22;
+    v[68] = Dp_dd2q_It2_24;
+    v[69] = x35;
+    v[70] = x36;
+    rp2_forward_dynamics_derivatives_0(v, res);
+    rp2_forward_dynamics_derivatives_1(v, res);
+    rp2_forward_dynamics_derivatives_2(v, res);
+    rp2_forward_dynamics_derivatives_3(v, res);
+    rp2_forward_dynamics_derivatives_4(v, res);
+    rp2_forward_dynamics_derivatives_5(v, res);
+    rp2_forward_dynamics_derivatives_6(v, res);
+    rp2_forward_dynamics_derivatives_7(v, res);
+    rp2_forward_dynamics_derivatives_8(v, res);
+    rp2_forward_dynamics_derivatives_9(v, res);
+    rp2_forward_dynamics_derivatives_10(v, res);
+    rp2_forward_dynamics_derivatives_11(v, res);
+    res[0] = dd1q;
+    res[1] = dd2q;
+    res[2] = dd1l;
+    res[3] = dd2l;
+    res[36] = Di1_qq;
+    res[38] = Di1_ql;
+    res[44] = Di1_ql;
+    res[46] = Di1_ll;
+    for (i = 0; i < 52; ++i) bits |= rp2_expbits(res[i]);
     if (bits >> 63) return rp2_ERR_NONFINITE;
-    for (i = 0; i < 4; ++i) ddtheta[i] = dd[i];
-    for (i = 0; i < 16; ++i) {
-        dfd_dtheta[i] = jq[i];
-        dfd_ddtheta[i] = jv[i];
-        dfd_du[i] = minv[i];
-    }
+    for (i = 0; i < 4; ++i) ddtheta[i] = res[0 + i];
+    for (i = 0; i < 16; ++i) dfd_dtheta[i] = res[4 + i];
+    for (i = 0; i < 16; ++i) dfd_ddtheta[i] = res[20 + i];
+    for (i = 0; i < 16; ++i) dfd_du[i] = res[36 + i];
     return rp2_OK;
 }
 
@@ -1127,7 +1756,7 @@ static int rp2_rk4_values(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], c
 int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_real u[rp2_NDOF],
         const rp2_real dt, rp2_real x_next[2 * rp2_NDOF], rp2_real A[4 * rp2_NDOF * rp2_NDOF], rp2_real B[2 * rp2_NDOF * rp2_NDOF])
 {
-    rp2_real xs[8], k[8], acc[8], fq[16], fv[16], minv[16];
+    rp2_real xs[8], k[8], acc[8], dd[4], fq[16], fv[16], minv[16];
     rp2_real px[64], kx[32], ax[64], qu[32], ku[16], bu[32];
     const rp2_real half = 0.5 * dt, sixth = dt / 6.0;
     uint64_t bits = rp2_expbits(dt);
@@ -1140,7 +1769,10 @@ int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_
     /* stage 1 */
     for (i = 0; i < 8; ++i) xs[i] = x[i];
     for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
-    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = rp2_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] = k[i];
     for (i = 0; i < 4; ++i) {  /* P = 1: kx = [F_theta F_dtheta], ku = I^-1 (Q = 0) */
@@ -1166,7 +1798,10 @@ int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_
     /* stage 2 */
     for (i = 0; i < 8; ++i) xs[i] = x[i] + half * k[i];
     for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
-    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = rp2_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
     for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
@@ -1199,7 +1834,10 @@ int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_
     /* stage 3 */
     for (i = 0; i < 8; ++i) xs[i] = x[i] + half * k[i];
     for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
-    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = rp2_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
     for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
@@ -1232,7 +1870,10 @@ int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_
     /* stage 4 */
     for (i = 0; i < 8; ++i) xs[i] = x[i] + dt * k[i];
     for (i = 0; i < 4; ++i) k[i] = xs[4 + i];
-    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, &k[4], fq, fv, minv);
+    /* k from P_forward_dynamics, as in P_rk4_values: x_next is the same with or without A, B */
+    status = rp2_forward_dynamics(p, xs, &xs[4], u, &k[4]);
+    if (status) return status;
+    status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += k[i];
     for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */

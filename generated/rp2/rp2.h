@@ -16,9 +16,9 @@
  * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics_derivatives: 68 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
+ * rp2_forward_dynamics_derivatives: 228 adds, 375 muls, 4 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
- * rp2_forward_dynamics_derivatives: 286 adds, 440 muls, 20 divs, 14 calls (sin/cos included in calls)
- * rp2_rk4_step: 2768 adds, 3537 muls, 81 divs, 56 calls (sin/cos included in calls)
+ * rp2_rk4_step: 2736 adds, 3597 muls, 25 divs, 32 calls (sin/cos included in calls)
  * rp2_forward_dynamics_batch: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics_batch: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_dynamics_batch: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -102,16 +102,18 @@ int rp2_gravity(const rp2_params *p, const rp2_real theta[rp2_NDOF],
 int rp2_inverse_dynamics_derivatives(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real ddtheta[rp2_NDOF],
         rp2_real du_dtheta[rp2_NDOF * rp2_NDOF], rp2_real du_ddtheta[rp2_NDOF * rp2_NDOF]);
-/* ddtheta = P_forward_dynamics and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1,
- * by dFD/dx = -I^-1 dID/dx at ddtheta (Carpentier & Mansard, RSS 2018): an LDL^T of I and
- * 3 NDOF right-hand sides, O(NDOF^3); the rest O(n^2). */
+/* ddtheta = P_forward_dynamics (its value to rounding: the same recursion, computed here)
+ * and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1, by forward-mode
+ * differentiation of its articulated-body recursion: O(n) per column, O(n^2) in all;
+ * P_ERR_NOT_SPD where P_forward_dynamics refuses a pivot. */
 int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[rp2_NDOF],
         const rp2_real dtheta[rp2_NDOF], const rp2_real u[rp2_NDOF], rp2_real ddtheta[rp2_NDOF],
         rp2_real dfd_dtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_ddtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_du[rp2_NDOF * rp2_NDOF]);
 /* One classical RK4 step of length dt of x' = (dtheta, FD(theta, dtheta, u)), x = [theta;
  * dtheta], u held, no stops; A = dx_next/dx (2 NDOF x 2 NDOF) and B = dx_next/du (2 NDOF x
  * NDOF), the exact derivatives of the step, unless NULL.  On error x_next, A and B are
- * untouched.  With A or B: four P_forward_dynamics_derivatives, O(NDOF^3). */
+ * untouched.  With A or B: four P_forward_dynamics and P_forward_dynamics_derivatives,
+ * and the products of the chain rule, O(NDOF^3). */
 int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_real u[rp2_NDOF],
         rp2_real dt, rp2_real x_next[2 * rp2_NDOF], rp2_real A[4 * rp2_NDOF * rp2_NDOF],
         rp2_real B[2 * rp2_NDOF * rp2_NDOF]);

@@ -16,9 +16,9 @@
  * rp3_energy: 40 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_gravity: 23 adds, 37 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_inverse_dynamics_derivatives: 204 adds, 322 muls, 0 divs, 6 calls (sin/cos included in calls)
+ * rp3_forward_dynamics_derivatives: 820 adds, 1132 muls, 6 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
- * rp3_forward_dynamics_derivatives: 916 adds, 1248 muls, 36 divs, 22 calls (sin/cos included in calls)
- * rp3_rk4_step: 8548 adds, 10249 muls, 145 divs, 88 calls (sin/cos included in calls)
+ * rp3_rk4_step: 8568 adds, 10373 muls, 37 divs, 48 calls (sin/cos included in calls)
  * rp3_forward_dynamics_batch: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
  * rp3_inverse_dynamics_batch: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_dynamics_batch: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
@@ -104,16 +104,18 @@ int rp3_gravity(const rp3_params *p, const rp3_real theta[rp3_NDOF],
 int rp3_inverse_dynamics_derivatives(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real ddtheta[rp3_NDOF],
         rp3_real du_dtheta[rp3_NDOF * rp3_NDOF], rp3_real du_ddtheta[rp3_NDOF * rp3_NDOF]);
-/* ddtheta = P_forward_dynamics and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1,
- * by dFD/dx = -I^-1 dID/dx at ddtheta (Carpentier & Mansard, RSS 2018): an LDL^T of I and
- * 3 NDOF right-hand sides, O(NDOF^3); the rest O(n^2). */
+/* ddtheta = P_forward_dynamics (its value to rounding: the same recursion, computed here)
+ * and its derivatives dFD/dtheta, dFD/ddtheta, dFD/du = I^-1, by forward-mode
+ * differentiation of its articulated-body recursion: O(n) per column, O(n^2) in all;
+ * P_ERR_NOT_SPD where P_forward_dynamics refuses a pivot. */
 int rp3_forward_dynamics_derivatives(const rp3_params *p, const rp3_real theta[rp3_NDOF],
         const rp3_real dtheta[rp3_NDOF], const rp3_real u[rp3_NDOF], rp3_real ddtheta[rp3_NDOF],
         rp3_real dfd_dtheta[rp3_NDOF * rp3_NDOF], rp3_real dfd_ddtheta[rp3_NDOF * rp3_NDOF], rp3_real dfd_du[rp3_NDOF * rp3_NDOF]);
 /* One classical RK4 step of length dt of x' = (dtheta, FD(theta, dtheta, u)), x = [theta;
  * dtheta], u held, no stops; A = dx_next/dx (2 NDOF x 2 NDOF) and B = dx_next/du (2 NDOF x
  * NDOF), the exact derivatives of the step, unless NULL.  On error x_next, A and B are
- * untouched.  With A or B: four P_forward_dynamics_derivatives, O(NDOF^3). */
+ * untouched.  With A or B: four P_forward_dynamics and P_forward_dynamics_derivatives,
+ * and the products of the chain rule, O(NDOF^3). */
 int rp3_rk4_step(const rp3_params *p, const rp3_real x[2 * rp3_NDOF], const rp3_real u[rp3_NDOF],
         rp3_real dt, rp3_real x_next[2 * rp3_NDOF], rp3_real A[4 * rp3_NDOF * rp3_NDOF],
         rp3_real B[2 * rp3_NDOF * rp3_NDOF]);

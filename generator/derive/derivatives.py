@@ -11,9 +11,12 @@ D s_i = c_i, D c_i = -s_i in the direction of q_i.
 
     du/dtheta, du/ddtheta    forward mode through derive_inverse: 2N directions, O(n^2)
     du/dddtheta = I          the mass matrix of gibbs_appell.derive (not repeated here)
-    dFD/dx = -I^-1 dID/dx at ddtheta = FD(x) (Carpentier & Mansard, RSS 2018), dFD/du = I^-1:
-                             assembled by the backend from the functions above and an
-                             LDL^T of I (O(N^3) for the 3N right-hand sides).
+    dFD/dtheta, dFD/ddtheta, dFD/du = I^-1
+                             forward mode through aba.derive_forward (the articulated-body
+                             recursion): 3N directions, O(n) each, O(n^2) in all; its
+                             pivots stay the checks.  (Carpentier & Mansard's identity
+                             dFD/dx = -I^-1 dID/dx, an O(N^3) solve, is what the tests check
+                             it against.)
 """
 from __future__ import annotations
 
@@ -69,7 +72,7 @@ def coordinate_seeds(robot: Robot) -> dict:
 
 def _direction_name(direction) -> str:
     kind, k = direction
-    return f"D{'t' if kind == 'theta' else 'v'}{k}"
+    return f"D{dict(theta='t', dtheta='v', u='u')[kind]}{k}"
 
 
 def forward_mode(definitions, exprs, seeds: dict, directions):
@@ -141,3 +144,22 @@ def inverse_dynamics_derivatives(robot: Robot, rec: Optional[Recursion] = None,
     du_ddtheta = sp.Matrix(N, N, lambda i, j: rows[i][N + j])
     return Jacobians(robot, defs, {"du_dtheta": du_dtheta, "du_ddtheta": du_ddtheta}, rec.inputs,
                      "forward-mode derivatives of the gibbs-appell inverse dynamics", keys)
+
+
+def forward_dynamics_derivatives(robot: Robot, rec: Recursion,
+                                 progress: Optional[Callable[[str], None]] = None) -> Jacobians:
+    """ddtheta = FD(theta, dtheta, u) and dFD/dtheta, dFD/ddtheta, dFD/du (N x N each) by
+    forward mode through the articulated-body recursion rec (aba.derive_forward): O(n) per
+    direction, O(n^2) in all; matrices["ddtheta"] is FD itself (N x 1)."""
+    say = progress or (lambda _m: None)
+    N = robot.ndof
+    seeds = coordinate_seeds(robot)
+    for k, sym in enumerate(robot.u):
+        seeds[sym] = {("u", k): sp.S.One}
+    directions = [(kind, k) for kind in ("theta", "dtheta", "u") for k in range(N)]
+    say("forward-mode derivatives of forward dynamics")
+    defs, rows, keys = forward_mode(rec.definitions, list(rec.outputs), seeds, directions)
+    block = lambda b: sp.Matrix(N, N, lambda i, j: rows[i][b * N + j])  # noqa: E731
+    return Jacobians(robot, defs, {"ddtheta": sp.Matrix(list(rec.outputs)), "dfd_dtheta": block(0),
+                                   "dfd_ddtheta": block(1), "dfd_du": block(2)}, rec.inputs,
+                     "forward-mode derivatives of the articulated-body forward dynamics", keys)

@@ -1,6 +1,6 @@
 """The C of the derivatives (templates/c/derivatives.c.jinja): a Function with independent
 blocks (ir.Blocks, one per forward-mode direction) printed as a driver and one small
-static function per block, and the operation counts of the template's loops.
+static function per block, and the operation count of P_rk4_step's loops.
 
 Why blocks: straight-line code of all 2N directions in one function makes gcc's register
 allocation superlinear (rp20: about 170 s at -O2 for P_inverse_dynamics_derivatives
@@ -19,10 +19,13 @@ def blocked(c, fn: Function) -> dict:
     its outputs into res[]; then the finiteness test and the stores (loops over res)."""
     pr, t, P = c.printer, c.ctype, c.P
     blocks = fn.blocks
-    if fn.checks:
-        raise ValueError(f"{fn.name}: a function with pivot checks is not split into blocks")
     reads = [s for s, _ in fn.reads]
     shared = reads + [s for s, _ in blocks.shared]
+    # pivot checks (forward dynamics) read the shared part only; every input is tested
+    # first, so a refused pivot is P_ERR_NOT_SPD
+    for check in fn.checks:
+        if not sp.sympify(check).free_symbols <= set(shared):
+            raise ValueError(f"{fn.name}: a pivot check reads a block's temporaries")
     needed = set()
     for _, temps, outs in blocks.blocks:
         for e in [e for _, e in temps] + [e for _, e in outs]:
@@ -43,6 +46,7 @@ def blocked(c, fn: Function) -> dict:
         calls.append(f"{name}(v, res);")
     body = [f"(void){a};" for a in fn.unused_args] + c.input_lines(fn)
     body += [f"const {t} {s.name} = {pr.doprint(e)};" for s, e in blocks.shared]
+    body += [f"if (!({pr.doprint(e)} > {pr.literal(0)})) return {P}_ERR_NOT_SPD;" for e in fn.checks]
     body += [f"v[{slot[s]}] = {s.name};" for s in passed]
     body += calls + [f"res[{k}] = {pr.doprint(sp.sympify(e))};" for k, e in blocks.rest]
     stores, start = [], 0
@@ -55,16 +59,6 @@ def blocked(c, fn: Function) -> dict:
         start += len(slots)
     return dict(helpers=helpers, check_inputs=c.nonfinite(c.checked_inputs(fn)), body=body,
                 shared=max(len(passed), 1), count=len(fn.outputs), stores=stores)
-
-
-def solve_ops(N: int) -> OpCount:
-    """The LDL^T of I (pivot checks with fabs as a call) and three N x N solves."""
-    c = OpCount()
-    for j in range(N):
-        c += OpCount(adds=j, muls=2 * j + 1, calls=1)                   # d_j and its check
-        c += OpCount(adds=j * (N - 1 - j), muls=2 * j * (N - 1 - j), divs=N - 1 - j)
-    per_solve = OpCount(adds=N * N * (N - 1), muls=N * N * (N - 1) + N * N, divs=N)
-    return c + per_solve + per_solve + per_solve
 
 
 def rk4_loop_ops(N: int) -> OpCount:
@@ -89,13 +83,10 @@ def rk4_loop_ops(N: int) -> OpCount:
 
 
 def composed_ops(P: str, N: int, ops: dict, want) -> dict:
-    """Counts of P_forward_dynamics_derivatives and P_rk4_step (with A and B) from those
-    of the functions they call (ops: "<P>_<name>" -> OpCount)."""
-    out = {}
-    if "forward_dynamics_derivatives" in want:
-        fdd = (ops[f"{P}_forward_dynamics"] + ops[f"{P}_inverse_dynamics_derivatives"]
-               + ops[f"{P}_mass_matrix"] + solve_ops(N))
-        out[f"{P}_forward_dynamics_derivatives"] = fdd
-        if "rk4_step" in want:
-            out[f"{P}_rk4_step"] = fdd + fdd + fdd + fdd + rk4_loop_ops(N)
-    return out
+    """The count of P_rk4_step (with A and B) from those of the P_forward_dynamics (the
+    values) and P_forward_dynamics_derivatives it calls at each of its four stages
+    (ops: "<P>_<name>" -> OpCount)."""
+    if "rk4_step" not in want:
+        return {}
+    stage = ops[f"{P}_forward_dynamics"] + ops[f"{P}_forward_dynamics_derivatives"]
+    return {f"{P}_rk4_step": stage + stage + stage + stage + rk4_loop_ops(N)}
