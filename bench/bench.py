@@ -89,7 +89,8 @@ def seed_op_counts() -> str:
     rows = []
     for robot in robots:
         P = robot.name
-        ops, baked = generate(robot).ops, generate(robot, Options(bake=True)).ops
+        only = ("mass_matrix", "rhs")   # each function is lowered apart: the same counts, fast
+        ops, baked = generate(robot, Options(functions=only)).ops, generate(robot, Options(functions=only, bake=True)).ops
         both = ops[f"{P}_mass_matrix"] + ops[f"{P}_rhs"]
         bb = baked[f"{P}_mass_matrix"] + baked[f"{P}_rhs"]
         rows.append([P, both.arithmetic, bb.arithmetic, seed_ops(robot.n),

@@ -16,9 +16,9 @@
  * mixed3_energy: 48 adds, 92 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_gravity: 20 adds, 28 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics_derivatives: 169 adds, 246 muls, 0 divs, 4 calls (sin/cos included in calls)
- * mixed3_forward_dynamics_derivatives: 459 adds, 646 muls, 6 divs, 4 calls (sin/cos included in calls)
+ * mixed3_forward_dynamics_derivatives: 459 adds, 646 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_ldlt: 99 adds, 156 muls, 4 divs, 8 calls (sin/cos included in calls)
- * mixed3_rk4_step: 3896 adds, 5009 muls, 37 divs, 32 calls (sin/cos included in calls)
+ * mixed3_rk4_step: 3896 adds, 5009 muls, 25 divs, 32 calls (sin/cos included in calls)
  * mixed3_forward_dynamics_batch: 109 adds, 162 muls, 3 divs, 4 calls (sin/cos included in calls)
  * mixed3_inverse_dynamics_batch: 73 adds, 114 muls, 0 divs, 4 calls (sin/cos included in calls)
  * mixed3_dynamics_batch: 77 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -2275,7 +2275,7 @@ int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_rea
     const mixed3_real uj3l = F3 - b3_3;
     const mixed3_real det3 = It3_22*m3;
     const mixed3_real rdet3 = (1.0/det3);
-    const mixed3_real Dp_rdet3_det3 = -1.0/(det3*det3);
+    const mixed3_real Dp_rdet3_det3 = -(rdet3*rdet3);
     const mixed3_real Di3_qq = m3*rdet3;
     const mixed3_real Di3_ll = It3_22*rdet3;
     const mixed3_real x38 = Di3_qq*IP3_xz;
@@ -2325,7 +2325,7 @@ int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_rea
     const mixed3_real pt2_3 = b2_3 + pc3t_3;
     const mixed3_real uj2l = F2 - pt2_3;
     const mixed3_real Di2_ll = (1.0/It2_33);
-    const mixed3_real Dp_Di2_ll_It2_33 = -1.0/(It2_33*It2_33);
+    const mixed3_real Dp_Di2_ll_It2_33 = -(Di2_ll*Di2_ll);
     const mixed3_real x57 = Di2_ll*Ic3z_13;
     const mixed3_real x58 = Di2_ll*It2_33;
     const mixed3_real Ia2_22 = -Ic3z_13*x57 + It2_22;
@@ -2337,7 +2337,7 @@ int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_rea
     const mixed3_real pt1_2 = pa2_2 + 0.4*pa2_3;
     const mixed3_real uj1q = -pt1_2 + tau1;
     const mixed3_real Di1_qq = (1.0/It1_22);
-    const mixed3_real Dp_Di1_qq_It1_22 = -1.0/(It1_22*It1_22);
+    const mixed3_real Dp_Di1_qq_It1_22 = -(Di1_qq*Di1_qq);
     const mixed3_real x59 = c1*gx + gy*s1;
     const mixed3_real x60 = -c1*gy + gx*s1;
     const mixed3_real ap1_3 = c1_3 - x59;

@@ -16,9 +16,9 @@
  * rp1_energy: 7 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_gravity: 5 adds, 9 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics_derivatives: 8 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
- * rp1_forward_dynamics_derivatives: 24 adds, 50 muls, 2 divs, 2 calls (sin/cos included in calls)
+ * rp1_forward_dynamics_derivatives: 24 adds, 50 muls, 1 divs, 2 calls (sin/cos included in calls)
  * rp1_forward_dynamics_ldlt: 13 adds, 26 muls, 2 divs, 4 calls (sin/cos included in calls)
- * rp1_rk4_step: 432 adds, 617 muls, 13 divs, 16 calls (sin/cos included in calls)
+ * rp1_rk4_step: 432 adds, 617 muls, 9 divs, 16 calls (sin/cos included in calls)
  * rp1_forward_dynamics_batch: 13 adds, 26 muls, 1 divs, 2 calls (sin/cos included in calls)
  * rp1_inverse_dynamics_batch: 10 adds, 20 muls, 0 divs, 2 calls (sin/cos included in calls)
  * rp1_dynamics_batch: 10 adds, 18 muls, 0 divs, 2 calls (sin/cos included in calls)
@@ -590,7 +590,7 @@ int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
     const rp1_real uj1l = F1 - b1_3;
     const rp1_real det1 = It1_22*mr1;
     const rp1_real rdet1 = (1.0/det1);
-    const rp1_real Dp_rdet1_det1 = -1.0/(det1*det1);
+    const rp1_real Dp_rdet1_det1 = -(rdet1*rdet1);
     const rp1_real Di1_qq = mr1*rdet1;
     const rp1_real Di1_ll = It1_22*rdet1;
     const rp1_real x5 = c1*gx + gy*s1;

@@ -16,9 +16,9 @@
  * rp2_energy: 22 adds, 48 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_gravity: 13 adds, 22 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics_derivatives: 68 adds, 120 muls, 0 divs, 4 calls (sin/cos included in calls)
- * rp2_forward_dynamics_derivatives: 228 adds, 375 muls, 4 divs, 4 calls (sin/cos included in calls)
+ * rp2_forward_dynamics_derivatives: 228 adds, 375 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp2_forward_dynamics_ldlt: 56 adds, 89 muls, 4 divs, 8 calls (sin/cos included in calls)
- * rp2_rk4_step: 2736 adds, 3597 muls, 25 divs, 32 calls (sin/cos included in calls)
+ * rp2_rk4_step: 2736 adds, 3597 muls, 17 divs, 32 calls (sin/cos included in calls)
  * rp2_forward_dynamics_batch: 50 adds, 80 muls, 2 divs, 4 calls (sin/cos included in calls)
  * rp2_inverse_dynamics_batch: 30 adds, 49 muls, 0 divs, 4 calls (sin/cos included in calls)
  * rp2_dynamics_batch: 34 adds, 53 muls, 0 divs, 4 calls (sin/cos included in calls)
@@ -1534,7 +1534,7 @@ int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
     const rp2_real uj2l = F2 - b2_3;
     const rp2_real det2 = It2_22*mr2;
     const rp2_real rdet2 = (1.0/det2);
-    const rp2_real Dp_rdet2_det2 = -1.0/(det2*det2);
+    const rp2_real Dp_rdet2_det2 = -(rdet2*rdet2);
     const rp2_real Di2_qq = mr2*rdet2;
     const rp2_real Di2_ll = It2_22*rdet2;
     const rp2_real x10 = Di2_qq*It2_22;
@@ -1569,7 +1569,7 @@ int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
     const rp2_real det1 = -(It1_23*It1_23) + x24;
     const rp2_real x25 = 2.0*It1_23;
     const rp2_real rdet1 = (1.0/det1);
-    const rp2_real Dp_rdet1_det1 = -1.0/(det1*det1);
+    const rp2_real Dp_rdet1_det1 = -(rdet1*rdet1);
     const rp2_real Di1_qq = It1_33*rdet1;
     const rp2_real Di1_ql = -It1_23*rdet1;
     const rp2_real Di1_ll = It1_22*rdet1;

@@ -16,9 +16,9 @@
  * rp3_energy: 40 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_gravity: 23 adds, 37 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_inverse_dynamics_derivatives: 204 adds, 322 muls, 0 divs, 6 calls (sin/cos included in calls)
- * rp3_forward_dynamics_derivatives: 820 adds, 1132 muls, 6 divs, 6 calls (sin/cos included in calls)
+ * rp3_forward_dynamics_derivatives: 820 adds, 1132 muls, 3 divs, 6 calls (sin/cos included in calls)
  * rp3_forward_dynamics_ldlt: 135 adds, 193 muls, 6 divs, 12 calls (sin/cos included in calls)
- * rp3_rk4_step: 8568 adds, 10373 muls, 37 divs, 48 calls (sin/cos included in calls)
+ * rp3_rk4_step: 8568 adds, 10373 muls, 25 divs, 48 calls (sin/cos included in calls)
  * rp3_forward_dynamics_batch: 101 adds, 147 muls, 3 divs, 6 calls (sin/cos included in calls)
  * rp3_inverse_dynamics_batch: 51 adds, 78 muls, 0 divs, 6 calls (sin/cos included in calls)
  * rp3_dynamics_batch: 70 adds, 101 muls, 0 divs, 6 calls (sin/cos included in calls)
@@ -2999,7 +2999,7 @@ int rp3_forward_dynamics_derivatives(const rp3_params *p, const rp3_real theta[r
     const rp3_real uj3l = F3 - b3_3;
     const rp3_real det3 = It3_22*mr3;
     const rp3_real rdet3 = (1.0/det3);
-    const rp3_real Dp_rdet3_det3 = -1.0/(det3*det3);
+    const rp3_real Dp_rdet3_det3 = -(rdet3*rdet3);
     const rp3_real Di3_qq = mr3*rdet3;
     const rp3_real Di3_ll = It3_22*rdet3;
     const rp3_real x14 = Di3_qq*It3_22;
@@ -3034,7 +3034,7 @@ int rp3_forward_dynamics_derivatives(const rp3_params *p, const rp3_real theta[r
     const rp3_real det2 = -(It2_23*It2_23) + x28;
     const rp3_real x29 = 2.0*It2_23;
     const rp3_real rdet2 = (1.0/det2);
-    const rp3_real Dp_rdet2_det2 = -1.0/(det2*det2);
+    const rp3_real Dp_rdet2_det2 = -(rdet2*rdet2);
     const rp3_real Di2_qq = It2_33*rdet2;
     const rp3_real Di2_ql = -It2_23*rdet2;
     const rp3_real Di2_ll = It2_22*rdet2;
@@ -3075,7 +3075,7 @@ int rp3_forward_dynamics_derivatives(const rp3_params *p, const rp3_real theta[r
     const rp3_real det1 = -(It1_23*It1_23) + x52;
     const rp3_real x53 = 2.0*It1_23;
     const rp3_real rdet1 = (1.0/det1);
-    const rp3_real Dp_rdet1_det1 = -1.0/(det1*det1);
+    const rp3_real Dp_rdet1_det1 = -(rdet1*rdet1);
     const rp3_real Di1_qq = It1_33*rdet1;
     const rp3_real Di1_ql = -It1_23*rdet1;
     const rp3_real Di1_ll = It1_22*rdet1;

@@ -100,14 +100,16 @@ def forward_mode(definitions, exprs, seeds: dict, directions):
             keys[sym] = direction
         return sym
 
-    def differentiate(f, label, named=True):
-        """{direction: expr} of f, each named D<direction>_<label> if `named`."""
+    def differentiate(f, label, named=True, own=None):
+        """{direction: expr} of f, each named D<direction>_<label> if `named`; own: the
+        symbol f defines (d(1/a)/da = -own^2: a product, not a division)."""
         args = [a for a in sorted(f.free_symbols, key=lambda s: s.name) if a in deriv]
         partial = {}
 
         def get(a):  # df/da, named once for all directions
             if a not in partial:
-                partial[a] = name(sp.diff(f, a), f"Dp_{label}_{a.name}")
+                reciprocal = own is not None and f.is_Pow and f.exp == -1 and f.base == a
+                partial[a] = name(-own * own if reciprocal else sp.diff(f, a), f"Dp_{label}_{a.name}")
             return partial[a]
         result = {}
         for d in directions:
@@ -120,7 +122,7 @@ def forward_mode(definitions, exprs, seeds: dict, directions):
 
     for s, f in definitions:
         out.append((s, f))
-        d = differentiate(sp.sympify(f), s.name)
+        d = differentiate(sp.sympify(f), s.name, own=s)
         if d:
             deriv[s] = d
     rows = []
