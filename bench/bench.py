@@ -157,16 +157,21 @@ def compile_costs(sizes, generated: dict, results: dict) -> str:
     for n, every in [(n, False) for n in sizes] + [(n, True) for n in EVERY_COMPILE_SIZES]:
         log(f"(compiling rp{n}{' with every function' if every else ''})")
         c = compile_cost(n, None if every else generated.get(n), EVERY if every else TIMED)
-        results[f"{n}-every" if every else n] = dict(seconds=c.seconds, peak_mb=c.peak_mb, object_bytes=c.size)
-        goal = "" if not every else ("met" if c.seconds < 30 else "NOT met")
+        results[f"{n}-every" if every else n] = dict(seconds=c.seconds, cpu_seconds=c.cpu, peak_mb=c.peak_mb,
+                                                     object_bytes=c.size)
+        goal = "" if not every else ("met" if c.seconds < 30 else "NOT met") + (
+            "" if c.cpu is None else f" (CPU: {'met' if c.cpu < 30 else 'NOT met'})")
         rows.append([n, "every function (batches, rk4_step)" if every else "the timed ones", f"{c.seconds:.1f}",
-                     f"{c.peak_mb:.0f}", f"{c.size / 1024:.0f}", "yes" if c.cached else "no", goal])
+                     "-" if c.cpu is None else f"{c.cpu:.1f}", f"{c.peak_mb:.0f}", f"{c.size / 1024:.0f}",
+                     "yes" if c.cached else "no", goal])
     return ("### Compile cost of rp<n>.c: gcc -std=c99 -O2 -c (the whole file)\n"
             "Goals: rp40 in under 60 s and 1 GB (issue 8, the timed functions); rp20 with every function "
             "in under 30 s (issue 17).  'the timed ones': every function but the batches and P_rk4_step.  "
             "Measured when the object was built; an object already in build/bench keeps its first "
-            "measurement (`cached`).\n\n"
-            + report.table(["n", "functions", "seconds", "peak MB", "object KiB", "cached", "30 s goal"], rows) + "\n")
+            "measurement (`cached`).  CPU: gcc's user + system seconds (on a loaded machine the wall "
+            "time is several times it).\n\n"
+            + report.table(["n", "functions", "seconds", "CPU s", "peak MB", "object KiB", "cached", "30 s goal"], rows)
+            + "\n")
 
 
 # --- main -------------------------------------------------------------------------------------

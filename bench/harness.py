@@ -81,6 +81,7 @@ class Compiled:
     peak_mb: float
     size: int
     cached: bool
+    cpu: Optional[float] = None   # user + system seconds of gcc (the load inflates the wall time)
 
 
 def _key(*parts) -> str:
@@ -100,18 +101,19 @@ def compile_object(source: Path, flags: list, name: str, cxx: bool = False, deps
     meta = obj.with_suffix(".json")
     if obj.exists() and meta.exists():
         m = json.loads(meta.read_text())
-        return Compiled(obj, m["seconds"], m["peak_mb"], obj.stat().st_size, True)
+        return Compiled(obj, m["seconds"], m["peak_mb"], obj.stat().st_size, True, m.get("cpu_seconds"))
     obj.parent.mkdir(parents=True, exist_ok=True)
     tmp = obj.with_suffix(".tmp.o")
     cmd = [compiler, *flags, "-c", str(source), "-o", str(tmp)]
-    seconds, peak = _time_cmd(cmd)
+    seconds, peak, cpu = _time_cmd(cmd)
     os.replace(tmp, obj)
-    meta.write_text(json.dumps(dict(seconds=seconds, peak_mb=peak, cmd=cmd)))
-    return Compiled(obj, seconds, peak, obj.stat().st_size, False)
+    meta.write_text(json.dumps(dict(seconds=seconds, peak_mb=peak, cpu_seconds=cpu, cmd=cmd)))
+    return Compiled(obj, seconds, peak, obj.stat().st_size, False, cpu)
 
 
 def _time_cmd(cmd: list) -> tuple:
-    """(wall seconds, peak resident MB) of cmd and the children it waited for (gcc's cc1)."""
+    """(wall seconds, peak resident MB, user + system CPU seconds) of cmd and the children it
+    waited for (gcc's cc1)."""
     import tempfile
 
     with tempfile.TemporaryFile() as err:
@@ -123,7 +125,7 @@ def _time_cmd(cmd: list) -> tuple:
         if os.waitstatus_to_exitcode(status):
             err.seek(0)
             raise RuntimeError(f"{shlex.join(cmd)} failed:\n{err.read().decode(errors='replace')[-4000:]}")
-    return seconds, usage.ru_maxrss / 1024.0
+    return seconds, usage.ru_maxrss / 1024.0, usage.ru_utime + usage.ru_stime
 
 
 def link(objects: list, out: Path, libs: list, cxx: bool = False, extra: Optional[list] = None):
