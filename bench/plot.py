@@ -32,7 +32,7 @@ def png(results: dict, title: str) -> bytes:
             c = COLOUR[who][min(used.get(who, 0), len(COLOUR[who]) - 1)]
             used[who] = used.get(who, 0) + 1
             ax.loglog(ns_, ys, STYLE[who], color=c, label=f"{NAME[who]} {fn}", markersize=4)
-        ax.set_title(g["title"].split(" (")[0])
+        ax.set_title(g.get("short") or g["title"].split(" (")[0])
         ax.set_ylim(min(timed) / 1.3, max(timed) * 1.3)
         ax.set_xticks(ns_)
         ax.set_xticklabels([str(n) for n in ns_])

@@ -25,13 +25,15 @@ GROUPS = [
          ours=["gravity"], pin="computeGeneralizedGravity", cas=["gravity_rnea", "gravity_dV"]),
     # issue 17: each pair computes the same outputs (agreement, above)
     dict(title="Inverse-dynamics derivatives du/dtheta, du/ddtheta (CasADi: casadi.jacobian of its RNEA)",
-         ours=["inverse_dynamics_derivatives"], pin=None, cas=["rnea_derivatives"]),
+         ours=["inverse_dynamics_derivatives"], pin=None, cas=["rnea_derivatives"], short="ID derivatives"),
     dict(title="The same and I = du/dddtheta, the outputs of Pinocchio's computeRNEADerivatives "
                "(ours: P_inverse_dynamics_derivatives then P_mass_matrix)",
-         ours=["inverse_dynamics_derivatives+mass_matrix"], pin="computeRNEADerivatives", cas=[]),
+         ours=["inverse_dynamics_derivatives+mass_matrix"], pin="computeRNEADerivatives", cas=[],
+         short="ID derivatives and I"),
     dict(title="Forward-dynamics derivatives: ddtheta, dFD/dtheta, dFD/ddtheta, I^-1 (Pinocchio: "
                "computeABADerivatives; CasADi: its ABA and casadi.jacobian of it)",
-         ours=["forward_dynamics_derivatives"], pin="computeABADerivatives", cas=["aba_derivatives"]),
+         ours=["forward_dynamics_derivatives"], pin="computeABADerivatives", cas=["aba_derivatives"],
+         short="FD derivatives and I^-1"),
 ]
 DYNAMICS = ["mass_matrix+rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt", "inverse_dynamics"]
 KINEMATICS = ["tip_pose+tip_jacobian", "gravity"]
