@@ -235,7 +235,7 @@ def main(argv=None):
     results = dict(machine=info, command=command, speed={}, compile={}, ops={}, generate_seconds={})
     generated = {}
     if args.sections & {"ops", "speed"}:
-        # the timed n only: with the derivatives' forward mode rp20 alone takes minutes to generate
+        # the timed n only (rp20 with every function: about 19 s of CPU to generate)
         log(f"(generating rp{', rp'.join(map(str, sorted(args.sizes)))})")
         generated = {}
         for n in sorted(args.sizes):

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
 from .backends.c.backend import CBackend
-from .backends.c.derivatives import composed_ops
+from .backends.c.derivatives import composed_ops, fd_route
 from .backends.c.batch import batch_ops
 from .backends.c.printer import spd_tolerance
 from .backends.c.sim import generate_sim
@@ -108,10 +108,13 @@ def _lower_kinematics(robot: Robot, options: Options, say) -> dict:
     return fns
 
 
-# The derivatives (issue 17), row-major [i][j] = d out_i / d in_j.  Lowered: the inverse and
-# the forward dynamics' (forward mode through their recursions, the forward one with its
-# pivots as checks).  Composed in C (the template of the derivatives in backends/c):
-# rk4_step (four forward_dynamics_derivatives).
+# The derivatives (issue 17), row-major [i][j] = d out_i / d in_j.  Lowered: the inverse
+# dynamics' (forward mode through its recursion) and, for N <= FD_RECURSION_MAX (fd_route,
+# backends/c/derivatives.py), the forward dynamics' (forward mode through the
+# articulated-body recursion, its pivots as checks).
+# Composed in C (the template of the derivatives in backends/c): forward_dynamics_derivatives
+# for larger N (FD, inverse_dynamics_derivatives at FD, mass_matrix, an LDL^T solve of 3N
+# right-hand sides) and rk4_step (four forward_dynamics and forward_dynamics_derivatives).
 DERIVATIVE_SPECS = {
     "inverse_dynamics_derivatives": ("p", "theta", "dtheta", "ddtheta", "du_dtheta", "du_ddtheta"),
     "forward_dynamics_derivatives": ("p", "theta", "dtheta", "u", "ddtheta", "dfd_dtheta", "dfd_ddtheta",
@@ -132,7 +135,7 @@ def _lower_derivatives(robot: Robot, options: Options, say) -> dict:
     fn = lower(robot, name, DERIVATIVE_SPECS[name], jac.definitions, outputs, options.bake)
     fn.blocks = independent_blocks(fn, jac.directions)  # one per direction: fast to compile
     fns = {name: fn}
-    if "forward_dynamics_derivatives" in options.wanted():
+    if "forward_dynamics_derivatives" in options.wanted() and fd_route(robot.ndof) == "recursion":
         name = "forward_dynamics_derivatives"
         rec = derive_forward(robot, progress=say)
         rec = rec.substitute(robot.parameter_values()) if options.bake else rec

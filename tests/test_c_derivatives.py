@@ -10,11 +10,12 @@ import pytest
 
 from conftest import random_robot, robot_states
 from gen_rp.checks import pinocchio as pin_check
-from gen_rp.description import Robot
+from gen_rp.description import Link, Robot
 from gen_rp.ffi import load
 from gen_rp.files import write_files
 from gen_rp.options import Options
 from gen_rp.params import Params
+from gen_rp.backends.c.derivatives import FD_RECURSION_MAX, fd_route
 from gen_rp.pipeline import generate
 
 pytest.importorskip("pinocchio")
@@ -53,16 +54,20 @@ def _against_pinocchio(model, robot, seed, tol=1e-9):
         assert rel_err(got, [r[k] for r in ref]) <= tol
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6, 8])
-def test_runtime_parameters_against_pinocchio(n):
+# the route of P_forward_dynamics_derivatives each random robot gets (N: its coordinates)
+@pytest.mark.parametrize("n, route", [(1, "recursion"), (2, "recursion"), (3, "recursion"), (4, "solve"),
+                                      (5, "solve"), (6, "solve"), (8, "solve")])
+def test_runtime_parameters_against_pinocchio(n, route):
     robot = _robot(n, 0)
+    assert fd_route(robot.ndof) == route, robot.ndof   # N = 2, 4, 4, 8, 7, 8, 12
     model = load(robot, options=Options(prefix=f"d{n}"))
     _against_pinocchio(model, robot, n)
 
 
-@pytest.mark.parametrize("n", [2, 5])
-def test_baked_against_pinocchio(n):
+@pytest.mark.parametrize("n, route", [(2, "recursion"), (5, "solve")])
+def test_baked_against_pinocchio(n, route):
     robot = _robot(n, 1)
+    assert fd_route(robot.ndof) == route, robot.ndof   # N = 4, 7
     model = load(robot, options=Options(prefix=f"b{n}", bake=True,
                                         functions=("inverse_dynamics_derivatives", "rk4_step")))
     _against_pinocchio(model, robot, 10 + n)
@@ -78,9 +83,10 @@ def _central(f, x, h):
     return np.stack(cols, axis=1)
 
 
-@pytest.mark.parametrize("n", [2, 4])
-def test_against_central_differences_of_the_c(n):
+@pytest.mark.parametrize("n, route", [(2, "recursion"), (4, "recursion"), (5, "solve")])
+def test_against_central_differences_of_the_c(n, route):
     robot = _robot(n, 2)
+    assert fd_route(robot.ndof) == route, robot.ndof   # N = 3, 5, 7
     model = load(robot, options=Options(prefix=f"c{n}"))
     theta, dtheta, u, ddtheta = _states(robot, 20 + n, count=3)
     h, tol = 1e-6, 1e-6
@@ -265,3 +271,24 @@ int main(void) {
     assert res.returncode == 0, res.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
     assert out == "3 3 24 12", out
+
+
+def _chain(N):
+    """A seed chain (R-P links) of N coordinates, a last R joint if N is odd."""
+    return Robot(links=[Link()] * (N // 2) + [Link(joint="R", extension=0.5)] * (N % 2), name=f"ch{N}")
+
+
+def test_route_switches_after_fd_recursion_max():
+    """N <= FD_RECURSION_MAX: forward mode through the ABA recursion (a function per
+    direction, no LDL^T); one more coordinate: the composed LDL^T solve; the header says which."""
+    for N, route in ((FD_RECURSION_MAX, "recursion"), (FD_RECURSION_MAX + 1, "solve")):
+        robot = _chain(N)
+        assert robot.ndof == N and fd_route(N) == route
+        files = generate(robot, Options(prefix="ch", functions=("forward_dynamics_derivatives",))).files
+        c, h = files["ch.c"], files["ch.h"]
+        solve = route == "solve"
+        assert ("static int ch_deriv_ldlt(" in c) == solve
+        assert ("static void ch_forward_dynamics_derivatives_0(" in c) == (not solve)
+        assert ("ch_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);" in c) == solve
+        assert ("3 NDOF right-hand sides, O(NDOF^3)" in h) == solve
+        assert ("differentiation of its articulated-body recursion" in h) == (not solve)

@@ -28,6 +28,7 @@ import pytest
 from gen_rp.cse import OpCount
 from gen_rp.description import Link, Robot
 from gen_rp.options import FUNCTIONS, Options
+from gen_rp.backends.c.derivatives import FD_RECURSION_MAX
 from gen_rp.pipeline import generate
 from gen_rp.robot_file import load_robot
 from gen_rp.backends.c.ldlt import LDLT_UNROLL_MAX
@@ -227,11 +228,18 @@ def _chain13():
     return Robot(links=[Link()] * 6 + [Link(joint="R", extension=0.5)], name="c13")
 
 
+def _chain7():
+    """7 coordinates: one past the FD_RECURSION_MAX of the tests, so the forward-dynamics
+    derivatives are the composed LDL^T solve."""
+    return Robot(links=[Link()] * 3 + [Link(joint="R", extension=0.5)], name="c7")
+
+
 CASES = {
     "rp3": lambda: (Robot(3), Options()),
     "mixed3": lambda: (load_robot(ROOT / "examples" / "mixed.toml"), Options()),
     "rp3-baked-float": lambda: (Robot(3, (0.3, -1.1, 0.0)), Options(bake=True, real="float")),
     "c13-ldlt": lambda: (_chain13(), Options(functions=("forward_dynamics_ldlt",))),
+    "c7-solve": lambda: (_chain7(), Options(functions=("rk4_step",))),
 }
 
 
@@ -249,6 +257,10 @@ def test_reported_counts_equal_the_printed_c(case):
         assert f" * {P}_{name}: {gen.ops[f'{P}_{name}']} (sin/cos included in calls)" in text
     if case == "c13-ldlt":
         assert robot.ndof == LDLT_UNROLL_MAX + 1 and "for (j = 0; j < 13; ++j)" in text
+    if case == "c7-solve":
+        assert robot.ndof == FD_RECURSION_MAX + 1 and "static int c7_deriv_ldlt(" in text
+    if case in ("rp3", "mixed3"):  # N <= FD_RECURSION_MAX: the lowered recursion
+        assert f"static int {P}_deriv_ldlt(" not in text and f"{P}_forward_dynamics_derivatives_0(v, res);" in text
 
 
 def test_the_tokenizer_counts_what_it_claims():

@@ -12,11 +12,12 @@ D s_i = c_i, D c_i = -s_i in the direction of q_i.
     du/dtheta, du/ddtheta    forward mode through derive_inverse: 2N directions, O(n^2)
     du/dddtheta = I          the mass matrix of gibbs_appell.derive (not repeated here)
     dFD/dtheta, dFD/ddtheta, dFD/du = I^-1
-                             forward mode through aba.derive_forward (the articulated-body
-                             recursion): 3N directions, O(n) each, O(n^2) in all; its
-                             pivots stay the checks.  (Carpentier & Mansard's identity
-                             dFD/dx = -I^-1 dID/dx, an O(N^3) solve, is what the tests check
-                             it against.)
+                             N <= FD_RECURSION_MAX (backends/c/derivatives.py): forward mode
+                             through aba.derive_forward (the articulated-body recursion): 3N
+                             directions, O(n) each, O(n^2) in all; its pivots stay the checks.
+                             Larger N: dFD/dx = -I^-1 dID/dx at ddtheta = FD(x) (Carpentier &
+                             Mansard, RSS 2018), composed by the backend from the functions
+                             above and an LDL^T of I (O(N^3) for the 3N right-hand sides).
 """
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ from ...description import Robot
 from ...ir import Function, Slot, Source
 from ...options import Options
 from ...status import STATUS
-from .derivatives import blocked
+from .derivatives import blocked, fd_route
 from ...propagation import unchecked_by_results
 from .batch import batch_values
 from .ldlt import Solver, ldlt
@@ -64,7 +64,8 @@ class CBackend:
         g = dict(n=robot.n, N=robot.ndof, real=self.options.real, version=__version__,
                  describe=_describe(robot), method=method, command=command, op_lines=op_lines,
                  default_lines=self.defaults(), bodies=bodies, want=self.options.wanted(), fd=fd,
-                 guarded=guarded, blocked=in_blocks, bake=self.options.bake, fn=printer.fn,
+                 guarded=guarded, blocked=in_blocks, fd_route=fd_route(robot.ndof), bake=self.options.bake,
+                 fn=printer.fn,
                  status_lines=[c.define(P) for c in STATUS], coords=_coordinate_lines(robot),
                  fields=_struct_fields(robot, f"{P}_NLINKS"), **_exponent_bits(self.options.real),
                  **batch_values(self, fns))

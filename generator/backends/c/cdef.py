@@ -4,6 +4,7 @@ from __future__ import annotations
 from ...description import Robot
 from ...options import Options
 from .backend import _environment, _struct_fields
+from .derivatives import fd_route
 
 
 def cdef(robot: Robot, options: Options) -> str:
@@ -14,7 +15,8 @@ def cdef(robot: Robot, options: Options) -> str:
     n, N = robot.n, robot.ndof
     dim = dict(n=n, N=N, NN=N * N, NX=2 * N)
     env = _environment()
-    g = dict(real=options.real, fields=_struct_fields(robot, n), want=options.wanted())
+    g = dict(real=options.real, fields=_struct_fields(robot, n), want=options.wanted(),
+             fd_route=fd_route(N))
     text = env.get_template("declarations.h.jinja").render(g=g, P=P, dim=dim)
     if options.sim:
         text += env.get_template("sim_declarations.h.jinja").render(P=P, dim=dim)

@@ -1,6 +1,7 @@
 """The C of the derivatives (templates/c/derivatives.c.jinja): a Function with independent
 blocks (ir.Blocks, one per forward-mode direction) printed as a driver and one small
-static function per block, and the operation count of P_rk4_step's loops.
+static function per block, and the operation counts of the template's loops (the LDL^T
+solve of the composed P_forward_dynamics_derivatives, P_rk4_step).
 
 Why blocks: straight-line code of all 2N directions in one function makes gcc's register
 allocation superlinear (rp20: about 170 s at -O2 for P_inverse_dynamics_derivatives
@@ -11,6 +12,20 @@ import sympy as sp
 
 from ...cse import OpCount
 from ...ir import Function
+
+
+# The forward-dynamics derivatives' route by N.  The recursion takes about half the
+# instructions per call (callgrind, N = 6: 5470 against 10621; N = 8: 9756 against 20882) but
+# its straight-line C is about 3x larger (gcc -O2 .text, every function it brings: N = 6 38 KB
+# against 14 KB, N = 8 68 KB against 23 KB; the function alone 26 KB, 46 KB), 3 to 4 times
+# slower to generate, and doubles rp20's compile.  6 keeps the seed's 3-link arm fast with the
+# function within a 32 KB instruction cache; larger robots get the compact solve.
+FD_RECURSION_MAX = 6
+
+
+def fd_route(N: int) -> str:
+    """"recursion" (forward mode through the ABA, lowered) or "solve" (composed in C)."""
+    return "recursion" if N <= FD_RECURSION_MAX else "solve"
 
 
 def blocked(c, fn: Function) -> dict:
@@ -82,11 +97,26 @@ def rk4_loop_ops(N: int) -> OpCount:
     return total + OpCount(adds=2 * X, muls=X + X * X + X * N)               # x_next, A, B
 
 
+def solve_ops(N: int) -> OpCount:
+    """The LDL^T of I (pivot checks with fabs as a call) and three N x N solves."""
+    c = OpCount()
+    for j in range(N):
+        c += OpCount(adds=j, muls=2 * j + 1, calls=1)                   # d_j and its check
+        c += OpCount(adds=j * (N - 1 - j), muls=2 * j * (N - 1 - j), divs=N - 1 - j)
+    per_solve = OpCount(adds=N * N * (N - 1), muls=N * N * (N - 1) + N * N, divs=N)
+    return c + per_solve + per_solve + per_solve
+
+
 def composed_ops(P: str, N: int, ops: dict, want) -> dict:
-    """The count of P_rk4_step (with A and B) from those of the P_forward_dynamics (the
-    values) and P_forward_dynamics_derivatives it calls at each of its four stages
-    (ops: "<P>_<name>" -> OpCount)."""
-    if "rk4_step" not in want:
-        return {}
-    stage = ops[f"{P}_forward_dynamics"] + ops[f"{P}_forward_dynamics_derivatives"]
-    return {f"{P}_rk4_step": stage + stage + stage + stage + rk4_loop_ops(N)}
+    """Counts of the functions composed in the template from those they call (ops:
+    "<P>_<name>" -> OpCount): P_forward_dynamics_derivatives unless it was lowered (the
+    route of fd_route), and P_rk4_step (with A and B: P_forward_dynamics for the
+    values and P_forward_dynamics_derivatives at each of its four stages)."""
+    out, fdd = {}, f"{P}_forward_dynamics_derivatives"
+    if "forward_dynamics_derivatives" in want and fdd not in ops:
+        out[fdd] = (ops[f"{P}_forward_dynamics"] + ops[f"{P}_inverse_dynamics_derivatives"]
+                    + ops[f"{P}_mass_matrix"] + solve_ops(N))
+    if "rk4_step" in want:
+        stage = ops[f"{P}_forward_dynamics"] + (out[fdd] if fdd in out else ops[fdd])
+        out[f"{P}_rk4_step"] = stage + stage + stage + stage + rk4_loop_ops(N)
+    return out
