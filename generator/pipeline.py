@@ -7,14 +7,14 @@ from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
 from .backends.c.backend import CBackend
-from .backends.c.derivatives import composed_ops
+from .backends.c.derivatives import composed_ops, fd_route
 from .backends.c.batch import batch_ops
 from .backends.c.printer import spd_tolerance
 from .backends.c.sim import generate_sim
 from .backends.casadi.wrapper import generate_casadi
 from .derive.aba import derive_forward
 from .derive import kinematics
-from .derive.derivatives import inverse_dynamics_derivatives
+from .derive.derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
 from .derive.gibbs_appell import Derivation, derive, derive_inverse
 from .description import Robot
 from .ir import independent_blocks, inertia_slots, lower, matrix_slots, vector_slots
@@ -110,10 +110,12 @@ def _lower_kinematics(robot: Robot, options: Options, say) -> dict:
 
 
 # The derivatives (issue 17), row-major [i][j] = d out_i / d in_j.  Lowered: the inverse
-# dynamics' (forward mode through its recursion).  Composed in C (the template of the
-# derivatives in backends/c) from the functions of this table: forward_dynamics_derivatives (FD,
-# inverse_dynamics_derivatives at FD, mass_matrix, an LDL^T solve of 3N right-hand sides)
-# and rk4_step (four of those).
+# dynamics' (forward mode through its recursion) and, for N <= FD_RECURSION_MAX (fd_route,
+# backends/c/derivatives.py), the forward dynamics' (forward mode through the
+# articulated-body recursion, its pivots as checks).
+# Composed in C (the template of the derivatives in backends/c): forward_dynamics_derivatives
+# for larger N (FD, inverse_dynamics_derivatives at FD, mass_matrix, an LDL^T solve of 3N
+# right-hand sides) and rk4_step (four forward_dynamics and forward_dynamics_derivatives).
 DERIVATIVE_SPECS = {
     "inverse_dynamics_derivatives": ("p", "theta", "dtheta", "ddtheta", "du_dtheta", "du_ddtheta"),
     "forward_dynamics_derivatives": ("p", "theta", "dtheta", "u", "ddtheta", "dfd_dtheta", "dfd_ddtheta",
@@ -133,7 +135,19 @@ def _lower_derivatives(robot: Robot, options: Options, say) -> dict:
     name = "inverse_dynamics_derivatives"
     fn = lower(robot, name, DERIVATIVE_SPECS[name], jac.definitions, outputs, options.bake)
     fn.blocks = independent_blocks(fn, jac.directions)  # one per direction: fast to compile
-    return {name: fn}
+    fns = {name: fn}
+    if "forward_dynamics_derivatives" in options.wanted() and fd_route(robot.ndof) == "recursion":
+        name = "forward_dynamics_derivatives"
+        rec = derive_forward(robot, progress=say)
+        rec = rec.substitute(robot.parameter_values()) if options.bake else rec
+        jac = forward_dynamics_derivatives(robot, rec, progress=say)
+        outputs = [slot for arg, M in jac.matrices.items() for slot in matrix_slots(arg, M)]
+        tol = spd_tolerance(options.real, 2)   # the pivots of P_forward_dynamics, its checks
+        checks = [p - tol * s for p, s in zip(rec.pivots, rec.pivot_scales)]
+        fn = lower(robot, name, DERIVATIVE_SPECS[name], jac.definitions, outputs, options.bake, checks)
+        fn.blocks = independent_blocks(fn, jac.directions)
+        fns[name] = fn
+    return fns
 
 
 def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Optional[Derivation] = None,
