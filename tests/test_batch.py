@@ -23,6 +23,7 @@ from gen_rp.pipeline import generate
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion",
           "-Wdouble-promotion", "-Wfloat-equal", "-Werror"]
 TOL = {"double": 1e-13, "float": 1e-5}
+BATCHES = ("forward_dynamics_batch", "inverse_dynamics_batch", "dynamics_batch")  # and their singles
 
 
 def _singles(model, name, a, b, c):
@@ -82,10 +83,9 @@ JOINTS = [("RP", "R", "P"), ("P", "RP", "R", "RP"), ("R",), ("P", "P")]
 @pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("bake", [False, True])
 def test_batch_equals_single_calls_on_random_robots(rng, tmp_path, real, bake):
-    batches = ("forward_dynamics_batch", "inverse_dynamics_batch", "dynamics_batch")  # and their singles
     for k, joints in enumerate(JOINTS[: 2 if bake else 4]):
         robot = random_robot(rng, len(joints), joints=joints)
-        options = Options(prefix="bt", real=real, bake=bake, functions=batches)
+        options = Options(prefix="bt", real=real, bake=bake, functions=BATCHES)
         gen = generate(robot, options)
         write_files(gen.files, tmp_path / str(k))
         model, fns = load(robot, options, out_dir=tmp_path / str(k)), gen.functions
@@ -244,7 +244,7 @@ def test_the_copy_by_transposes_moves_the_same_numbers(rng, monkeypatch, tmp_pat
 
     if "-mavx" in flags and not AVX:
         pytest.skip("no AVX on this CPU")
-    assert "batch_t4" not in generate(Robot(3), Options(prefix="av")).files["av.c"]
+    assert "batch_t4" not in generate(Robot(3), Options(prefix="av", functions=BATCHES)).files["av.c"]
     files = generate(Robot(6), Options(prefix="av", functions=("dynamics_batch",))).files
     write_files(files, tmp_path)
     for cflags, used in ((["-mavx"], True), (["-mavx", "-Dav_BATCH_TRANSPOSE=0"], False), ([], True),
@@ -254,11 +254,12 @@ def test_the_copy_by_transposes_moves_the_same_numbers(rng, monkeypatch, tmp_pat
         assert ("av_batch_t4(inertia + k" in pre) == used, cflags
         assert ("_mm256_loadu_pd(r0)" in pre) == (used and "-mavx" in cflags), cflags
     monkeypatch.setattr(ffi_build, "CFLAGS", ffi_build.CFLAGS + flags)  # its own cache key
-    for joints in JOINTS:
+    for k, joints in enumerate(JOINTS):
         robot = random_robot(rng, len(joints), joints=joints)
-        options = Options(prefix=prefix)
-        model = load(robot, options)
-        fns = generate(robot, options).functions
+        options = Options(prefix=prefix, functions=BATCHES)
+        gen = generate(robot, options)
+        write_files(gen.files, tmp_path / str(k))
+        model, fns = load(robot, options, out_dir=tmp_path / str(k)), gen.functions
         reads = {name: {(src.arg, src.index[0]) for _, src in fns[name].reads if src.arg != "p"}
                  for name in ("forward_dynamics", "inverse_dynamics")}
         for B in (0, 1, 3, 4, 5, 7, 8, 9, 37):
