@@ -281,8 +281,12 @@ def test_derivative_agreement_sees_a_difference(h, monkeypatch, key):
 @pytest.fixture(scope="module")
 def pin_exe():
     """Pinocchio's driver, built in the checkout's build/bench (minutes the first time, then
-    cached there, as make bench does)."""
+    cached there, as make bench does).  Only where the bench's extra is installed (Eigen's
+    headers, `pip install '.[bench]'`, as make bench does): the C++ build takes minutes,
+    and make bench checks the same agreement before it times anything."""
     pytest.importorskip("pinocchio")
+    if not (harness.pin_prefix() / "include" / "eigen3" / "Eigen" / "Core").exists():
+        pytest.skip("Eigen's headers are not installed (pip install '.[bench]'; make bench does)")
     keep = harness.BUILD
     harness.BUILD = harness.ROOT / "build" / "bench"
     try:
