@@ -16,10 +16,10 @@ from pathlib import Path
 import pytest
 
 from gen_rp.description import Robot
-from gen_rp.ffi import cache_dir
 from gen_rp.options import Options
 from gen_rp.pipeline import generate
 from gen_rp.robot_file import load_robot
+from gen_rp.source_cache import sources
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "tests" / "c" / "sanitize.c"
@@ -29,7 +29,7 @@ SANITIZE = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=addr
 ANALYZE = ["-std=c99", "-O2", "-fanalyzer", "-Wall", "-Wextra", "-Werror", "-c", "-o", os.devnull]
 CPPCHECK = ["cppcheck", "--std=c99", "--enable=warning,performance,portability", "--inconclusive",
             "--error-exitcode=1", "--quiet"]
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("static")]  # one generation per robot
+pytestmark = pytest.mark.slow
 
 
 # (what, robot, real): the seed's chain, a twisted one in double and float, a mixed-joint robot
@@ -47,22 +47,15 @@ AVX = os.path.exists("/proc/cpuinfo") and "avx" in open("/proc/cpuinfo").read().
 
 def _sources(key):
     """The generated san.h/.c and san_sim.h/.c of one robot, in a folder named by content
-    (generated once per process: the sanitizers, cppcheck and the analyzer read the same;
-    the -avx build the files of its robot)."""
+    (generated once, in load()'s cache of sources: the sanitizers, cppcheck and the
+    analyzer read the same; the -avx build the files of its robot)."""
     return _generated(key.removesuffix("-avx"))
 
 
 @functools.lru_cache(maxsize=None)
 def _generated(key):
     make, real = ROBOTS[key]
-    files = generate(make(), Options(prefix="san", real=real, sim=True)).files
-    digest = hashlib.sha256("".join(files[k] for k in sorted(files)).encode()).hexdigest()[:16]
-    d = cache_dir() / "static" / f"{key}-{digest}"
-    if not all((d / name).exists() for name in files):
-        d.mkdir(parents=True, exist_ok=True)
-        for name, text in files.items():
-            (d / name).write_text(text)
-    return d, real
+    return sources(make(), Options(prefix="san", real=real, sim=True)), real  # load()'s cache
 
 
 def _run(cmd, **kw):
