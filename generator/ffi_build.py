@@ -26,6 +26,12 @@ class BuildError(RuntimeError):
     """The generated C could not be built: no working C compiler, or an unwritable cache."""
 
 
+def cache_error(path, exc: OSError) -> BuildError:
+    """The one line for a cache folder that cannot be written."""
+    return BuildError(f"cannot write the build cache {path} ({exc.strerror}); "
+                      "set GEN_RP_CACHE to a writable folder")
+
+
 def _one_line(text) -> str:
     lines = [l.strip() for l in str(text).splitlines() if l.strip()]
     return lines[-1] if lines else str(text)
@@ -59,8 +65,7 @@ def build(c_dir: Path, robot: Robot, options: Options):
             out.mkdir(parents=True, exist_ok=True)  # builds (pytest -n) never see half a file
             tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out.parent))
         except OSError as exc:
-            raise BuildError(f"cannot write the build cache {out} ({exc.strerror}); "
-                             "set GEN_RP_CACHE to a writable folder") from None
+            raise cache_error(out, exc) from None
         try:
             ffi.compile(tmpdir=str(tmp), verbose=False)
         except (cffi.VerificationError, OSError) as exc:
@@ -74,8 +79,7 @@ def build(c_dir: Path, robot: Robot, options: Options):
             for lib in tmp.glob(f"{name}*.so"):
                 os.replace(lib, out / lib.name)
         except OSError as exc:
-            raise BuildError(f"cannot write the build cache {out} ({exc.strerror}); "
-                             "set GEN_RP_CACHE to a writable folder") from None
+            raise cache_error(out, exc) from None
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         lib_files = list(out.glob(f"{name}*.so"))

@@ -17,7 +17,7 @@ import sympy as sp
 
 from .description import Robot
 from .files import write_files
-from .ffi_build import BuildError, cache_dir
+from .ffi_build import cache_dir, cache_error
 from .options import Options
 from .pipeline import generate
 
@@ -89,8 +89,7 @@ def sources(robot: Robot, options: Options) -> Path:
         if index is not None:
             write_files({index.name: json.dumps({"dir": folder.name, "files": sorted(files)})}, index.parent)
     except OSError as exc:
-        raise BuildError(f"cannot write the build cache {folder} ({exc.strerror}); "
-                         "set GEN_RP_CACHE to a writable folder") from None
+        raise cache_error(folder, exc) from None
     if key:
         _SEEN[index, key] = folder
     return folder

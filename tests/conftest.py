@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from gen_rp.description import Robot
-from gen_rp.simulate.engine import FUNCTIONS as SIMULATE_FUNCTIONS
+# what `gen-rp simulate` loads: the tests' simulator models are the same, one generation each
+from gen_rp.simulate.engine import FUNCTIONS as SIMULATED  # noqa: F401
 
 SEED_THETA = np.array([0.0, 0.0, np.pi / 2, 0.4, 0.25, 0.25])
 SEED_DTHETA = np.array([0.5, -0.3, 0.8, 0.1, -0.2, 0.3])
@@ -61,8 +62,6 @@ def rng():
 # load() for them (Options(functions=DYNAMICS)); the derivatives are most of the
 # generation time from n = 4 (docs/development.md, Tests).
 DYNAMICS = ("mass_matrix", "rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt", "inverse_dynamics")
-# What `gen-rp simulate` loads: the tests' simulator models are the same, one generation each.
-SIMULATED = SIMULATE_FUNCTIONS
 
 
 def random_robot(rng, n, joints=None, twist=True, payload=True, name=None):

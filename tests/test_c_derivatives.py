@@ -104,8 +104,9 @@ def test_against_central_differences_of_the_c(n, route):
         assert rel_err([fu], [_central(lambda w: model.forward_dynamics(th, dth, w)[1], uu, h)]) <= tol
         x = np.concatenate([th, dth])
         for dt in (0.01, 0.1):
-            _, _, A, B = model.rk4_step(x, uu, dt)
+            _, x_next, A, B = model.rk4_step(x, uu, dt)
             step = lambda y, w: model.rk4_step(y, w, dt, jacobians=False)[1]
+            assert (x_next == step(x, uu)).all(), route  # the same k on either route
             assert rel_err([A], [_central(lambda y: step(y, uu), x, h)]) <= tol
             assert rel_err([B], [_central(lambda w: step(x, w), uu, h)]) <= tol
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from gen_rp.description import Robot
+from gen_rp.ffi_build import cache_dir
 from gen_rp.options import Options
 from gen_rp.pipeline import generate
 from gen_rp.robot_file import load_robot
@@ -69,7 +70,8 @@ def test_sanitizers_over_extreme_states(key):
         pytest.skip("no AVX on this CPU")
     flags = SANITIZE + (["-DSAN_FLOAT"] if real == "float" else []) + (["-mavx"] if key.endswith("-avx") else [])
     driver = DRIVER.read_text() + FUZZ.read_text() + " ".join(flags)
-    exe = d / ("sanitize-" + hashlib.sha256(driver.encode()).hexdigest()[:12])
+    exe = cache_dir() / "static" / f"{d.name}-sanitize-{hashlib.sha256(driver.encode()).hexdigest()[:12]}"
+    exe.parent.mkdir(parents=True, exist_ok=True)  # beside, not in, the cache of sources
     if not exe.exists():
         res = _run(["gcc", *flags, f"-I{d}", str(DRIVER), str(d / "san.c"), str(d / "san_sim.c"),
                     "-lm", "-o", str(exe)])

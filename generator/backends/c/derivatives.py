@@ -110,13 +110,13 @@ def solve_ops(N: int) -> OpCount:
 def composed_ops(P: str, N: int, ops: dict, want) -> dict:
     """Counts of the functions composed in the template from those they call (ops:
     "<P>_<name>" -> OpCount): P_forward_dynamics_derivatives unless it was lowered (the
-    route of fd_route), and P_rk4_step (with A and B: P_forward_dynamics for the
-    values and P_forward_dynamics_derivatives at each of its four stages)."""
+    route of fd_route), and P_rk4_step (with A and B: P_forward_dynamics_derivatives at each
+    of its four stages, and on the recursion route P_forward_dynamics for the values)."""
     out, fdd = {}, f"{P}_forward_dynamics_derivatives"
     if "forward_dynamics_derivatives" in want and fdd not in ops:
         out[fdd] = (ops[f"{P}_forward_dynamics"] + ops[f"{P}_inverse_dynamics_derivatives"]
                     + ops[f"{P}_mass_matrix"] + solve_ops(N))
     if "rk4_step" in want:
-        stage = ops[f"{P}_forward_dynamics"] + (out[fdd] if fdd in out else ops[fdd])
+        stage = out[fdd] if fdd in out else ops[f"{P}_forward_dynamics"] + ops[fdd]
         out[f"{P}_rk4_step"] = stage + stage + stage + stage + rk4_loop_ops(N)
     return out

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Optional
 
 from ...description import Robot
-from ...ffi_build import BuildError, cache_dir
+from ...ffi_build import BuildError, cache_dir, cache_error
 from ...files import write_files
 from ...options import Options
 from .wrapper import bridges
@@ -23,11 +23,13 @@ def build(robot: Robot, options: Optional[Options] = None, *, files: Optional[di
     """The path of lib<P>_casadi.so for `robot` (options.casadi is implied), built once
     per content into the gen-rp cache (GEN_RP_CACHE); `files` (name -> text) instead of
     generating, e.g. an edited P_casadi.c.  BuildError if it cannot be compiled or written."""
-    from ...pipeline import generate
+    from ...source_cache import sources
 
     options = replace(Options.given(options), casadi=True)
     P = options.prefix_for(robot)
-    files = dict(files) if files is not None else generate(robot, options).files
+    if files is None:  # generated once per (generator, robot, options), as load() does
+        files = {f.name: f.read_text() for f in sources(robot, options).iterdir() if f.suffix in (".c", ".h")}
+    files = dict(files)
     sources = [f"{P}.c", f"{P}_casadi.c"]
     cc = os.environ.get("CC", "cc")
     key = hashlib.sha256("".join([cc, *CFLAGS, *(files[k] for k in sorted(files))]).encode()).hexdigest()[:16]
@@ -39,8 +41,7 @@ def build(robot: Robot, options: Optional[Options] = None, *, files: Optional[di
         folder.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{P}_{key}.", dir=folder.parent))
     except OSError as exc:
-        raise BuildError(f"cannot write the build cache {folder} ({exc.strerror}); "
-                         "set GEN_RP_CACHE to a writable folder") from None
+        raise cache_error(folder, exc) from None
     try:  # built in a private folder, renamed whole: parallel builds never meet
         write_files({k: v for k, v in files.items() if k.endswith((".c", ".h"))}, tmp)
         done = subprocess.run([cc, *CFLAGS, *sources, "-o", lib.name, "-lm"], cwd=tmp,
