@@ -109,3 +109,20 @@ def test_a_value_without_exact_text_is_not_cached(tmp_path, monkeypatch):
 def test_sympy_values_are_spelled_exactly():
     assert source_cache._spell(sp.Float("0.1", 30)) != source_cache._spell(sp.Float("0.1", 53))
     assert source_cache._spell(sp.pi / 2) == sp.srepr(sp.pi / 2)
+
+
+def test_keys_over_many_random_robots():
+    """2000 random robots (every joint kind, twists, J, payloads, gravity): the key of a
+    robot built twice from the same numbers is the same, and no two robots share one."""
+    import numpy as np
+
+    from conftest import random_robot
+
+    keys = set()
+    for seed in range(2000):
+        n = 1 + seed % 5
+        robot, again = (random_robot(np.random.default_rng(seed), n) for _ in range(2))
+        key = source_cache.key_of(robot, SMALL)
+        assert key == source_cache.key_of(again, SMALL) and key is not None
+        keys.add(key)
+    assert len(keys) == 2000
