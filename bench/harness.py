@@ -212,7 +212,7 @@ class Harness:
         # the functions this generator emits, found in the header's text
         self.has_ldlt = f"{self.P}_forward_dynamics_ldlt(" in header
         self.has_id = f"{self.P}_inverse_dynamics(" in header
-        self.has_kin = all(f"{self.P}_{f}(" in header for f in ("tip_pose", "tip_jacobian", "gravity"))
+        self.has_kin = all(f"{self.P}_{f}(" in header for f in ("tip_pose", "tip_jacobian", "tip_pose_jacobian", "gravity"))
         self.has_deriv = all(f"{self.P}_{f}_derivatives(" in header for f in ("inverse_dynamics", "forward_dynamics"))
         self.st = states(robot)
         self.states_path = write_states(self.dir / "states.txt", self.st)

@@ -17,9 +17,9 @@ GROUPS = [
     dict(title="Forward dynamics (ours: the O(n) recursion and the LDL^T route)",
          ours=["forward_dynamics", "forward_dynamics_ldlt"], pin="aba", cas=["aba"]),
     dict(title="Inverse dynamics", ours=["inverse_dynamics"], pin="rnea", cas=["rnea"]),
-    dict(title="Tip pose and Jacobian (ours: P_tip_pose then P_tip_jacobian; Pinocchio at the tip frame, "
-               "LOCAL_WORLD_ALIGNED; CasADi: its tip_pose then its tip_jacobian)",
-         ours=["tip_pose+tip_jacobian"], pin="framesForwardKinematics+computeFrameJacobian",
+    dict(title="Tip pose and Jacobian (ours: P_tip_pose then P_tip_jacobian, and the fused P_tip_pose_jacobian; "
+               "Pinocchio at the tip frame, LOCAL_WORLD_ALIGNED; CasADi: its tip_pose then its tip_jacobian)",
+         ours=["tip_pose+tip_jacobian", "tip_pose_jacobian"], pin="framesForwardKinematics+computeFrameJacobian",
          cas=["tip_pose+tip_jacobian"]),
     dict(title="Gravity (CasADi two ways: the RNEA at zero velocity and acceleration, and casadi.gradient of V)",
          ours=["gravity"], pin="computeGeneralizedGravity", cas=["gravity_rnea", "gravity_dV"]),
@@ -36,7 +36,7 @@ GROUPS = [
          short="FD derivatives and I^-1"),
 ]
 DYNAMICS = ["mass_matrix+rhs", "dynamics", "forward_dynamics", "forward_dynamics_ldlt", "inverse_dynamics"]
-KINEMATICS = ["tip_pose+tip_jacobian", "gravity"]
+KINEMATICS = ["tip_pose+tip_jacobian", "tip_pose_jacobian", "gravity"]
 DERIVATIVES = ["inverse_dynamics_derivatives", "inverse_dynamics_derivatives+mass_matrix", "forward_dynamics_derivatives"]
 PIN_OF = {f: g["pin"] for g in GROUPS for f in g["ours"]}
 CAS_OF = {f: g["cas"] for g in GROUPS for f in g["ours"]}
@@ -45,8 +45,8 @@ CAS_OF = {f: g["cas"] for g in GROUPS for f in g["ours"]}
 PIN_GOALS = {8: {3: dict(dynamics=20, forward_dynamics=20, inverse_dynamics=20),
                  10: dict(dynamics=10, forward_dynamics=10, inverse_dynamics=10),
                  20: dict(dynamics=8, forward_dynamics=10, inverse_dynamics=8)},
-             16: {3: {"tip_pose+tip_jacobian": 10, "gravity": 10},
-                  20: {"tip_pose+tip_jacobian": 5, "gravity": 5}},
+             16: {3: {"tip_pose+tip_jacobian": 10, "tip_pose_jacobian": 10, "gravity": 10},
+                  20: {"tip_pose+tip_jacobian": 5, "tip_pose_jacobian": 5, "gravity": 5}},
              17: {n: {"inverse_dynamics_derivatives+mass_matrix": g, "forward_dynamics_derivatives": g}
                   for n, g in ((3, 10), (10, 5), (20, 5))}}
 CASADI_GOAL = 1.5

@@ -5,7 +5,7 @@
 
 For each robot (the seed's rp3, a twisted chain, a spatial robot file) and each target
 (Cortex-M4F in float, hard float fpv4-sp-d16, on mps2-an386; Cortex-M3 in double, soft float,
-on mps2-an385), at -Os and -O2: the gen-rp CLI writes the C, arm-none-eabi-gcc compiles it
+on mps2-an385), at -Os and -O2: the pipeline writes the C (as the gen-rp CLI does), arm-none-eabi-gcc compiles it
 with the project's strict flags, it is linked with the firmware of this folder (for rp3 also
 the task-space example task_space.c) and run under qemu-system-arm; every value the firmware
 prints (as the bits of the number) is compared with the host's double build of the same
@@ -55,15 +55,17 @@ ROBOTS = {"rp3": ("--links", "3", "--prefix", "rp3"),
           "spatial4": ("--robot", str(HERE.parent / "examples" / "spatial.toml"), "--prefix", "spatial4")}
 
 
-def _gen_rp():
-    exe = Path(sys.executable).with_name("gen-rp")
-    return [exe] if exe.exists() else [sys.executable, "-m", "gen_rp.cli"]
-
-
 def generate(out, name, real):
-    d = out / "src" / f"{name}-{real}"
-    run([*_gen_rp(), *ROBOTS[name], "--real", real, "--sim", "--out", d, "--quiet"])
-    return d
+    """The folder of what `gen-rp <ROBOTS[name]> --real <real> --sim` writes: the same
+    pipeline's files, from load()'s cache of sources (generated once per generator, robot
+    and options; the CLI's own files are tested in tests/test_cli.py)."""
+    from gen_rp.options import Options
+    from gen_rp.source_cache import sources
+
+    desc, prefix = robot_of(ROBOTS[name])
+    args = [Path(a).name if a.endswith(".toml") else a for a in ROBOTS[name]]
+    return sources(desc, Options(prefix=prefix, real=real, sim=True,
+                                 command=" ".join(["gen-rp", *args, "--real", real, "--sim"])))
 
 
 def robot_of(args):

@@ -41,6 +41,7 @@ NEEDS = {"forward_dynamics_ldlt": ("dynamics",),
          "forward_dynamics_derivatives": ("forward_dynamics", "inverse_dynamics_derivatives", "mass_matrix"),
          "rk4_step": ("forward_dynamics", "forward_dynamics_derivatives")}
 FUNCTIONS += ("forward_dynamics_batch", "inverse_dynamics_batch", "dynamics_batch")  # P_<single>_batch: many states
+BATCH_ROUTES = ("auto", "vector", "loop")  # Options.batch_route; backends/c/batch.py batch_route
 METHODS = ("gibbs-appell",)
 # What P_sim.c calls (templates/c/sim.c.jinja): P_forward_dynamics while nothing is held,
 # P_dynamics for the held set, P_mass_matrix for the impulse at a contact.
@@ -79,6 +80,10 @@ class Options:
                of backends/casadi)
     casadi_params: with casadi, the numbers of P_params as a last input p of each function
                (not with bake, which folds them away)
+    batch_route: how the batch functions run their states: "vector" (the single call's
+               straight lines in a loop over lanes, vectorised across states), "loop" (a loop
+               of single calls: no extra compile cost) or "auto" (vector up to
+               BATCH_VECTOR_MAX coordinates, loop beyond; backends/c/batch.py)
     command:   the command line recorded in the files' preamble
     """
 
@@ -89,6 +94,7 @@ class Options:
     sim: bool = False
     casadi: bool = False
     casadi_params: bool = False
+    batch_route: str = "auto"
     command: Optional[str] = None
 
     def __post_init__(self):
@@ -115,6 +121,8 @@ class Options:
             raise ValueError("casadi_params is an input of the CasADi functions: it needs casadi")
         if self.casadi_params and self.bake:
             raise ValueError("casadi_params passes P_params at run time, which bake folds into the code")
+        if self.batch_route not in BATCH_ROUTES:
+            raise ValueError(f"batch route must be one of {', '.join(BATCH_ROUTES)}, got {self.batch_route!r}")
         if self.command is not None and not isinstance(self.command, str):
             raise ValueError(f"command must be a string, got {self.command!r}")
 

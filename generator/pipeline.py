@@ -170,7 +170,7 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
         solver = c.solver()  # P_dynamics, then the LDL^T lines
         ops[f"{P}_forward_dynamics_ldlt"] = fns["dynamics"].ops + solver.ops
     ops.update(composed_ops(P, robot.ndof, ops, options.wanted()))
-    ops.update(batch_ops(fns, options.wanted(), P))  # per state
+    ops.update(batch_ops(fns, options, P, robot.ndof))  # per state
     op_lines = [f"{name}: {count} (sin/cos included in calls)" for name, count in ops.items()]
     if "mass_matrix" in fns and "rhs" in fns:
         total = fns["mass_matrix"].ops + fns["rhs"].ops

@@ -62,6 +62,7 @@ def seed_gif(tmp_path_factory):
     return place, res, seconds
 
 
+@pytest.mark.slow
 def test_the_seeds_example_in_one_command(seed_gif):
     place, res, seconds = seed_gif
     assert res.returncode == 0, res.stderr
@@ -75,6 +76,7 @@ def test_the_seeds_example_in_one_command(seed_gif):
     print(f"seed's example: {gif.stat().st_size} bytes, {seconds:.1f} s")
 
 
+@pytest.mark.slow
 def test_the_gif_is_the_same_every_time_and_quiet_is_quiet(seed_gif, tmp_path):
     place, _, _ = seed_gif
     res = subprocess.run([str(GEN_RP), "simulate", "-q", "--animate", "a.gif", "--csv", "a.csv",
@@ -83,6 +85,7 @@ def test_the_gif_is_the_same_every_time_and_quiet_is_quiet(seed_gif, tmp_path):
     assert (tmp_path / "a.gif").read_bytes() == (place / "out" / "rp3.gif").read_bytes()
 
 
+@pytest.mark.slow
 def test_held_links_are_drawn_red(seed_gif):
     """The seed's run: nothing held at t = 0; l3 held at 0 from 0.25 s (frame 7, 0.28 s)."""
     frames, _ = _frames(seed_gif[0] / "out" / "rp3.gif")
@@ -147,6 +150,7 @@ def test_a_contact_released_within_its_step_is_found():
     assert abs(more.dissipated - ada.dissipated) < 1e-6 * more.dissipated and more.dissipated > 1
 
 
+@pytest.mark.slow
 def test_frames_follow_fps_and_speed(tmp_path):
     """0.5 s at dt = 1 ms: 10 fps is a frame every 100 rows (6 frames, 100 ms each); at
     --speed 2 every 200 rows and the last (4 frames)."""
@@ -201,7 +205,8 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("args,words", BAD, ids=[" ".join(a) for a, _ in BAD])
+@pytest.mark.parametrize("args,words", [b if k < 3 else pytest.param(*b, marks=pytest.mark.slow)
+                                        for k, b in enumerate(BAD)], ids=[" ".join(a) for a, _ in BAD])
 def test_bad_animate_options_exit_2_and_write_nothing(tmp_path, args, words):
     (tmp_path / "sub").mkdir()
     for name in ("s.csv", "s.png"):

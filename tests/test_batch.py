@@ -13,7 +13,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import random_robot, robot_states
+from conftest import random_robot, robot_states, slow_except
+from gen_rp.backends.c.batch import BATCH_VECTOR_MAX, batch_route
 from gen_rp.description import Link, Robot
 from gen_rp.ffi import load
 from gen_rp.files import write_files
@@ -80,8 +81,8 @@ def _compare(model, robot, rng, B, spoil, tol, reads):
 JOINTS = [("RP", "R", "P"), ("P", "RP", "R", "RP"), ("R",), ("P", "P")]
 
 
-@pytest.mark.parametrize("real", ["double", "float"])
-@pytest.mark.parametrize("bake", [False, True])
+@pytest.mark.parametrize("bake, real", slow_except([(False, "double"), (False, "float"), (True, "double"),
+                                                  (True, "float")], [(False, "double")]))
 def test_batch_equals_single_calls_on_random_robots(rng, tmp_path, real, bake):
     for k, joints in enumerate(JOINTS[: 2 if bake else 4]):
         robot = random_robot(rng, len(joints), joints=joints)
@@ -93,6 +94,59 @@ def test_batch_equals_single_calls_on_random_robots(rng, tmp_path, real, bake):
                  for name in ("forward_dynamics", "inverse_dynamics")}
         for B in (0, 1, 7, 8, 9, 37):
             _compare(model, robot, rng, B, spoil=B // 4, tol=TOL[real], reads=reads)
+
+
+@pytest.mark.parametrize("real,bake", [("double", False), ("float", True)])
+def test_loop_route_equals_single_calls(rng, tmp_path, real, bake):
+    """batch_route "loop" (auto's route beyond BATCH_VECTOR_MAX coordinates): the same
+    statuses and results as the single calls, P_dynamics_batch's status included."""
+    for k, joints in enumerate(JOINTS[:2]):
+        robot = random_robot(rng, len(joints), joints=joints)
+        options = Options(prefix="bl", real=real, bake=bake, functions=BATCHES, batch_route="loop")
+        gen = generate(robot, options)
+        text = gen.files["bl.c"]
+        assert "bl_BATCH_LANES" not in text and "bl_SINCOS_V" not in text  # no lane loop
+        assert "status[k] = bl_forward_dynamics(p, theta + k * (bl_NDOF)" in text
+        write_files(gen.files, tmp_path / str(k))
+        model, fns = load(robot, options, out_dir=tmp_path / str(k)), gen.functions
+        reads = {name: {(src.arg, src.index[0]) for _, src in fns[name].reads if src.arg != "p"}
+                 for name in ("forward_dynamics", "inverse_dynamics")}
+        for B in (0, 1, 9):
+            _compare(model, robot, rng, B, spoil=B // 3, tol=TOL[real], reads=reads)
+
+
+def test_batch_route_by_size():
+    assert [batch_route(Options(), N) for N in (1, BATCH_VECTOR_MAX, BATCH_VECTOR_MAX + 1)] == \
+        ["vector", "vector", "loop"]
+    assert batch_route(Options(batch_route="vector"), 80) == "vector"
+    assert batch_route(Options(batch_route="loop"), 2) == "loop"
+    with pytest.raises(ValueError, match="batch route must be one of auto, vector, loop, got 'simd'"):
+        Options(batch_route="simd")
+
+
+@pytest.mark.parametrize("route", ["vector", "loop"])
+def test_dynamics_batch_status_on_both_routes(route):
+    """P_dynamics_batch: P_ERR_NONFINITE for a state with a NaN input it reads (q1, which
+    only Re reads), for every state when a parameter is not finite; I and Re written for
+    every state either way."""
+    robot = Robot(2)
+    model = load(robot, Options(prefix=f"bd{route[0]}", functions=("dynamics_batch",), batch_route=route))
+    theta = np.tile([0.1, 0.2, 0.3, 0.4], (5, 1))
+    theta[2, 0] = np.nan
+    zeros = np.zeros_like(theta)
+
+    def call():  # the batch call's own statuses (model.dynamics returns I and Re only)
+        I, Re = np.full((5, 16), 7.0), np.full((5, 4), 7.0)
+        return model._batch("dynamics", True, (theta, zeros, zeros), (I, Re)), I, Re
+
+    status, I, Re = call()
+    assert list(status) == [0, 0, 1, 0, 0]
+    assert np.isfinite(np.delete(I, 2, axis=0)).all() and (I != 7.0).any(axis=1).all() and (Re != 7.0).all()
+    p = model.params
+    p.L[1] = np.nan
+    model.params = p
+    status, I, _ = call()
+    assert (status == 1).all() and (I != 7.0).any()
 
 
 def test_statuses_per_state_not_spd_and_nonfinite():
@@ -140,8 +194,9 @@ def test_a_batch_function_brings_its_single_one():
     assert (status == 0).all() and np.isfinite(dd).all()
 
 
-@pytest.mark.parametrize("case", ["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1", "table",
-                                  "avx", "avx-lanes-3", "no-transpose", "avx-two-entries"])
+@pytest.mark.parametrize("case", slow_except(["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1", "table",
+                                               "avx", "avx-lanes-3", "no-transpose", "avx-two-entries",
+                                               "loop", "loop-float-baked"], ["one", "lanes-3", "loop"]))
 def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
     """No unused helper or hook whatever the subset: -Wall -Wextra ... -Werror, C and C++."""
     robot, options, extra = {
@@ -155,6 +210,9 @@ def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
         "avx": (Robot(6), Options(prefix="w", functions=("dynamics_batch",)), ["-mavx"]),
         "avx-lanes-3": (Robot(6), Options(prefix="w"), ["-mavx", "-Dw_BATCH_LANES=3"]),
         "no-transpose": (Robot(6), Options(prefix="w", functions=("dynamics_batch",)), ["-Dw_BATCH_TRANSPOSE=0"]),
+        "loop": (Robot(2), Options(prefix="w", batch_route="loop"), []),
+        "loop-float-baked": (Robot(2, (0.5, 0)), Options(prefix="w", real="float", bake=True, batch_route="loop"),
+                             []),
         "avx-two-entries": (Robot(links=[Link(joint="P", angle=0.3), Link(joint="R", extension=0.5)], name="w"),
                             Options(prefix="w", functions=("forward_dynamics_batch",)), ["-mavx"]),
     }[case]
@@ -231,7 +289,8 @@ X86 = __import__("platform").machine() in ("x86_64", "AMD64")
 
 
 @pytest.mark.skipif(not X86, reason="the copy by transposes is x86-64's")
-@pytest.mark.parametrize("prefix,flags", [("bta", ["-mavx"]), ("btz", ["-Dbtz_BATCH_TRANSPOSE=0"])],
+@pytest.mark.parametrize("prefix,flags", [("bta", ["-mavx"]), pytest.param("btz", ["-Dbtz_BATCH_TRANSPOSE=0"],
+                                                                         marks=pytest.mark.slow)],
                          ids=["avx", "no-transpose"])
 def test_the_copy_by_transposes_moves_the_same_numbers(rng, monkeypatch, tmp_path, prefix, flags):
     """Past STRAIGHT_MAX stores per state P_dynamics_batch copies four states at a time

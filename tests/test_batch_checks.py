@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import random_robot
+from conftest import random_robot, slow_except
 from gen_rp.description import Robot
 from gen_rp.files import write_files
 from gen_rp.options import Options
@@ -62,8 +62,9 @@ def read_slots(robot, fn):
     return slots
 
 
-@pytest.mark.parametrize("flags", list(FLAGS))
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case, flags", slow_except(
+    [(c, f) for c in CASES for f in FLAGS],
+    [("rp3", "O3-native-fast-math"), ("mixed", "O2"), ("random-payload-baked", "fast-math")]))
 def test_every_planted_nan_or_inf_is_refused(tmp_path, case, flags):
     robot, options = CASES[case]()
     gen = generate(robot, options)

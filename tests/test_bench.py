@@ -39,7 +39,7 @@ def test_our_driver_prints_every_function(h):
     expected = {"mass_matrix+rhs", "dynamics", "forward_dynamics", "sincos"}
     expected |= {"forward_dynamics_ldlt"} if h.has_ldlt else set()
     expected |= {"inverse_dynamics"} if h.has_id else set()
-    expected |= {"tip_pose+tip_jacobian", "gravity"} if h.has_kin else set()
+    expected |= {"tip_pose+tip_jacobian", "tip_pose_jacobian", "gravity"} if h.has_kin else set()
     _positive(h.ours(), expected)
 
 
@@ -100,7 +100,7 @@ def test_instruction_counts(h):
     if not instructions.available():
         pytest.skip("no valgrind or <valgrind/callgrind.h>")
     counts = {who: instructions.count(cmd, reps=32) for who, cmd in h.commands().items()}
-    assert {"tip_pose+tip_jacobian", "gravity", "sincos"} <= set(counts["ours"])
+    assert {"tip_pose+tip_jacobian", "tip_pose_jacobian", "gravity", "sincos"} <= set(counts["ours"])
     assert {"tip_pose+tip_jacobian", "gravity_rnea", "gravity_dV"} <= set(counts["casadi"])
     for figures in counts.values():
         for label, d in figures.items():
@@ -108,6 +108,9 @@ def test_instruction_counts(h):
     # two sine-cosine pairs per angle in the pair of calls (each function evaluates its own)
     pairs = counts["ours"]["tip_pose+tip_jacobian"]["libm"] / counts["ours"]["sincos"]["libm"]
     assert round(pairs) == 2 * h.robot.n
+    # the fused function evaluates each pair once
+    fused = counts["ours"]["tip_pose_jacobian"]["libm"] / counts["ours"]["sincos"]["libm"]
+    assert round(fused) == h.robot.n
 
 
 def test_bench_writes_its_tables_into_the_docs_block(h, tmp_path):

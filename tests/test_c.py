@@ -191,7 +191,8 @@ rp3_real out[6] = {7, 7, 7, 7, 7, 7}, I[36], Re[6];
 (void)I; (void)Re;"""
 
 
-@pytest.mark.parametrize("flags", [(), ("-ffast-math",), ("-ffinite-math-only",)])
+@pytest.mark.parametrize("flags", [pytest.param((), marks=pytest.mark.slow), ("-ffast-math",),
+                                   pytest.param(("-ffinite-math-only",), marks=pytest.mark.slow)])
 def test_nonfinite_inputs_and_results_are_refused_even_under_fast_math(tmp_path, flags):
     body = STATE + """
     th[2] = NAN;

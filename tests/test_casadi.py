@@ -238,6 +238,7 @@ def test_float_and_bake():
             assert rel_err(b, a) <= 1e-3 and rel_err(c, a) <= 1e-11
 
 
+@pytest.mark.slow
 def test_command_line(tmp_path):
     """--casadi brings what the bridge calls along with any --functions; the files compile
     cleanly (-Wall -Wextra -pedantic -Werror) and are the same on a rerun."""

@@ -87,6 +87,7 @@ def test_simulate_writes_csv_and_png(tmp_path, capsys):
     assert "C loop:" in res.stdout
 
 
+@pytest.mark.slow
 def test_twists_reach_the_c_only_as_parsed_numbers(tmp_path, capsys):
     res = gen_rp_here(capsys, "--links", "3", "--alpha", " 0.3, pi/2 ,-2*pi/3", "--out", str(tmp_path))
     assert res.returncode == 0, res.stderr
@@ -113,6 +114,7 @@ def test_functions_option_emits_only_those(tmp_path, capsys):
 
 # --- values that start with '-' -----------------------------------------------------------
 
+@pytest.mark.slow
 def test_negative_twists_in_both_spellings(tmp_path, capsys):
     spellings = [["--alpha", "-pi/2,0,-0.3"], ["--alpha=-pi/2,0,-0.3"], ["--alph", "-pi/2,0,-0.3"]]
     for k, spelling in enumerate(spellings):
@@ -151,6 +153,7 @@ def test_help_lists_subcommands_negative_values_and_exit_statuses(capsys):
     assert sim.returncode == 0 and "--theta0 -0.5" in " ".join(sim.stdout.split())
 
 
+@pytest.mark.slow
 def test_python_m_gen_rp_and_the_script(tmp_path):
     res = gen_rp("--links", "1", "--out", str(tmp_path / "m"), "-q", module="gen_rp")
     assert res.returncode == 0, res.stderr

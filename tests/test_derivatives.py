@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from conftest import random_robot, robot_states
+from conftest import random_robot, robot_states, slow_except
 from gen_rp.checks import pinocchio as pin_check
 from gen_rp.checks.evaluate import evaluator, jacobians_evaluator, recursion_evaluator
 from gen_rp.cse import count_ops
@@ -26,6 +26,7 @@ def rel_err(a, b):
 
 
 CASES = [(n, seed) for n in range(1, 7) for seed in (1, 2)]
+FAST_SOME = slow_except(CASES, [(1, 1), (2, 2), (3, 1), (4, 2)])  # make test-fast
 
 
 @lru_cache(maxsize=None)
@@ -50,7 +51,7 @@ def _pinocchio(fn, p, *arrays):
     return [np.array(col) for col in zip(*rows)]
 
 
-@pytest.mark.parametrize("n, seed", CASES)
+@pytest.mark.parametrize("n, seed", FAST_SOME)
 def test_inverse_dynamics_derivatives_equal_pinocchio(n, seed):
     robot, jac, _, _, _ = case(n, seed)
     p = robot.params()
@@ -71,7 +72,7 @@ def _central(f, x, h):
     return np.stack(cols, axis=2)
 
 
-@pytest.mark.parametrize("n, seed", CASES)
+@pytest.mark.parametrize("n, seed", FAST_SOME)
 def test_inverse_dynamics_derivatives_equal_central_differences_of_the_recursion(n, seed):
     robot, jac, inv, _, _ = case(n, seed)
     p = robot.params()
@@ -84,7 +85,7 @@ def test_inverse_dynamics_derivatives_equal_central_differences_of_the_recursion
     assert rel_err(got["du_ddtheta"], dv) <= 1e-7
 
 
-@pytest.mark.parametrize("n, seed", CASES)
+@pytest.mark.parametrize("n, seed", FAST_SOME)
 def test_forward_dynamics_derivatives_by_carpentier_mansard_equal_pinocchio(n, seed):
     """dFD/dx = -I^-1 dID/dx at ddtheta = FD(x), dFD/du = I^-1: the route the C takes."""
     robot, jac, _, fd, ga = case(n, seed)

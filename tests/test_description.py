@@ -109,6 +109,7 @@ def test_examples_generate_and_match_the_reference(path, tmp_path, capsys):
     assert rel_err(I, I_pin) <= 1e-10 and rel_err(Re, Re_pin) <= 1e-10
 
 
+@pytest.mark.slow
 def test_seed_file_is_the_links_3_chain():
     a, b = load_robot(ROOT / "examples" / "seed.toml"), Robot(3)
     assert a.seed_chain and [e.value for e in a.entries()] == [e.value for e in b.entries()]

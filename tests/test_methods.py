@@ -97,6 +97,7 @@ def test_c_from_lagrange_and_kane_equals_gibbs_appell_c(tmp_path, rng, case):
         assert rel_err(Re, Re_ga) <= 1e-12, method
 
 
+@pytest.mark.slow
 def test_method_option(tmp_path, capsys):
     assert main(["--links", "2", "--method", "kane", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "rp2.c").read_text()

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import slow_except
 from gen_rp.cse import OpCount
 from gen_rp.description import Link, Robot
 from gen_rp.options import FUNCTIONS, Options
@@ -243,7 +244,7 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case", slow_except(list(CASES), list(CASES)[:2]))
 def test_reported_counts_equal_the_printed_c(case):
     robot, options = CASES[case]()
     gen = generate(robot, options)

@@ -30,7 +30,7 @@ MIXED = ROOT / "examples" / "mixed.toml"
 
 # --- determinism ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("options", [Options(sim=True),
+@pytest.mark.parametrize("options", [pytest.param(Options(sim=True), marks=pytest.mark.slow),
                                      pytest.param(Options(bake=True, real="float"), marks=pytest.mark.slow),
                                      Options(functions=("rhs", "forward_dynamics_ldlt"))],
                          ids=["sim", "baked-float", "subset"])
@@ -174,6 +174,7 @@ def test_status_codes_come_from_the_header():
 
 # --- include guards -------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_include_guards_differ_for_prefixes_differing_in_case(tmp_path):
     """Both headers in one translation unit: each must declare its names."""
     for prefix in ("rp3", "RP3"):

@@ -117,6 +117,7 @@ def test_adaptive_writes_the_same_grid(tmp_path):
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_massless_rod_the_same_rule_everywhere(tmp_path):
     """mu = 0 on link 1 (its J, the mass of link 2 and q2 = 1 keep I positive definite): the robot file, the option and the Python API all take it (it used
     to say "--L and --mu must be positive" for a file that gave neither), and all refuse

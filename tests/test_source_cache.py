@@ -111,6 +111,7 @@ def test_sympy_values_are_spelled_exactly():
     assert source_cache._spell(sp.pi / 2) == sp.srepr(sp.pi / 2)
 
 
+@pytest.mark.slow
 def test_keys_over_many_random_robots():
     """2000 random robots (every joint kind, twists, J, payloads, gravity): the key of a
     robot built twice from the same numbers is the same, and no two robots share one."""

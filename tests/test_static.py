@@ -105,8 +105,24 @@ def test_cppcheck_finds_nothing(key):
     if shutil.which("cppcheck") is None:
         pytest.fail("cppcheck is not installed: `make deps` installs it")
     d, _ = _sources(key)
-    res = _run([*CPPCHECK, f"-I{d}", str(d / "san.c"), str(d / "san_sim.c")])
+    # cppcheck's own incremental analysis (--cppcheck-build-dir): it reanalyses a file whose
+    # content, included headers or options changed and replays its findings for one that did
+    # not; d is named by its content, so a new generator's C is always analysed afresh
+    build = cache_dir() / "static" / f"cppcheck-{d.name}"
+    build.mkdir(parents=True, exist_ok=True)
+    res = _run([*CPPCHECK, f"--cppcheck-build-dir={build}", f"-I{d}", str(d / "san.c"), str(d / "san_sim.c")])
     assert res.returncode == 0 and not res.stderr.strip(), res.stderr
+
+
+def test_cppcheck_build_dir_replays_its_findings(tmp_path):
+    """The check can fail with its build dir warm: a finding is reported on the second run
+    of an unchanged file too, as on the first."""
+    if shutil.which("cppcheck") is None:
+        pytest.fail("cppcheck is not installed: `make deps` installs it")
+    (tmp_path / "bad.c").write_text("int f(void) { int a[3] = {0, 1, 2}; return a[5]; }\n")
+    for _ in range(2):
+        res = _run([*CPPCHECK, f"--cppcheck-build-dir={tmp_path}", str(tmp_path / "bad.c")])
+        assert res.returncode == 1 and "arrayIndexOutOfBounds" in res.stderr, res.stderr
 
 
 @pytest.mark.parametrize("key", [k for k in ROBOTS if not k.startswith("n6")])  # for the sanitizers

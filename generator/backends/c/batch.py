@@ -25,6 +25,22 @@ import sympy as sp
 from ...ir import Function
 from ...propagation import unchecked_by_results
 
+# Up to this many coordinates the batch functions are vectorised across states by default
+# (Options.batch_route "auto"); beyond, a loop of single calls.  The vector route repeats
+# the single call's straight lines inside a loop gcc vectorises, which costs compile time
+# and memory that grow faster than the single call's: rp40 (80 coordinates) with the three
+# batch functions 155.8 s and 1.57 GB under gcc -O2, 58.2 s and 801 MB without them
+# (docs/benchmarks.md); the goals of issue 19 are at n = 3 and 10 (6 and 20 coordinates).
+BATCH_VECTOR_MAX = 20
+
+
+def batch_route(options, N: int) -> str:
+    """"vector" or "loop": how the batch functions of a robot with N coordinates run."""
+    if options.batch_route != "auto":
+        return options.batch_route
+    return "vector" if N <= BATCH_VECTOR_MAX else "loop"
+
+
 BATCHED = {"forward_dynamics": "forward_dynamics_batch", "inverse_dynamics": "inverse_dynamics_batch",
            "dynamics": "dynamics_batch"}
 STATE_ARGS = ("theta", "dtheta", "ddtheta", "u")
@@ -33,11 +49,29 @@ STATE_ARGS = ("theta", "dtheta", "ddtheta", "u")
 def batch_values(c, fns: dict) -> dict:
     """Template values (g.batch) of the wanted batch functions; c: the CBackend."""
     want = c.options.wanted()
+    one = _one if batch_route(c.options, c.N) == "vector" else _looped
     out = []
     for single, name in BATCHED.items():
         if name in want and single in fns:
-            out.append(_one(c, single, fns[single]))
+            out.append(one(c, single, fns[single]))
     return dict(batch=out)
+
+
+def _looped(c, single: str, fn: Function) -> dict:
+    """The loop route: one single call per state.  P_dynamics returns no status, so the
+    batch tests what the vector route's status covers: the inputs the function reads, the
+    parameters (once per call) and the results of the state."""
+    P = c.P
+    bits = f"{P}_batch_expbits"
+    params = [c.read(src) for _, src in fn.reads if src.arg == "p"]
+    state_reads = list(dict.fromkeys(f"{src.arg}[k * {P}_NDOF + {src.index[0]}]"
+                                     for _, src in fn.reads if src.arg != "p"))
+    outs = [a for a in fn.args if a in {s.arg for s, _ in fn.outputs}]
+    size = {a: f"{P}_NDOF * {P}_NDOF" if a == "inertia" else f"{P}_NDOF" for a in fn.args}
+    call = f"{P}_{single}(p, " + ", ".join(f"{a} + k * ({size[a]})" for a in fn.args if a != "p") + ")"
+    return dict(name=f"{single}_batch", single=single, looped=True, call=call, plain=single == "dynamics",
+                param_check=_any(bits, params), inputs_bad=_any(bits, state_reads),
+                results=[(a, size[a]) for a in outs], spd=False, vector=[], angles=[], tables=[])
 
 
 # the batch functions' own names; the IR's (s1, l1, x0, B0_1, ...) never take these
@@ -109,7 +143,7 @@ def _one(c, single: str, fn: Function) -> dict:
     # straight lines of stores are as fast (gcc pairs them), measured at n = 3
     vector = _vector_stores(c, fn) if c.options.real == "double" and tables else []
     assert not vector or single == "dynamics", single  # a state that fails is written too
-    return dict(name=f"{single}_batch", single=single, ins=ins, outs=outs, state_in=state_in, vector=vector,
+    return dict(name=f"{single}_batch", single=single, looped=False, ins=ins, outs=outs, state_in=state_in, vector=vector,
                 unused=[a for a in ins if a not in read_args] + (["p"] if not params else []),
                 params=param_lines, param_check=param_check, angles=angles, gather=gather, nin=len(slot_in), lane=lane,
                 spd=bool(fn.checks), inputs_bad=inputs_bad, store=store, tables=tables, nres=len(fn.outputs),
@@ -167,14 +201,15 @@ def _any(bits: str, values: list):
     return " | ".join(f"{bits}({v})" for v in values) if values else None
 
 
-def batch_ops(fns: dict, want, P: str) -> dict:
+def batch_ops(fns: dict, options, P: str, N: int) -> dict:
     """"P_<name>_batch" -> OpCount per state: the single call's arithmetic, and a sine and a
-    cosine per angle (the vector hook gives both)."""
-    out = {}
+    cosine per angle (the vector hook gives both; the loop route: the single call's)."""
+    out, want = {}, options.wanted()
     for single, name in BATCHED.items():
         if name in want and single in fns:
             fn = fns[single]
             trig = [src for _, src in fn.reads if src.trig]
             angles = {src.index[0] for src in trig}
-            out[f"{P}_{name}"] = replace(fn.ops, calls=fn.ops.calls - len(trig) + 2 * len(angles))
+            vector = batch_route(options, N) == "vector"
+            out[f"{P}_{name}"] = replace(fn.ops, calls=fn.ops.calls - len(trig) + 2 * len(angles)) if vector else fn.ops
     return out
