@@ -26,10 +26,12 @@ _SEEN: dict = {}  # (index file, key) -> folder, in this process
 
 @functools.lru_cache(maxsize=1)
 def fingerprint() -> str:
-    """A hash of every source and template file of the installed package."""
+    """A hash of every source and template file of the installed package but the checks
+    (gen_rp/checks: the oracles, which no product module imports; test_layout.py)."""
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
-    for path in sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".py", ".jinja")):
+    for path in sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".py", ".jinja")
+                       and p.relative_to(root).parts[0] != "checks"):
         h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 

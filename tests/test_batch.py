@@ -217,9 +217,9 @@ def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
                             Options(prefix="w", functions=("forward_dynamics_batch",)), ["-mavx"]),
     }[case]
     write_files(generate(robot, options).files, tmp_path)
-    for cmd in (["gcc", *STRICT], ["g++", "-x", "c++", *STRICT[1:]]):
-        res = subprocess.run([*cmd, *extra, "-c", str(tmp_path / "w.c"), "-o", str(tmp_path / "w.o")],
-                             capture_output=True, text=True)
+    # C++: its front end's rules (-fsyntax-only); the optimiser's warnings come from the C compile
+    for cmd in (["gcc", *STRICT, "-c", "-o", str(tmp_path / "w.o")], ["g++", "-x", "c++", *STRICT[1:], "-fsyntax-only"]):
+        res = subprocess.run([*cmd, *extra, str(tmp_path / "w.c")], capture_output=True, text=True)
         assert res.returncode == 0, res.stderr
 
 

@@ -35,8 +35,10 @@ def test_compiles_warning_free_as_c99_and_cxx(tmp_path, n, real):
     d = _write(tmp_path, n, real, alpha=(0.4,) * n if n == 5 else None)
     src = d / f"rp{n}.c"
     for c in (src, d / f"rp{n}_sim.c"):
+        # C++: its front end's rules (-fsyntax-only, a sixth of a compile); the warnings of the
+        # optimiser (-Wmaybe-uninitialized, -Warray-bounds, ...) come from the C compile
         for cmd in (["gcc", "-std=c99", *STRICT, "-c", str(c), "-o", str(d / "c.o")],
-                    ["g++", "-x", "c++", *STRICT, "-c", str(c), "-o", str(d / "cxx.o")]):
+                    ["g++", "-x", "c++", *STRICT, "-fsyntax-only", str(c)]):
             res = subprocess.run(cmd, capture_output=True, text=True)
             assert res.returncode == 0, res.stderr
     text = src.read_text()

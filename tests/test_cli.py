@@ -118,7 +118,8 @@ def test_functions_option_emits_only_those(tmp_path, capsys):
 def test_negative_twists_in_both_spellings(tmp_path, capsys):
     spellings = [["--alpha", "-pi/2,0,-0.3"], ["--alpha=-pi/2,0,-0.3"], ["--alph", "-pi/2,0,-0.3"]]
     for k, spelling in enumerate(spellings):
-        assert run_cli(["--links", "3", *spelling, "--out", str(tmp_path / str(k)), "-q"]) == 0, \
+        assert run_cli(["--links", "3", *spelling, "--functions", "mass_matrix", "--out", str(tmp_path / str(k)),
+                        "-q"]) == 0, \
             capsys.readouterr().err
     first = {p.name: p.read_bytes() for p in (tmp_path / "0").iterdir()}
     for k in (1, 2):

@@ -12,6 +12,14 @@ import numpy as np
 from ..params import Params  # noqa: F401  (the checks take the description's numbers)
 
 
+def _cross(a, b):
+    """a x b over the last axis of (..., 3) arrays: np.cross's products without its axis
+    handling, which was most of the simulator twin's time."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _rot(alpha, q):
     """Rx(alpha) Rz(q) for arrays q of shape (B,)."""
     c, s = np.cos(q), np.sin(q)
@@ -40,25 +48,25 @@ def inverse_dynamics(p: Params, theta, dtheta, ddtheta, gravity=True):
     for i in range(n):
         R = R @ _rot(p.alpha[i], q[:, i])
         z, x = R[:, :, 2], R[:, :, 0]
-        al = al + np.cross(om, z) * dq[:, i, None] + z * ddq[:, i, None]
+        al = al + _cross(om, z) * dq[:, i, None] + z * ddq[:, i, None]
         om = om + z * dq[:, i, None]
         joints.append((P, z, x))
-        ox = np.cross(om, x)
+        ox = _cross(om, x)
         tip = P + l[:, i, None] * x
         a_tip = (Acc + ddl[:, i, None] * x + 2 * dl[:, i, None] * ox
-                 + l[:, i, None] * (np.cross(al, x) + np.cross(om, ox)))
+                 + l[:, i, None] * (_cross(al, x) + _cross(om, ox)))
         # the rod's centre lies L/2 behind the tip and moves with the link
         h = -p.L[i] / 2
         com = tip + h * x
-        a_com = a_tip + h * (np.cross(al, x) + np.cross(om, ox))
+        a_com = a_tip + h * (_cross(al, x) + _cross(om, ox))
         m = p.mu[i] * p.L[i]
         Ic = m * p.L[i] ** 2 / 12 * (np.eye(3) - np.outer([1, 0, 0], [1, 0, 0])) + p.J[i] * p.L[i]
         Iw = R @ Ic @ np.swapaxes(R, 1, 2)
         F = m * (a_com - g)
-        N = np.einsum("bij,bj->bi", Iw, al) + np.cross(om, np.einsum("bij,bj->bi", Iw, om))
+        N = np.einsum("bij,bj->bi", Iw, al) + _cross(om, np.einsum("bij,bj->bi", Iw, om))
         Ft = p.tip_mass[i] * (a_tip - g)  # the payload at O_{i+1}
         forces.append(F + Ft)
-        moments.append(np.cross(com, F) + N + np.cross(tip, Ft))  # about the base origin
+        moments.append(_cross(com, F) + N + _cross(tip, Ft))  # about the base origin
         P, Acc = tip, a_tip
     out = np.zeros((B, 2 * n))
     f_sum = np.zeros((B, 3))
@@ -67,7 +75,7 @@ def inverse_dynamics(p: Params, theta, dtheta, ddtheta, gravity=True):
         f_sum = f_sum + forces[i]
         m_sum = m_sum + moments[i]
         Pi, z, x = joints[i]
-        out[:, i] = np.einsum("bi,bi->b", z, m_sum - np.cross(Pi, f_sum))
+        out[:, i] = np.einsum("bi,bi->b", z, m_sum - _cross(Pi, f_sum))
         out[:, n + i] = np.einsum("bi,bi->b", x, f_sum)
     return out[:, p.free]
 
@@ -106,9 +114,9 @@ def energy(p: Params, theta, dtheta):
         om = om + z * dtheta[:, i, None]
         l, dl = theta[:, n + i, None], dtheta[:, n + i, None]
         tip = P + l * x
-        v_tip = V + dl * x + l * np.cross(om, x)
+        v_tip = V + dl * x + l * _cross(om, x)
         m, h = p.mu[i] * p.L[i], -p.L[i] / 2
-        v_com = v_tip + h * np.cross(om, x)
+        v_com = v_tip + h * _cross(om, x)
         Ic = m * p.L[i] ** 2 / 12 * np.diag([0.0, 1.0, 1.0]) + p.J[i] * p.L[i]
         wb = np.einsum("bji,bj->bi", R, om)  # body-frame angular velocity
         T += 0.5 * m * np.einsum("bi,bi->b", v_com, v_com) + 0.5 * np.einsum("bi,ij,bj->b", wb, Ic, wb)
