@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
-from .backends.c.backend import CBackend
+from .backends.c.backend import CBackend, dynamics_route
 from .backends.c.derivatives import composed_ops, fd_route
 from .backends.c.batch import batch_ops
 from .backends.c.printer import spd_tolerance
@@ -53,8 +53,10 @@ def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None
         "dynamics": (("p", "theta", "dtheta", "u", "inertia", "Re"), I_out + Re_out),
     }
     fns = {}
+    # P_dynamics by calls (backends/c/backend.py) needs the two it calls, asked for or not
+    calls = {"mass_matrix", "rhs"} if "dynamics" in want and dynamics_route(robot.ndof) == "calls" else set()
     for name, (args, outputs) in specs.items():
-        if name in want:
+        if name in want or name in calls:
             say(f"common subexpressions: {name}")
             fns[name] = lower(robot, name, args, d.definitions, outputs, bake)
     fns.update(_lower_recursions(robot, options, say))
@@ -164,11 +166,13 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
     fns = lower_all(robot, d, options, say)
     c = CBackend(robot, options)
     P = c.P
-    ops = {f"{P}_{name}": fn.ops for name, fn in fns.items()}
+    ops = {f"{P}_{name}": fn.ops for name, fn in fns.items() if name in options.wanted()}
+    if "dynamics" in fns and dynamics_route(robot.ndof) == "calls":
+        ops[f"{P}_dynamics"] = fns["mass_matrix"].ops + fns["rhs"].ops
     solver = None
     if "forward_dynamics_ldlt" in options.wanted():
         solver = c.solver()  # P_dynamics, then the LDL^T lines
-        ops[f"{P}_forward_dynamics_ldlt"] = fns["dynamics"].ops + solver.ops
+        ops[f"{P}_forward_dynamics_ldlt"] = ops[f"{P}_dynamics"] + solver.ops
     ops.update(composed_ops(P, robot.ndof, ops, options.wanted()))
     ops.update(batch_ops(fns, options, P, robot.ndof))  # per state
     op_lines = [f"{name}: {count} (sin/cos included in calls)" for name, count in ops.items()]

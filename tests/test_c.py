@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (DYNAMICS, SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_THETA, random_chain,
+from conftest import (DYNAMICS, SEED_DTHETA, SEED_I, SEED_RE_MOVING, SEED_THETA, random_chain, random_robot,
                       rel_err, robot_states, slow_from)
 from gen_rp.checks import reference
 from gen_rp.description import Robot
@@ -225,3 +225,37 @@ def test_sincos_hook_is_called_once_per_angle(tmp_path):
     # I and Re together: each of the 3 angles once; the pair computes theirs apart (2 + 3:
     # q1 does not enter I)
     assert out == "3 3 5", out
+
+
+@pytest.mark.parametrize("functions", [("dynamics",), ("dynamics", "mass_matrix", "forward_dynamics_ldlt")])
+def test_dynamics_by_calls_beyond_the_fused_size(monkeypatch, rng, tmp_path, functions):
+    """Beyond DYNAMICS_FUSED_MAX coordinates P_dynamics calls P_mass_matrix and P_rhs (static
+    where not asked for): the same I and Re as the fused code, its op count their sum, and
+    strict C99 without a warning.  Shown on a small robot with the bound lowered to 0."""
+    from gen_rp.backends.c import backend
+
+    robot = random_robot(rng, 3, joints=("RP", "R", "P"))
+    fused = generate(robot, Options(prefix="dc", functions=functions))
+    monkeypatch.setattr(backend, "DYNAMICS_FUSED_MAX", 0)
+    calls = generate(robot, Options(prefix="dc", functions=functions))
+    text = calls.files["dc.c"]
+    assert "    dc_mass_matrix(p, theta, inertia);\n    dc_rhs(p, theta, dtheta, u, Re);\n}" in text
+    assert ("static void dc_mass_matrix(" in text) == ("mass_matrix" not in functions)
+    assert "static void dc_rhs(" in text and "dc_rhs(" not in calls.files["dc.h"]
+    assert calls.ops["dc_dynamics"] == calls.functions["mass_matrix"].ops + calls.functions["rhs"].ops
+    write_files(calls.files, tmp_path / "calls")
+    write_files(fused.files, tmp_path / "fused")
+    res = subprocess.run(["gcc", "-std=c99", *STRICT, "-c", str(tmp_path / "calls" / "dc.c"),
+                          "-o", str(tmp_path / "dc.o")], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    # from the files (load() without out_dir would cache the patched route under the shipped key)
+    a = load(robot, Options(prefix="dc", functions=functions), out_dir=tmp_path / "fused")
+    b = load(robot, Options(prefix="dc", functions=functions), out_dir=tmp_path / "calls")
+    theta, dtheta, u = robot_states(rng, robot, 20)
+    Ia, Rea = a.dynamics(theta, dtheta, u)
+    Ib, Reb = b.dynamics(theta, dtheta, u)
+    assert rel_err(Ib, Ia) <= 1e-12 and rel_err(Reb, Rea) <= 1e-12
+    if "forward_dynamics_ldlt" in functions:
+        np.testing.assert_allclose(b.forward_dynamics_ldlt(theta, dtheta, u)[1],
+                                   a.forward_dynamics_ldlt(theta, dtheta, u)[1], rtol=1e-10, atol=1e-12)
+    assert "dc_dynamics" in fused.ops and "    dc_mass_matrix(p, theta, inertia);" not in fused.files["dc.c"]

@@ -22,6 +22,17 @@ from .printer import RpPrinter
 
 PLAIN = ("mass_matrix", "rhs", "dynamics")  # void functions; the others return a status
 
+# Beyond this many coordinates P_dynamics calls P_mass_matrix and P_rhs (static if not asked
+# for) instead of holding its own fused copy of their code: at rp40 that copy is a third of
+# the file (9237 of 28204 lines) and gcc -O2's register allocation over it most of its
+# cost (67.7 s in all), while fusing saves about 12% per call at n = 20 (benchmarks.md).
+DYNAMICS_FUSED_MAX = 40
+
+
+def dynamics_route(N: int) -> str:
+    """"fused" (P_dynamics's own CSE over I and Re) or "calls" (P_mass_matrix, then P_rhs)."""
+    return "fused" if N <= DYNAMICS_FUSED_MAX else "calls"
+
 
 def _environment(printer: Optional[RpPrinter] = None) -> jinja2.Environment:
     env = jinja2.Environment(
@@ -65,6 +76,7 @@ class CBackend:
                  describe=_describe(robot), method=method, command=command, op_lines=op_lines,
                  default_lines=self.defaults(), bodies=bodies, want=self.options.wanted(), fd=fd,
                  guarded=guarded, blocked=in_blocks, fd_route=fd_route(robot.ndof), bake=self.options.bake,
+                 dynamics_calls="dynamics" in fns and dynamics_route(robot.ndof) == "calls",
                  fn=printer.fn,
                  status_lines=[c.define(P) for c in STATUS], coords=_coordinate_lines(robot),
                  fields=_struct_fields(robot, f"{P}_NLINKS"), **_exponent_bits(self.options.real),
