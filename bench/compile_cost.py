@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     tag = "-".join(["cost", args.batch_route] + sorted(without))
     src = BUILD / "robots" / robot.name / f"src-{hashlib.sha256(tag.encode()).hexdigest()[:10]}"
     _write_if_changed(g.files, src)
-    c = compile_object(src / f"{robot.name}.c", CFLAGS, f"{robot.name}-cost")
+    c = compile_object(src / f"{robot.name}.c", CFLAGS, f"{robot.name}-cost", deps=[src / f"{robot.name}.h"])
     cpu = os.cpu_count()
     load = " ".join(f"{x:.1f}" for x in os.getloadavg())
     print(f"rp{args.links}, {len(options.wanted())} functions"

@@ -212,7 +212,8 @@ class Harness:
         # the functions this generator emits, found in the header's text
         self.has_ldlt = f"{self.P}_forward_dynamics_ldlt(" in header
         self.has_id = f"{self.P}_inverse_dynamics(" in header
-        self.has_kin = all(f"{self.P}_{f}(" in header for f in ("tip_pose", "tip_jacobian", "tip_pose_jacobian", "gravity"))
+        self.has_kin = all(f"{self.P}_{f}(" in header for f in ("tip_pose", "tip_jacobian", "gravity"))
+        self.has_kin_fused = f"{self.P}_tip_pose_jacobian(" in header
         self.has_deriv = all(f"{self.P}_{f}_derivatives(" in header for f in ("inverse_dynamics", "forward_dynamics"))
         self.st = states(robot)
         self.states_path = write_states(self.dir / "states.txt", self.st)
@@ -255,7 +256,8 @@ class Harness:
         obj = compile_object(source, CFLAGS + hook, P + tag, deps=[self.src / f"{P}.h", *deps])
         self.compiled[trig] = obj
         feats = (["-DHAVE_FD_LDLT"] if self.has_ldlt else []) + (["-DHAVE_ID"] if self.has_id else []) + \
-            (["-DHAVE_KIN"] if self.has_kin else []) + (["-DHAVE_DERIV"] if self.has_deriv else [])
+            (["-DHAVE_KIN"] if self.has_kin else []) + (["-DHAVE_KIN_FUSED"] if self.has_kin_fused else []) + \
+            (["-DHAVE_DERIV"] if self.has_deriv else [])
         drv = compile_object(BENCH_C / "bench_rp.c", CFLAGS + [f"-DP={P}", f'-DHEADER="{P}.h"', f"-I{self.src}",
                                                                 f"-I{BENCH_C}", *feats, *driver_hook],
                              f"bench_rp-{P}{tag}", deps=[self.src / f"{P}.h", BENCH_C / "timing.h", *deps])

@@ -55,7 +55,7 @@ ROBOTS = {"rp3": ("--links", "3", "--prefix", "rp3"),
           "spatial4": ("--robot", str(HERE.parent / "examples" / "spatial.toml"), "--prefix", "spatial4")}
 
 
-def generate(out, name, real):
+def generate(name, real):
     """The folder of what `gen-rp <ROBOTS[name]> --real <real> --sim` writes: the same
     pipeline's files, from load()'s cache of sources (generated once per generator, robot
     and options; the CLI's own files are tested in tests/test_cli.py)."""
@@ -92,7 +92,7 @@ def run_all(out, robots=tuple(ROBOTS), log=print):
     hosts = {}
     for robot in robots:
         desc, prefix = robot_of(ROBOTS[robot])
-        src = {t.real: generate(out, robot, t.real) for t in TARGETS}
+        src = {t.real: generate(robot, t.real) for t in TARGETS}
         host = load(desc, Options(prefix=prefix, sim=True), out_dir=src["double"])
         hosts[robot] = (host, src, prefix, desc)
         cases = emb_host.fixed_cases(desc)

@@ -174,9 +174,9 @@ def generate(robot: Robot, options: Optional[Options] = None, *, derivation: Opt
         solver = c.solver()  # P_dynamics, then the LDL^T lines
         ops[f"{P}_forward_dynamics_ldlt"] = ops[f"{P}_dynamics"] + solver.ops
     ops.update(composed_ops(P, robot.ndof, ops, options.wanted()))
-    ops.update(batch_ops(fns, options, P, robot.ndof))  # per state
+    ops.update(batch_ops(fns, options, P, robot.ndof, ops))  # per state
     op_lines = [f"{name}: {count} (sin/cos included in calls)" for name, count in ops.items()]
-    if "mass_matrix" in fns and "rhs" in fns:
+    if "mass_matrix" in options.wanted() and "rhs" in options.wanted():
         total = fns["mass_matrix"].ops + fns["rhs"].ops
         op_lines.append(f"Arithmetic of {P}_mass_matrix + {P}_rhs: {total.arithmetic}; "
                         f"the seed's algorithm: {seed_ops(robot.n)}")

@@ -27,7 +27,8 @@ SEED_RE_MOVING = np.array([-12.982, 1.23, 1.355, 2.55, 2.6, -19.54])
 
 def slow_except(values, fast):
     """values for parametrize, all but those in `fast` marked slow (make test-fast runs only
-    those; make test runs them all).  A value may be a tuple (several arguments)."""
+    those; make test runs them all).  A tuple value is several arguments (one per name of
+    the parametrize): a single argument that is a tuple needs pytest.param by hand."""
     fast = set(fast)
     return [v if v in fast else pytest.param(*(v if isinstance(v, tuple) else (v,)), marks=pytest.mark.slow)
             for v in values]

@@ -196,7 +196,8 @@ def test_a_batch_function_brings_its_single_one():
 
 @pytest.mark.parametrize("case", slow_except(["one", "prismatic-only", "float-baked", "lanes-3", "lanes-1", "table",
                                                "avx", "avx-lanes-3", "no-transpose", "avx-two-entries",
-                                               "loop", "loop-float-baked"], ["one", "lanes-3", "loop"]))
+                                               "loop", "loop-float-baked", "loop-fd-only", "loop-id-float-baked"],
+                                              ["one", "lanes-3", "loop", "loop-fd-only"]))
 def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
     """No unused helper or hook whatever the subset: -Wall -Wextra ... -Werror, C and C++."""
     robot, options, extra = {
@@ -211,6 +212,9 @@ def test_strict_c99_and_cxx_for_any_subset(tmp_path, case):
         "avx-lanes-3": (Robot(6), Options(prefix="w"), ["-mavx", "-Dw_BATCH_LANES=3"]),
         "no-transpose": (Robot(6), Options(prefix="w", functions=("dynamics_batch",)), ["-Dw_BATCH_TRANSPOSE=0"]),
         "loop": (Robot(2), Options(prefix="w", batch_route="loop"), []),
+        "loop-fd-only": (Robot(1), Options(prefix="w", functions=("forward_dynamics_batch",), batch_route="loop"), []),
+        "loop-id-float-baked": (Robot(2), Options(prefix="w", functions=("inverse_dynamics_batch",), real="float",
+                                                  bake=True, batch_route="loop"), []),
         "loop-float-baked": (Robot(2, (0.5, 0)), Options(prefix="w", real="float", bake=True, batch_route="loop"),
                              []),
         "avx-two-entries": (Robot(links=[Link(joint="P", angle=0.3), Link(joint="R", extension=0.5)], name="w"),

@@ -39,7 +39,8 @@ def test_our_driver_prints_every_function(h):
     expected = {"mass_matrix+rhs", "dynamics", "forward_dynamics", "sincos"}
     expected |= {"forward_dynamics_ldlt"} if h.has_ldlt else set()
     expected |= {"inverse_dynamics"} if h.has_id else set()
-    expected |= {"tip_pose+tip_jacobian", "tip_pose_jacobian", "gravity"} if h.has_kin else set()
+    expected |= {"tip_pose+tip_jacobian", "gravity"} if h.has_kin else set()
+    expected |= {"tip_pose_jacobian"} if h.has_kin_fused else set()
     _positive(h.ours(), expected)
 
 

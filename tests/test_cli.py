@@ -197,3 +197,17 @@ def test_ctrl_c_while_simulating(tmp_path):
     assert status == 130 and "Traceback" not in rest, rest
     assert rest.strip().splitlines()[-1] == "gen-rp simulate: error: interrupted"
     assert not (tmp_path / "s.csv").exists()
+
+
+def test_batch_route_option(tmp_path, capsys):
+    """--batch-route loop: the batch functions call the single ones, and the files say how
+    they were made; auto (the default) is the vector route at 4 coordinates."""
+    assert run_cli(["--links", "2", "--functions", "forward_dynamics_batch", "--batch-route", "loop",
+                    "--out", str(tmp_path / "loop"), "-q"]) == 0, capsys.readouterr().err
+    text = (tmp_path / "loop" / "rp2.c").read_text()
+    assert "status[k] = rp2_forward_dynamics(p, theta + k * (rp2_NDOF)" in text and "rp2_SINCOS_V" not in text
+    assert "--batch-route loop" in (tmp_path / "loop" / "rp2.h").read_text()
+    assert run_cli(["--links", "2", "--functions", "forward_dynamics_batch", "--out", str(tmp_path / "auto"),
+                    "-q"]) == 0
+    text = (tmp_path / "auto" / "rp2.c").read_text()
+    assert "rp2_SINCOS_V(ang, sn, cs" in text and "--batch-route" not in (tmp_path / "auto" / "rp2.h").read_text()

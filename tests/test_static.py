@@ -108,7 +108,8 @@ def test_cppcheck_finds_nothing(key):
     # cppcheck's own incremental analysis (--cppcheck-build-dir): it reanalyses a file whose
     # content, included headers or options changed and replays its findings for one that did
     # not; d is named by its content, so a new generator's C is always analysed afresh
-    build = cache_dir() / "static" / f"cppcheck-{d.name}"
+    tool = _run(["cppcheck", "--version"]).stdout + " ".join(CPPCHECK)  # what cppcheck's own hash may leave out
+    build = cache_dir() / "static" / f"cppcheck-{d.name}-{hashlib.sha256(tool.encode()).hexdigest()[:10]}"
     build.mkdir(parents=True, exist_ok=True)
     res = _run([*CPPCHECK, f"--cppcheck-build-dir={build}", f"-I{d}", str(d / "san.c"), str(d / "san_sim.c")])
     assert res.returncode == 0 and not res.stderr.strip(), res.stderr

@@ -2,8 +2,9 @@
  *
  * Built by bench/harness.py with -DP=<prefix> -DHEADER='"<prefix>.h"' and, where the
  * header declares them, -DHAVE_FD_LDLT (P_forward_dynamics_ldlt), -DHAVE_ID
- * (P_inverse_dynamics), -DHAVE_KIN (P_tip_pose, P_tip_jacobian, P_tip_pose_jacobian, P_gravity) and -DHAVE_DERIV
- * (P_inverse_dynamics_derivatives, P_forward_dynamics_derivatives, issue 17).  BENCH_SINCOS is the sine/cosine pair timed alone, the same
+ * (P_inverse_dynamics), -DHAVE_KIN (P_tip_pose, P_tip_jacobian, P_gravity), -DHAVE_KIN_FUSED
+ * (P_tip_pose_jacobian) and -DHAVE_DERIV (P_inverse_dynamics_derivatives,
+ * P_forward_dynamics_derivatives, issue 17).  BENCH_SINCOS is the sine/cosine pair timed alone, the same
  * binding as the P_SINCOS of the build (libm's by default); with -DBENCH_TRIG_TABLE the
  * driver owns the lookup table of trig_table.h and fills it before timing.
  * Usage: bench_rp STATES [RUNS TARGET_MS | check [STATE]] */
@@ -145,7 +146,9 @@ int main(int argc, char **argv)
 #ifdef HAVE_KIN
     BENCH_TIME(cfg, st, "tip_pose+tip_jacobian",
                ((void)F(tip_pose)(&p, TH, position, rotation), (void)F(tip_jacobian)(&p, TH, jacobian)));
+#ifdef HAVE_KIN_FUSED
     BENCH_TIME(cfg, st, "tip_pose_jacobian", (void)F(tip_pose_jacobian)(&p, TH, position, rotation, jacobian));
+#endif
     BENCH_TIME(cfg, st, "gravity", (void)F(gravity)(&p, TH, out));
 #endif
 #ifdef HAVE_DERIV

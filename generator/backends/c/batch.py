@@ -201,9 +201,10 @@ def _any(bits: str, values: list):
     return " | ".join(f"{bits}({v})" for v in values) if values else None
 
 
-def batch_ops(fns: dict, options, P: str, N: int) -> dict:
+def batch_ops(fns: dict, options, P: str, N: int, ops: dict) -> dict:
     """"P_<name>_batch" -> OpCount per state: the single call's arithmetic, and a sine and a
-    cosine per angle (the vector hook gives both; the loop route: the single call's)."""
+    cosine per angle (the vector hook gives both); on the loop route the count reported for
+    the single call it makes (ops: P_dynamics may be P_mass_matrix + P_rhs)."""
     out, want = {}, options.wanted()
     for single, name in BATCHED.items():
         if name in want and single in fns:
@@ -211,5 +212,6 @@ def batch_ops(fns: dict, options, P: str, N: int) -> dict:
             trig = [src for _, src in fn.reads if src.trig]
             angles = {src.index[0] for src in trig}
             vector = batch_route(options, N) == "vector"
-            out[f"{P}_{name}"] = replace(fn.ops, calls=fn.ops.calls - len(trig) + 2 * len(angles)) if vector else fn.ops
+            out[f"{P}_{name}"] = (replace(fn.ops, calls=fn.ops.calls - len(trig) + 2 * len(angles)) if vector
+                                  else ops[f"{P}_{single}"])
     return out
