@@ -106,6 +106,7 @@ def test_loop_route_equals_single_calls(rng, tmp_path, real, bake):
         gen = generate(robot, options)
         text = gen.files["bl.c"]
         assert "bl_BATCH_LANES" not in text and "bl_SINCOS_V" not in text  # no lane loop
+        assert "one single call per state (the loop route" in gen.files["bl.h"]
         assert "status[k] = bl_forward_dynamics(p, theta + k * (bl_NDOF)" in text
         write_files(gen.files, tmp_path / str(k))
         model, fns = load(robot, options, out_dir=tmp_path / str(k)), gen.functions
