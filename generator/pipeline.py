@@ -8,7 +8,7 @@ from typing import Callable, Optional
 
 from .backends.c.backend import CBackend, dynamics_route
 from .backends.c.derivatives import composed_ops, fd_route
-from .backends.c.batch import batch_ops
+from .backends.c.batch import batch_ops, batch_route
 from .backends.c.printer import spd_tolerance
 from .backends.c.sim import generate_sim
 from .backends.casadi.wrapper import generate_casadi
@@ -17,7 +17,7 @@ from .derive import kinematics
 from .derive.derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
 from .derive.gibbs_appell import Derivation, derive, derive_inverse
 from .description import Robot
-from .ir import independent_blocks, inertia_slots, lower, matrix_slots, vector_slots
+from .ir import Function, independent_blocks, inertia_slots, lower, matrix_slots, vector_slots
 from .options import Options
 from .params import check_numbers
 
@@ -53,16 +53,28 @@ def lower_all(robot: Robot, d: Derivation, options: Options, say=lambda _m: None
         "dynamics": (("p", "theta", "dtheta", "u", "inertia", "Re"), I_out + Re_out),
     }
     fns = {}
-    # P_dynamics by calls (backends/c/backend.py) needs the two it calls, asked for or not
-    calls = {"mass_matrix", "rhs"} if "dynamics" in want and dynamics_route(robot.ndof) == "calls" else set()
+    # P_dynamics by calls (backends/c/backend.py) needs the two it calls, asked for or not;
+    # its own fused code only a vectorised P_dynamics_batch reads
+    by_calls = "dynamics" in want and dynamics_route(robot.ndof) == "calls"
+    fused = not by_calls or ("dynamics_batch" in want and batch_route(options, robot.ndof) == "vector")
     for name, (args, outputs) in specs.items():
-        if name in want or name in calls:
+        if name in want or (by_calls and name != "dynamics"):
+            if name == "dynamics" and not fused:
+                fns[name] = _dynamics_by_calls(fns["mass_matrix"], fns["rhs"], args)
+                continue
             say(f"common subexpressions: {name}")
             fns[name] = lower(robot, name, args, d.definitions, outputs, bake)
     fns.update(_lower_recursions(robot, options, say))
     fns.update(_lower_kinematics(robot, options, say))
     fns.update(_lower_derivatives(robot, options, say))
     return fns
+
+
+def _dynamics_by_calls(mm: Function, rhs: Function, args: tuple) -> Function:
+    """P_dynamics as P_mass_matrix then P_rhs: what it reads and writes, their operations;
+    no code of its own (the C backend prints the two calls)."""
+    reads = list(dict.fromkeys(mm.reads + rhs.reads))
+    return Function("dynamics", args, reads, [], mm.outputs + rhs.outputs, mm.ops + rhs.ops)
 
 
 def _lower_recursions(robot: Robot, options: Options, say) -> dict:

@@ -227,17 +227,22 @@ def test_sincos_hook_is_called_once_per_angle(tmp_path):
     assert out == "3 3 5", out
 
 
-@pytest.mark.parametrize("functions", [("dynamics",), ("dynamics", "mass_matrix", "forward_dynamics_ldlt")])
-def test_dynamics_by_calls_beyond_the_fused_size(monkeypatch, rng, tmp_path, functions):
+@pytest.mark.parametrize("functions, route", [(("dynamics",), "auto"),
+                                              (("dynamics", "mass_matrix", "forward_dynamics_ldlt"), "auto"),
+                                              (("dynamics_batch",), "vector")])
+def test_dynamics_by_calls_beyond_the_fused_size(monkeypatch, rng, tmp_path, functions, route):
     """Beyond DYNAMICS_FUSED_MAX coordinates P_dynamics calls P_mass_matrix and P_rhs (static
     where not asked for): the same I and Re as the fused code, its op count their sum, and
     strict C99 without a warning.  Shown on a small robot with the bound lowered to 0."""
     from gen_rp.backends.c import backend
 
     robot = random_robot(rng, 3, joints=("RP", "R", "P"))
-    fused = generate(robot, Options(prefix="dc", functions=functions))
+    options = Options(prefix="dc", functions=functions, batch_route=route)
+    fused = generate(robot, options)
     monkeypatch.setattr(backend, "DYNAMICS_FUSED_MAX", 0)
-    calls = generate(robot, Options(prefix="dc", functions=functions))
+    calls = generate(robot, options)
+    # the fused code is lowered only for a vectorised P_dynamics_batch, which runs it
+    assert bool(calls.functions["dynamics"].temporaries) == (route == "vector")
     text = calls.files["dc.c"]
     assert "    dc_mass_matrix(p, theta, inertia);\n    dc_rhs(p, theta, dtheta, u, Re);\n}" in text
     assert ("static void dc_mass_matrix(" in text) == ("mass_matrix" not in functions)
@@ -249,8 +254,8 @@ def test_dynamics_by_calls_beyond_the_fused_size(monkeypatch, rng, tmp_path, fun
                           "-o", str(tmp_path / "dc.o")], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     # from the files (load() without out_dir would cache the patched route under the shipped key)
-    a = load(robot, Options(prefix="dc", functions=functions), out_dir=tmp_path / "fused")
-    b = load(robot, Options(prefix="dc", functions=functions), out_dir=tmp_path / "calls")
+    a = load(robot, options, out_dir=tmp_path / "fused")
+    b = load(robot, options, out_dir=tmp_path / "calls")
     theta, dtheta, u = robot_states(rng, robot, 20)
     Ia, Rea = a.dynamics(theta, dtheta, u)
     Ib, Reb = b.dynamics(theta, dtheta, u)

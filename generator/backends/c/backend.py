@@ -63,7 +63,9 @@ class CBackend:
         """P.h and P.c (name -> text) of the lowered functions `fns` (name -> Function);
         solver: the LDL^T of P_forward_dynamics_ldlt, or None if it is not wanted."""
         P, printer, robot = self.P, self.printer, self.robot
-        bodies = {name: self.body(fn) for name, fn in fns.items() if name in PLAIN}
+        calls = "dynamics" in fns and dynamics_route(robot.ndof) == "calls"
+        bodies = {name: self.body(fn) for name, fn in fns.items()
+                  if name in PLAIN and not (calls and name == "dynamics")}  # by calls: no body
         guarded = {name: self.guarded(fn, self.fail) for name, fn in fns.items()
                    if name not in PLAIN and not fn.blocks}
         in_blocks = {name: blocked(self, fn) for name, fn in fns.items() if fn.blocks}  # derivatives.py
@@ -76,7 +78,7 @@ class CBackend:
                  describe=_describe(robot), method=method, command=command, op_lines=op_lines,
                  default_lines=self.defaults(), bodies=bodies, want=self.options.wanted(), fd=fd,
                  guarded=guarded, blocked=in_blocks, fd_route=fd_route(robot.ndof), bake=self.options.bake,
-                 dynamics_calls="dynamics" in fns and dynamics_route(robot.ndof) == "calls",
+                 dynamics_calls=calls,
                  fn=printer.fn,
                  status_lines=[c.define(P) for c in STATUS], coords=_coordinate_lines(robot),
                  fields=_struct_fields(robot, f"{P}_NLINKS"), **_exponent_bits(self.options.real),
