@@ -57,6 +57,16 @@ def batch_values(c, fns: dict) -> dict:
     return dict(batch=out)
 
 
+def _size(P: str, arg: str) -> str:
+    """The numbers per state of a batch argument (inertia: NDOF * NDOF; the others NDOF)."""
+    return f"{P}_NDOF * {P}_NDOF" if arg == "inertia" else f"{P}_NDOF"
+
+
+def _state_reads(P: str, fn: Function) -> list:
+    """State k's inputs that fn reads, as C lvalues of the caller's arrays, once each."""
+    return list(dict.fromkeys(f"{src.arg}[k * {P}_NDOF + {src.index[0]}]" for _, src in fn.reads if src.arg != "p"))
+
+
 def _looped(c, single: str, fn: Function) -> dict:
     """The loop route: one single call per state.  P_dynamics returns no status, so the
     batch tests what the vector route's status covers: the inputs the function reads, the
@@ -64,14 +74,11 @@ def _looped(c, single: str, fn: Function) -> dict:
     P = c.P
     bits = f"{P}_batch_expbits"
     params = [c.read(src) for _, src in fn.reads if src.arg == "p"]
-    state_reads = list(dict.fromkeys(f"{src.arg}[k * {P}_NDOF + {src.index[0]}]"
-                                     for _, src in fn.reads if src.arg != "p"))
     outs = [a for a in fn.args if a in {s.arg for s, _ in fn.outputs}]
-    size = {a: f"{P}_NDOF * {P}_NDOF" if a == "inertia" else f"{P}_NDOF" for a in fn.args}
-    call = f"{P}_{single}(p, " + ", ".join(f"{a} + k * ({size[a]})" for a in fn.args if a != "p") + ")"
+    call = f"{P}_{single}(p, " + ", ".join(f"{a} + k * ({_size(P, a)})" for a in fn.args if a != "p") + ")"
     return dict(name=f"{single}_batch", single=single, looped=True, call=call, plain=single == "dynamics",
-                param_check=_any(bits, params), inputs_bad=_any(bits, state_reads),
-                results=[(a, size[a]) for a in outs], spd=False, vector=[], angles=[], tables=[])
+                param_check=_any(bits, params), inputs_bad=_any(bits, _state_reads(P, fn)),
+                results=[(a, _size(P, a)) for a in outs], spd=False, vector=[], angles=[], tables=[])
 
 
 # the batch functions' own names; the IR's (s1, l1, x0, B0_1, ...) never take these
@@ -131,12 +138,7 @@ def _one(c, single: str, fn: Function) -> dict:
         lane.append(f"pivots[j] = {' | '.join(f'{P}_batch_notpos({pr.doprint(ch)})' for ch in fn.checks)};")
 
     # a failed state: is an input of it not finite?  (the parameters are known finite here)
-    state_reads = []
-    for _, src in fn.reads:
-        where = f"{src.arg}[k * {P}_NDOF + {src.index[0]}]"
-        if src.arg != "p" and where not in state_reads:
-            state_reads.append(where)
-    inputs_bad = _any(bits, state_reads)
+    inputs_bad = _any(bits, _state_reads(P, fn))
 
     store, tables = _stores(c, fn)
     # the copy through the index table by 4 x 4 transposes (P_dynamics_batch from N = 11 on):
@@ -161,7 +163,7 @@ def _stores(c, fn: Function):
     P, lines, tables = c.P, [], []
     targets = [(m, slot.arg, v[len(slot.arg) + 1:-1]) for m, (slot, _) in enumerate(fn.outputs)
                for v in c.lvalues(slot)]
-    size = {a: f"{P}_NDOF * {P}_NDOF" if a == "inertia" else f"{P}_NDOF" for _, a, _ in targets}
+    size = {a: _size(P, a) for _, a, _ in targets}
     if len(targets) <= STRAIGHT_MAX:
         return [f"{a}[k * ({size[a]}) + {e}] = res[{m} * W + j];" for m, a, e in targets], []
     for arg in dict.fromkeys(a for _, a, _ in targets):
@@ -186,7 +188,7 @@ def _vector_stores(c, fn: Function) -> list:
     for arg in dict.fromkeys(a for _, a, _ in targets):
         source = {e: m for m, a, e in targets if a == arg}
         assert sorted(source) == list(range(len(source))), arg  # every entry written once
-        size = f"{P}_NDOF * {P}_NDOF" if arg == "inertia" else f"{P}_NDOF"
+        size = _size(P, arg)
         whole = len(source) - len(source) % 4
         table = f"{P}_{fn.name}_batch_{arg}"
         rows = ", ".join(f"res + {table}[i{f' + {r}' if r else ''}] * W + j" for r in range(4))
@@ -205,13 +207,12 @@ def batch_ops(fns: dict, options, P: str, N: int, ops: dict) -> dict:
     """"P_<name>_batch" -> OpCount per state: the single call's arithmetic, and a sine and a
     cosine per angle (the vector hook gives both); on the loop route the count reported for
     the single call it makes (ops: P_dynamics may be P_mass_matrix + P_rhs)."""
-    out, want = {}, options.wanted()
+    out, want, vector = {}, options.wanted(), batch_route(options, N) == "vector"
     for single, name in BATCHED.items():
         if name in want and single in fns:
             fn = fns[single]
             trig = [src for _, src in fn.reads if src.trig]
             angles = {src.index[0] for src in trig}
-            vector = batch_route(options, N) == "vector"
             out[f"{P}_{name}"] = (replace(fn.ops, calls=fn.ops.calls - len(trig) + 2 * len(angles)) if vector
                                   else ops[f"{P}_{single}"])
     return out
