@@ -337,3 +337,27 @@ def test_the_copy_by_transposes_moves_the_same_numbers(rng, monkeypatch, tmp_pat
             I, Re = model.dynamics(theta, dtheta, u)
             _, (I1, Re1) = _singles(model, "dynamics", theta, dtheta, u)
             assert np.array_equal(I, I1, equal_nan=True) and np.array_equal(Re, Re1, equal_nan=True)
+
+
+def test_loop_and_vector_routes_agree_over_many_states(rng):
+    """2000 random states of a robot with every joint kind, NaN and inf planted in 300
+    entries: both routes give the same status per state and the same results, the three
+    batch functions and P_dynamics_batch's own statuses included."""
+    robot = random_robot(rng, 3, joints=("RP", "R", "P"))
+    vec, loop = (load(robot, Options(prefix=f"ba{r[0]}", functions=BATCHES, batch_route=r)) for r in ("vector", "loop"))
+    theta, dtheta, u = robot_states(rng, robot, 2000)
+    ddtheta = rng.normal(size=theta.shape)
+    _spoil(rng, theta, dtheta, u, 150)
+    _spoil(rng, theta, dtheta, ddtheta, 150)
+    for name, third in (("forward_dynamics", u), ("inverse_dynamics", ddtheta)):
+        (s1, r1), (s2, r2) = (getattr(m, name)(theta, dtheta, third) for m in (vec, loop))
+        assert (s1 == s2).all() and 0 < (s1 != 0).sum() < len(s1), name
+        _same(r2, r1, TOL["double"])
+    shapes = ((2000, robot.ndof ** 2), (2000, robot.ndof))
+    got = []
+    for m in (vec, loop):
+        I, Re = (np.zeros(s) for s in shapes)
+        got.append((m._batch("dynamics", True, (theta, dtheta, u), (I, Re)), I, Re))
+    assert (got[0][0] == got[1][0]).all() and (got[0][0] != 0).any()
+    _same(got[1][1], got[0][1], TOL["double"])
+    _same(got[1][2], got[0][2], TOL["double"])
