@@ -6,9 +6,10 @@ docs/benchmarks.md between <!-- batch:begin --> and <!-- batch:end -->).
 
 ns per state at count = 1024 (bench/c/bench_batch.c): P_<f>_batch once against a loop of
 1024 single calls over the same states, for forward dynamics, inverse dynamics and
-dynamics, with the sine/cosine hooks left at libm (the default), bound to SLEEF
+dynamics, with the sine/cosine hooks at libm both ways (-DP_SINCOS_V_LIBM), bound to SLEEF
 (libsleef-dev: Sleef_sincos_u10 for the single calls, Sleef_sincosd4_u10avx2 for the
-batch) and, for the batch, to the vectorisable polynomial of bench/c/poly_sincos_v.h.
+batch) and as generated: libm for the single calls, the built-in vectorised kernel of
+templates/c/sincos.jinja for the batch.
 Then the cost of the finiteness tests: ns per call of P_inverse_dynamics at n = 3 as
 generated (the inputs no result covers, then the results), with every input tested (the
 code before issue 19) and with no test at all.  Ratios come from the same run.
@@ -70,11 +71,13 @@ def hooks(P: str, real: str, kind: str) -> tuple:
     """(compile flags of P.c, link flags) binding the sine/cosine hooks."""
     f = "f" if real == "float" else ""
     if kind == "libm":
+        return [f"-D{P}_SINCOS_V_LIBM"], []
+    if kind == "builtin":
         return [], []
     if kind == "sleef":
         return ["-include", str(C / "sleef_sincos_v.h"), f"-D{P}_SINCOS(x,s,c)=bsleef_sincos{f}((x),&(s),&(c))",
                 f"-D{P}_SINCOS_V(x,s,c,n)=bsleef_sincos{f}_v((x),(s),(c),(n))"], ["-lsleef"]
-    return ["-include", str(C / "poly_sincos_v.h"), f"-D{P}_SINCOS_V(x,s,c,n)=bpoly_sincos{f}_v((x),(s),(c),(n))"], []
+    raise ValueError(kind)
 
 
 def build(src: Path, P: str, flags, kind: str, tag: str) -> Path:
@@ -160,10 +163,10 @@ def table(header, rows) -> str:
 
 
 def loop_libm(rows, n, flags, fn) -> float:
-    """The loop of single calls with libm: the libm and the poly builds run the same code
-    (the polynomial binds only the vector hook); the best of the two measurements."""
+    """The loop of single calls with libm: the libm and the builtin builds run the same code
+    (the kernel serves only the vector hook); the best of the two measurements."""
     return min(r["single"] for r in rows if r["n"] == n and r["flags"] == flags and r["function"] == fn
-               and r["hook"] in ("libm", "poly"))
+               and r["hook"] in ("libm", "builtin"))
 
 
 def report(m, rows, cost, kinds) -> str:
@@ -175,11 +178,12 @@ def report(m, rows, cost, kinds) -> str:
             "and the driver.",
             "",
             "ns per state at count = 1024 (the seed's chain rp<n>, random states): `loop` is 1024 single calls, "
-            "`batch` one call of the batch function over the same states.  Hooks: libm (the default, both ways), "
-            "SLEEF (Sleef_sincos_u10 for the loop, Sleef_sincosd4_u10avx2 / d2_u10sse2 for the batch, both within "
-            "1 ulp) and the polynomial of bench/c/poly_sincos_v.h (batch only; within 1 ulp of libm for |x| <= 100). "
-            "`x`: the loop with libm over the batch with that hook, measured in the same run (the loop with libm: "
-            "the better of its two builds, libm's and the polynomial's, which run the same single calls).", ""]
+            "`batch` one call of the batch function over the same states.  Hooks: libm (both ways, "
+            "`-DP_SINCOS_V_LIBM`), SLEEF (Sleef_sincos_u10 for the loop, Sleef_sincosd4_u10avx2 / d2_u10sse2 for the "
+            "batch, both within 1 ulp) and builtin, the default: libm for the single calls, for the batch the "
+            "vectorised fdlibm kernel of templates/c/sincos.jinja (within 1 ulp).  `x`: the loop with libm over "
+            "the batch with that hook, measured in the same run (the loop with libm: the better of its two builds, "
+            "libm's and builtin's, which run the same single calls).", ""]
     for n in sorted({r["n"] for r in rows}):
         header = ["flags", "function", "loop libm", "batch libm", "x"]
         for k in kinds[1:]:
@@ -259,7 +263,7 @@ def main(argv=None):
         return
     m = machine()
     print(f"{m['cpu']}, {m['cores']} cores, AVX2 {m['avx2']}; {m['cc']}", flush=True)
-    kinds = ["libm"] + (["sleef"] if sleef_available() else []) + ["poly"]
+    kinds = ["libm"] + (["sleef"] if sleef_available() else []) + ["builtin"]
     flag_sets = QUICK_FLAGS if args.quick else FLAGS
     runs = 5 if args.quick else 15
     rows = speed((3,) if args.quick else (3, 10), flag_sets, kinds, runs)

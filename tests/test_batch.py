@@ -4,9 +4,9 @@ twists, anisotropic J and tip masses; runtime parameters and baked; double and f
 NaN and inf states mixed in; a status per state; counts around the block size.
 
 The (B, N) path of the Python methods is the batch call (ffi_batch.py); the single call
-is the (N,) path, one state at a time.  The default hooks give the single calls' sines
-and cosines, so the results agree to the bit with the compiler flags cffi uses; round-off
-is what the assertions allow.
+is the (N,) path, one state at a time.  In double the batch's default sines and cosines
+are within 1 ulp of the single calls' libm ones (tests/test_sincos.py), so round-off is
+what the assertions allow; the bitwise checks build with -DP_SINCOS_V_LIBM.
 """
 import subprocess
 
@@ -317,6 +317,8 @@ def test_the_copy_by_transposes_moves_the_same_numbers(rng, monkeypatch, tmp_pat
                              text=True, check=True).stdout
         assert ("av_batch_t4(inertia + k" in pre) == used, cflags
         assert ("_mm256_loadu_pd(r0)" in pre) == (used and "-mavx" in cflags), cflags
+    # libm per lane (the default kernel is within 1 ulp of it): the single calls' bits
+    flags = [*flags, f"-D{prefix}_SINCOS_V_LIBM"]
     monkeypatch.setattr(ffi_build, "CFLAGS", ffi_build.CFLAGS + flags)  # its own cache key
     for k, joints in enumerate(JOINTS):
         robot = random_robot(rng, len(joints), joints=joints)

@@ -43,9 +43,11 @@ def test_compiles_warning_free_as_c99_and_cxx(tmp_path, n, real):
             assert res.returncode == 0, res.stderr
     text = src.read_text()
     assert "pow(" not in text and "malloc" not in text
-    # only the header, <math.h> and the freestanding <stdint.h>
+    # only the header, <math.h> and the freestanding <stdint.h> (and <float.h> for the
+    # batches' sine/cosine in double)
     import re
-    assert re.findall(r"#include (\S+)", text) == [f'"rp{n}.h"', "<math.h>", "<stdint.h>"]
+    floats = ["<float.h>"] if real == "double" and "_batch(" in text else []
+    assert re.findall(r"#include (\S+)", text) == [f'"rp{n}.h"', *floats, "<math.h>", "<stdint.h>"]
     if real == "float":
         assert "double" not in text.replace("/* ", "")
 

@@ -27,6 +27,7 @@
  */
 #include "rp3.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 
@@ -35,6 +36,7 @@
  * compiling, e.g. -D'rp3_SINCOS(x,s,c)=my_sincos((x),&(s),&(c))'. */
 #ifndef rp3_SINCOS
 #define rp3_SINCOS(x, s, c) ((s) = sin(x), (c) = cos(x))
+#define rp3_SINCOS_IS_LIBM 1
 #endif
 
 void rp3_default_params(rp3_params *p)
@@ -3626,12 +3628,83 @@ static uint64_t rp3_batch_notpos(const rp3_real x)
 #endif
 
 /* The sines and cosines of a block: s[k] = sin(x[k]), c[k] = cos(x[k]) for k < count
- * (count is rp3_BATCH_LANES times the number of angles).  The default calls the scalar
- * hook rp3_SINCOS on each, so that a batch gives the single calls' numbers exactly;
- * bind a vector one when compiling, e.g. -D'rp3_SINCOS_V(x,s,c,n)=my_sincos_v((x),(s),(c),(n))'
- * (SLEEF's Sleef_sincosd4_u10avx2 over 4 entries at a time, a polynomial). */
+ * (count is rp3_BATCH_LANES times the number of angles).  Bind your own when compiling,
+ * e.g. -D'rp3_SINCOS_V(x,s,c,n)=my_sincos_v((x),(s),(c),(n))' (SLEEF's
+ * Sleef_sincosd4_u10avx2 over 4 entries at a time, say).
+ * The default, with rp3_SINCOS left at libm, is libm's algorithm written so that the
+ * compiler vectorises it: fdlibm's kernels (the sin and cos of musl, newlib and FreeBSD),
+ * within 1 ulp like glibc's (docs/c-api.md has the measured error), after a branch-free
+ * reduction by pi/2.  libm itself serves |x| > 1e6, NaN and inf.  -Drp3_SINCOS_V_LIBM,
+ * -ffast-math (whose reassociation would undo the reduction), a compiler that evaluates
+ * doubles in more precision (FLT_EVAL_METHOD != 0) or your own rp3_SINCOS make it call
+ * rp3_SINCOS on each entry instead, which gives the single calls' numbers to the bit. */
 #ifndef rp3_SINCOS_V
 #define rp3_SINCOS_V(x, s, c, count) rp3_sincos_v((x), (s), (c), (count))
+#if defined(rp3_SINCOS_IS_LIBM) && !defined(rp3_SINCOS_V_LIBM) && !defined(__FAST_MATH__) \
+    && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
+#define rp3_SINCOS_MAX 1.0e6
+#ifdef __cplusplus
+#define rp3_RESTRICT __restrict
+#else
+#define rp3_RESTRICT restrict
+#endif
+
+static uint64_t rp3_sincos_bits(const double x)
+{
+    union { double d; uint64_t u; } b;
+    b.d = x;
+    return b.u;
+}
+
+static double rp3_sincos_real(const uint64_t u)
+{
+    union { double d; uint64_t u; } b;
+    b.u = u;
+    return b.d;
+}
+
+/* Reduction after FreeBSD's e_rem_pio2.c (its medium range, |x| < 2^20 pi/2, the three
+ * rounds always taken and each one's rounding error kept), kernels from its k_sin.c and
+ * k_cos.c (minimax polynomials of degree 13 and 14 on [-pi/4, pi/4]):
+ * Copyright (C) 1993 by Sun Microsystems, Inc.  All rights reserved.  Developed at SunPro, a
+ * Sun Microsystems, Inc. business.  Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice is preserved. */
+static void rp3_sincos_v(const double *rp3_RESTRICT x, double *rp3_RESTRICT s, double *rp3_RESTRICT c, const int count)
+{
+    uint64_t big = 0;
+    int k;
+    for (k = 0; k < count; ++k) {  /* no branch, no call: vectorised (huge x: redone below) */
+        const double a = x[k];
+        const double shifted = a * 6.36619772367581382433e-01 + 6755399441055744.0;  /* 1.5 2^52 */
+        const double fn = shifted - 6755399441055744.0;                              /* round(a 2/pi) */
+        const uint64_t q = rp3_sincos_bits(shifted);                             /* its low bits */
+        const double t = a - fn * 1.57079632673412561417e+00;  /* exact: 33 bits times < 2^20 */
+        const double b2 = fn * 6.07710050630396597660e-11, r2 = t - b2, e2 = (t - r2) - b2;
+        const double b3 = fn * 2.02226624871116645580e-21, r = r2 - b3;
+        const double w = fn * 8.47842766036889956997e-32 - ((r2 - r) - b3) - e2;
+        const double y0 = r - w, y1 = (r - y0) - w;  /* a - fn pi/2 = y0 + y1, |y0| <= pi/4 */
+        const double z = y0 * y0, zz = z * z, v = z * y0, hz = 0.5 * z, one_hz = 1.0 - hz;
+        const double rs = 8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * 2.75573137070700676789e-06)
+                          + z * zz * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10);
+        const double rc = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * 2.48015872894767294178e-05))
+                          + zz * zz * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11));
+        const uint64_t sb = rp3_sincos_bits(y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * -1.66666666666666324348e-01));
+        const uint64_t cb = rp3_sincos_bits(one_hz + (((1.0 - one_hz) - hz) + (z * rc - y0 * y1)));
+        const uint64_t odd = (uint64_t)0 - (q & 1u);  /* the quadrant by masks, not branches */
+        s[k] = rp3_sincos_real(((sb & ~odd) | (cb & odd)) ^ ((q & 2u) << 62));
+        c[k] = rp3_sincos_real(((cb & ~odd) | (sb & odd)) ^ (((q + 1u) & 2u) << 62));
+        big |= UINT64_C(0x412e848000000000) - (rp3_sincos_bits(a) & UINT64_C(0x7fffffffffffffff));
+    }
+    if (big >> 63) {  /* the top bit: some |x| > 1e6, or NaN */
+        for (k = 0; k < count; ++k) {
+            if (!(fabs(x[k]) <= rp3_SINCOS_MAX)) {  /* huge, NaN (stays NaN) or inf */
+                s[k] = sin(x[k]);
+                c[k] = cos(x[k]);
+            }
+        }
+    }
+}
+#else
 static void rp3_sincos_v(const rp3_real *x, rp3_real *s, rp3_real *c, const int count)
 {
     int k;
@@ -3640,6 +3713,7 @@ static void rp3_sincos_v(const rp3_real *x, rp3_real *s, rp3_real *c, const int 
         rp3_SINCOS(a, s[k], c[k]);
     }
 }
+#endif
 #endif
 
 /* rp3_forward_dynamics for count states (see rp3.h). */
