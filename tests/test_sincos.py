@@ -138,3 +138,43 @@ def test_libm_per_entry_where_the_kernel_does_not_apply(source, flags, request):
     x = np.random.default_rng(9).uniform(-10, 10, 999)
     s, c = sincos(x)
     assert np.array_equal(s, [math.sin(v) for v in x]) and np.array_equal(c, [math.cos(v) for v in x])
+
+
+SANITIZED_MAIN = """#include <stdio.h>
+#include <string.h>
+int main(void)
+{
+    enum { M = 4099 };  /* off every vector width */
+    static double x[M], s[M], c[M];
+    const double edges[] = {0.0, -0.0, 5e-324, 1e-310, 1e6, -1e6, 1.0000000000000002e6, 3e6, 1e300,
+                            1.0 / 0.0, -1.0 / 0.0, 0.0 / 0.0};
+    unsigned long long st = 1;
+    int k, bad = 0;
+    for (k = 0; k < M; ++k) {
+        st = st * 6364136223846793005ULL + 1442695040888963407ULL;
+        x[k] = ((double)(st >> 11) / 9007199254740992.0 - 0.5) * (k % 3 ? 20.0 : 2e6);
+    }
+    for (k = 0; k < 12; ++k) x[k * 97] = edges[k];
+    sv_test(x, s, c, M);
+    for (k = 0; k < M; ++k) {
+        const double ws = sin(x[k]), wc = cos(x[k]);
+        if (x[k] != x[k] || fabs(x[k]) > 1e300) bad += !(s[k] != s[k] && c[k] != c[k]);
+        else bad += fabs(s[k] - ws) > 2.3e-16 * fabs(ws) + 1e-300 || fabs(c[k] - wc) > 2.3e-16 * fabs(wc) + 1e-300;
+    }
+    printf("%d\\n", bad);
+    return 0;
+}
+"""
+
+
+def test_sanitized_kernel_over_random_and_edge_arguments(source):
+    """ASan and UBSan over the kernel: no read or write past an array, no undefined shift or
+    conversion, on counts off the vector width, huge, NaN and inf arguments among them."""
+    (source / "san.c").write_text(WRAP + SANITIZED_MAIN)
+    exe = source / "san"
+    res = subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                          "-Wall", "-Wextra", "-Werror", str(source / "san.c"), "-o", str(exe), "-lm"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    res = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0 and res.stdout.split() == ["0"], res.stdout + res.stderr[-2000:]

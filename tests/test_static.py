@@ -68,7 +68,9 @@ def test_sanitizers_over_extreme_states(key):
     d, real = _sources(key)
     if key.endswith("-avx") and not AVX:
         pytest.skip("no AVX on this CPU")
-    flags = SANITIZE + (["-DSAN_FLOAT"] if real == "float" else []) + (["-mavx"] if key.endswith("-avx") else [])
+    # libm per lane: the driver wants the single calls' bits (the kernel: test_sincos.py)
+    flags = SANITIZE + ["-Dsan_SINCOS_V_LIBM"] + (["-DSAN_FLOAT"] if real == "float" else []) \
+        + (["-mavx"] if key.endswith("-avx") else [])
     driver = DRIVER.read_text() + FUZZ.read_text() + " ".join(flags)
     exe = cache_dir() / "static" / f"{d.name}-sanitize-{hashlib.sha256(driver.encode()).hexdigest()[:12]}"
     exe.parent.mkdir(parents=True, exist_ok=True)  # beside, not in, the cache of sources
