@@ -83,8 +83,11 @@ def _random_arguments(rng):
                            rng.uniform(-1e6, 1e6, 100000), rng.normal(scale=1e-5, size=2000)])
 
 
+AVX2 = pytest.mark.skipif(not X86, reason="x86-64 only")
 FLAGS = [pytest.param([], id="O2"),
-         pytest.param(["-march=haswell"], id="avx2", marks=pytest.mark.skipif(not X86, reason="x86-64 only"))]
+         pytest.param(["-march=haswell"], id="avx2", marks=AVX2),
+         # GNU C contracts a * b + c into an FMA where ISO C (-std=c99) does not
+         pytest.param(["-std=gnu99", "-march=haswell"], id="avx2-fma-contracted", marks=AVX2)]
 
 
 @pytest.mark.parametrize("flags", FLAGS)
@@ -99,8 +102,9 @@ def test_within_one_ulp_of_the_true_values(source, flags):
         for k, xk in enumerate(x):
             for got, f in ((s[k], mpmath.sin), (c[k], mpmath.cos)):
                 true = f(mpmath.mpf(float(xk)))
-                worst = max(worst, float(abs(mpmath.mpf(float(got)) - true)) / math.ulp(float(true)))
-    assert worst < 1.0, worst  # fdlibm's bound; 0.68 measured (docs/c-api.md)
+                spacing = 2.0 ** (math.frexp(float(true))[1] - 53)  # the ulp of the binade holding |true|
+                worst = max(worst, float(abs(mpmath.mpf(float(got)) - true)) / spacing)
+    assert worst < 0.7, worst  # within fdlibm's bound (1 ulp); 0.68 measured (docs/c-api.md)
 
 
 @pytest.mark.parametrize("flags", FLAGS)
@@ -129,9 +133,10 @@ def test_within_one_ulp_of_libm_and_the_edges(source, flags):
         assert np.array_equal(np.signbit(s[xe == 0]), np.signbit(xe[xe == 0]))  # sin(-0) = -0
 
 
-@pytest.mark.parametrize("flags", [["-Dsv_SINCOS_V_LIBM"], ["-ffast-math"],
+@pytest.mark.parametrize("flags", [["-Dsv_SINCOS_V_LIBM"], ["-ffast-math"], ["-funsafe-math-optimizations"],
+                                   ["-fassociative-math", "-fno-signed-zeros", "-fno-trapping-math"],
                                    ["-Dsv_SINCOS(x,s,c)=((s)=sin(x),(c)=cos(x))"]],
-                         ids=["libm-macro", "fast-math", "own-scalar-hook"])
+                         ids=["libm-macro", "fast-math", "unsafe-math", "associative-math", "own-scalar-hook"])
 def test_libm_per_entry_where_the_kernel_does_not_apply(source, flags, request):
     sincos, builtin = _lib(source, flags, request.node.callspec.id)
     assert builtin == 0
@@ -140,10 +145,12 @@ def test_libm_per_entry_where_the_kernel_does_not_apply(source, flags, request):
     assert np.array_equal(s, [math.sin(v) for v in x]) and np.array_equal(c, [math.cos(v) for v in x])
 
 
-SANITIZED_MAIN = """#include <stdio.h>
+SANITIZED_MAIN = """#include <fenv.h>
+#include <stdio.h>
 #include <string.h>
 int main(void)
 {
+    double huge[5] = {1e300, -1e300, 1.7e308, 3e6, 1e22}, hs[5], hc[5];
     enum { M = 4099 };  /* off every vector width */
     static double x[M], s[M], c[M];
     const double edges[] = {0.0, -0.0, 5e-324, 1e-310, 1e6, -1e6, 1.0000000000000002e6, 3e6, 1e300,
@@ -155,6 +162,10 @@ int main(void)
         x[k] = ((double)(st >> 11) / 9007199254740992.0 - 0.5) * (k % 3 ? 20.0 : 2e6);
     }
     for (k = 0; k < 12; ++k) x[k * 97] = edges[k];
+    feclearexcept(FE_ALL_EXCEPT);
+    sv_test(huge, hs, hc, 5);  /* libm's numbers, and no overflow flag the single calls lack */
+    bad += fetestexcept(FE_OVERFLOW) != 0;
+    for (k = 0; k < 5; ++k) bad += memcmp(&hs[k], &(double){sin(huge[k])}, sizeof(double)) != 0;
     sv_test(x, s, c, M);
     for (k = 0; k < M; ++k) {
         const double ws = sin(x[k]), wc = cos(x[k]);

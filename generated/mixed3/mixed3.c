@@ -2827,14 +2827,15 @@ static uint64_t mixed3_batch_notpos(const mixed3_real x)
  * The default, with mixed3_SINCOS left at libm, is libm's algorithm written so that the
  * compiler vectorises it: fdlibm's kernels (the sin and cos of musl, newlib and FreeBSD),
  * within 1 ulp like glibc's (docs/c-api.md has the measured error), after a branch-free
- * reduction by pi/2.  libm itself serves |x| > 1e6, NaN and inf.  -Dmixed3_SINCOS_V_LIBM,
- * -ffast-math (whose reassociation would undo the reduction), a compiler that evaluates
- * doubles in more precision (FLT_EVAL_METHOD != 0) or your own mixed3_SINCOS make it call
- * mixed3_SINCOS on each entry instead, which gives the single calls' numbers to the bit. */
+ * reduction by pi/2, in the default rounding mode.  libm itself serves |x| > 1e6, NaN and
+ * inf.  -Dmixed3_SINCOS_V_LIBM, -ffast-math or any reassociation (it would undo the
+ * reduction), a compiler that evaluates doubles in more precision (FLT_EVAL_METHOD != 0)
+ * or your own mixed3_SINCOS make it call mixed3_SINCOS on each entry instead, which gives
+ * the single calls' numbers to the bit. */
 #ifndef mixed3_SINCOS_V
 #define mixed3_SINCOS_V(x, s, c, count) mixed3_sincos_v((x), (s), (c), (count))
 #if defined(mixed3_SINCOS_IS_LIBM) && !defined(mixed3_SINCOS_V_LIBM) && !defined(__FAST_MATH__) \
-    && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
+    && !defined(__ASSOCIATIVE_MATH__) && !defined(_M_FP_FAST) && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
 #define mixed3_SINCOS_MAX 1.0e6
 #ifdef __cplusplus
 #define mixed3_RESTRICT __restrict
@@ -2866,8 +2867,10 @@ static void mixed3_sincos_v(const double *mixed3_RESTRICT x, double *mixed3_REST
 {
     uint64_t big = 0;
     int k;
-    for (k = 0; k < count; ++k) {  /* no branch, no call: vectorised (huge x: redone below) */
-        const double a = x[k];
+    for (k = 0; k < count; ++k) {  /* no branch, no call: vectorised (huge x: done below) */
+        /* the top bit: |x| > 1e6 or NaN; such x go in as 0 (no overflow flag) and libm's below */
+        const uint64_t over = UINT64_C(0x412e848000000000) - (mixed3_sincos_bits(x[k]) & UINT64_C(0x7fffffffffffffff));
+        const double a = mixed3_sincos_real(mixed3_sincos_bits(x[k]) & ((over >> 63) - 1u));
         const double shifted = a * 6.36619772367581382433e-01 + 6755399441055744.0;  /* 1.5 2^52 */
         const double fn = shifted - 6755399441055744.0;                              /* round(a 2/pi) */
         const uint64_t q = mixed3_sincos_bits(shifted);                             /* its low bits */
@@ -2886,7 +2889,7 @@ static void mixed3_sincos_v(const double *mixed3_RESTRICT x, double *mixed3_REST
         const uint64_t odd = (uint64_t)0 - (q & 1u);  /* the quadrant by masks, not branches */
         s[k] = mixed3_sincos_real(((sb & ~odd) | (cb & odd)) ^ ((q & 2u) << 62));
         c[k] = mixed3_sincos_real(((cb & ~odd) | (sb & odd)) ^ (((q + 1u) & 2u) << 62));
-        big |= UINT64_C(0x412e848000000000) - (mixed3_sincos_bits(a) & UINT64_C(0x7fffffffffffffff));
+        big |= over;
     }
     if (big >> 63) {  /* the top bit: some |x| > 1e6, or NaN */
         for (k = 0; k < count; ++k) {

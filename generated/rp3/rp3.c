@@ -3634,14 +3634,15 @@ static uint64_t rp3_batch_notpos(const rp3_real x)
  * The default, with rp3_SINCOS left at libm, is libm's algorithm written so that the
  * compiler vectorises it: fdlibm's kernels (the sin and cos of musl, newlib and FreeBSD),
  * within 1 ulp like glibc's (docs/c-api.md has the measured error), after a branch-free
- * reduction by pi/2.  libm itself serves |x| > 1e6, NaN and inf.  -Drp3_SINCOS_V_LIBM,
- * -ffast-math (whose reassociation would undo the reduction), a compiler that evaluates
- * doubles in more precision (FLT_EVAL_METHOD != 0) or your own rp3_SINCOS make it call
- * rp3_SINCOS on each entry instead, which gives the single calls' numbers to the bit. */
+ * reduction by pi/2, in the default rounding mode.  libm itself serves |x| > 1e6, NaN and
+ * inf.  -Drp3_SINCOS_V_LIBM, -ffast-math or any reassociation (it would undo the
+ * reduction), a compiler that evaluates doubles in more precision (FLT_EVAL_METHOD != 0)
+ * or your own rp3_SINCOS make it call rp3_SINCOS on each entry instead, which gives
+ * the single calls' numbers to the bit. */
 #ifndef rp3_SINCOS_V
 #define rp3_SINCOS_V(x, s, c, count) rp3_sincos_v((x), (s), (c), (count))
 #if defined(rp3_SINCOS_IS_LIBM) && !defined(rp3_SINCOS_V_LIBM) && !defined(__FAST_MATH__) \
-    && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
+    && !defined(__ASSOCIATIVE_MATH__) && !defined(_M_FP_FAST) && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
 #define rp3_SINCOS_MAX 1.0e6
 #ifdef __cplusplus
 #define rp3_RESTRICT __restrict
@@ -3673,8 +3674,10 @@ static void rp3_sincos_v(const double *rp3_RESTRICT x, double *rp3_RESTRICT s, d
 {
     uint64_t big = 0;
     int k;
-    for (k = 0; k < count; ++k) {  /* no branch, no call: vectorised (huge x: redone below) */
-        const double a = x[k];
+    for (k = 0; k < count; ++k) {  /* no branch, no call: vectorised (huge x: done below) */
+        /* the top bit: |x| > 1e6 or NaN; such x go in as 0 (no overflow flag) and libm's below */
+        const uint64_t over = UINT64_C(0x412e848000000000) - (rp3_sincos_bits(x[k]) & UINT64_C(0x7fffffffffffffff));
+        const double a = rp3_sincos_real(rp3_sincos_bits(x[k]) & ((over >> 63) - 1u));
         const double shifted = a * 6.36619772367581382433e-01 + 6755399441055744.0;  /* 1.5 2^52 */
         const double fn = shifted - 6755399441055744.0;                              /* round(a 2/pi) */
         const uint64_t q = rp3_sincos_bits(shifted);                             /* its low bits */
@@ -3693,7 +3696,7 @@ static void rp3_sincos_v(const double *rp3_RESTRICT x, double *rp3_RESTRICT s, d
         const uint64_t odd = (uint64_t)0 - (q & 1u);  /* the quadrant by masks, not branches */
         s[k] = rp3_sincos_real(((sb & ~odd) | (cb & odd)) ^ ((q & 2u) << 62));
         c[k] = rp3_sincos_real(((cb & ~odd) | (sb & odd)) ^ (((q + 1u) & 2u) << 62));
-        big |= UINT64_C(0x412e848000000000) - (rp3_sincos_bits(a) & UINT64_C(0x7fffffffffffffff));
+        big |= over;
     }
     if (big >> 63) {  /* the top bit: some |x| > 1e6, or NaN */
         for (k = 0; k < count; ++k) {
