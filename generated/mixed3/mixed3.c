@@ -31,6 +31,14 @@
 #include <math.h>
 #include <stdint.h>
 
+/* Pointers whose arrays do not overlap, so the compiler may vectorise their loops (the
+ * batches' sines and cosines, the derivatives' solve). */
+#ifdef __cplusplus
+#define mixed3_RESTRICT __restrict
+#else
+#define mixed3_RESTRICT restrict
+#endif
+
 /* Every sine and cosine of an angle goes through this hook, once per angle and call.
  * Bring your own (a table, CMSIS-DSP, SLEEF) without editing this file: define it when
  * compiling, e.g. -D'mixed3_SINCOS(x,s,c)=my_sincos((x),&(s),&(c))'. */
@@ -2837,11 +2845,6 @@ static uint64_t mixed3_batch_notpos(const mixed3_real x)
 #if defined(mixed3_SINCOS_IS_LIBM) && !defined(mixed3_SINCOS_V_LIBM) && !defined(__FAST_MATH__) \
     && !defined(__ASSOCIATIVE_MATH__) && !defined(_M_FP_FAST) && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
 #define mixed3_SINCOS_MAX 1.0e6
-#ifdef __cplusplus
-#define mixed3_RESTRICT __restrict
-#else
-#define mixed3_RESTRICT restrict
-#endif
 
 static uint64_t mixed3_sincos_bits(const double x)
 {
@@ -2869,8 +2872,9 @@ static void mixed3_sincos_v(const double *mixed3_RESTRICT x, double *mixed3_REST
     int k;
     for (k = 0; k < count; ++k) {  /* no branch, no call: vectorised (huge x: done below) */
         /* the top bit: |x| > 1e6 or NaN; such x go in as 0 (no overflow flag) and libm's below */
-        const uint64_t over = UINT64_C(0x412e848000000000) - (mixed3_sincos_bits(x[k]) & UINT64_C(0x7fffffffffffffff));
-        const double a = mixed3_sincos_real(mixed3_sincos_bits(x[k]) & ((over >> 63) - 1u));
+        const uint64_t xb = mixed3_sincos_bits(x[k]);
+        const uint64_t over = UINT64_C(0x412e848000000000) - (xb & UINT64_C(0x7fffffffffffffff));
+        const double a = mixed3_sincos_real(xb & ((over >> 63) - 1u));
         const double shifted = a * 6.36619772367581382433e-01 + 6755399441055744.0;  /* 1.5 2^52 */
         const double fn = shifted - 6755399441055744.0;                              /* round(a 2/pi) */
         const uint64_t q = mixed3_sincos_bits(shifted);                             /* its low bits */

@@ -31,6 +31,14 @@
 #include <math.h>
 #include <stdint.h>
 
+/* Pointers whose arrays do not overlap, so the compiler may vectorise their loops (the
+ * batches' sines and cosines, the derivatives' solve). */
+#ifdef __cplusplus
+#define rp1_RESTRICT __restrict
+#else
+#define rp1_RESTRICT restrict
+#endif
+
 /* Every sine and cosine of an angle goes through this hook, once per angle and call.
  * Bring your own (a table, CMSIS-DSP, SLEEF) without editing this file: define it when
  * compiling, e.g. -D'rp1_SINCOS(x,s,c)=my_sincos((x),&(s),&(c))'. */
@@ -943,11 +951,6 @@ static uint64_t rp1_batch_notpos(const rp1_real x)
 #if defined(rp1_SINCOS_IS_LIBM) && !defined(rp1_SINCOS_V_LIBM) && !defined(__FAST_MATH__) \
     && !defined(__ASSOCIATIVE_MATH__) && !defined(_M_FP_FAST) && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
 #define rp1_SINCOS_MAX 1.0e6
-#ifdef __cplusplus
-#define rp1_RESTRICT __restrict
-#else
-#define rp1_RESTRICT restrict
-#endif
 
 static uint64_t rp1_sincos_bits(const double x)
 {
@@ -975,8 +978,9 @@ static void rp1_sincos_v(const double *rp1_RESTRICT x, double *rp1_RESTRICT s, d
     int k;
     for (k = 0; k < count; ++k) {  /* no branch, no call: vectorised (huge x: done below) */
         /* the top bit: |x| > 1e6 or NaN; such x go in as 0 (no overflow flag) and libm's below */
-        const uint64_t over = UINT64_C(0x412e848000000000) - (rp1_sincos_bits(x[k]) & UINT64_C(0x7fffffffffffffff));
-        const double a = rp1_sincos_real(rp1_sincos_bits(x[k]) & ((over >> 63) - 1u));
+        const uint64_t xb = rp1_sincos_bits(x[k]);
+        const uint64_t over = UINT64_C(0x412e848000000000) - (xb & UINT64_C(0x7fffffffffffffff));
+        const double a = rp1_sincos_real(xb & ((over >> 63) - 1u));
         const double shifted = a * 6.36619772367581382433e-01 + 6755399441055744.0;  /* 1.5 2^52 */
         const double fn = shifted - 6755399441055744.0;                              /* round(a 2/pi) */
         const uint64_t q = rp1_sincos_bits(shifted);                             /* its low bits */
