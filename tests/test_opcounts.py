@@ -162,7 +162,7 @@ def count_body(lines, P, known, env=None):
     while i < len(lines):
         line = re.sub(r"/\*.*?\*/", "", lines[i]).strip()
         i += 1
-        if not line or line == "}" or "_expbits(" in line or line.startswith("(void)"):
+        if not line or line == "}" or "_expbits" in line or line.startswith("(void)"):
             continue
         m = LOOP.match(line)
         if not m:

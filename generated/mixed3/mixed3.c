@@ -366,6 +366,30 @@ static uint64_t mixed3_expbits(const mixed3_real x)
     return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
+/* The OR of mixed3_expbits(x[i]) for i < count, the same bits as the loop at the end: where
+ * the target has vector registers, gcc's and clang's vector extension runs it 32 bytes at a
+ * time (compilers do not vectorise that loop themselves at -O2), so the test of a large
+ * result costs about one instruction per number instead of four. */
+static uint64_t mixed3_expbits_all(const mixed3_real *x, const int count)
+{
+    uint64_t bits = 0;
+    int i = 0;
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__ARM_NEON) || defined(__aarch64__) \
+    || defined(__ALTIVEC__) || defined(__riscv_vector) || defined(__wasm_simd128__))
+    typedef uint64_t mixed3_bits_v __attribute__((vector_size(32)));
+    enum { LANES = (int)(sizeof(mixed3_bits_v) / sizeof(uint64_t)) };
+    mixed3_bits_v acc = {0}, v;
+    int k;
+    for (; i + LANES <= count; i += LANES) {
+        __builtin_memcpy(&v, x + i, sizeof v);  /* the bits of LANES numbers */
+        acc |= (v & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
+    }
+    for (k = 0; k < LANES; ++k) bits |= acc[k];
+#endif
+    for (; i < count; ++i) bits |= mixed3_expbits(x[i]);
+    return bits;
+}
+
 /* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
  * success. */
 int mixed3_forward_dynamics_ldlt(const mixed3_params *p, const mixed3_real theta[mixed3_NDOF],
@@ -1322,7 +1346,7 @@ int mixed3_inverse_dynamics_derivatives(const mixed3_params *p, const mixed3_rea
         mixed3_real du_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real du_ddtheta[mixed3_NDOF * mixed3_NDOF])
 {
     mixed3_real v[59], res[32];
-    uint64_t bits = 0;
+    uint64_t bits;
     int i;
     if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(ddtheta[0]) | mixed3_expbits(ddtheta[1]) | mixed3_expbits(ddtheta[2]) | mixed3_expbits(ddtheta[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_real s1, c1;
@@ -1516,7 +1540,7 @@ int mixed3_inverse_dynamics_derivatives(const mixed3_params *p, const mixed3_rea
     res[29] = -x25;
     res[30] = 0.0;
     res[31] = 0.0;
-    for (i = 0; i < 32; ++i) bits |= mixed3_expbits(res[i]);
+    bits = mixed3_expbits_all(res, 32);
     if (bits >> 63) return mixed3_ERR_NONFINITE;
     for (i = 0; i < 16; ++i) du_dtheta[i] = res[0 + i];
     for (i = 0; i < 16; ++i) du_ddtheta[i] = res[16 + i];
@@ -2217,7 +2241,7 @@ int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_rea
         mixed3_real dfd_dtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_ddtheta[mixed3_NDOF * mixed3_NDOF], mixed3_real dfd_du[mixed3_NDOF * mixed3_NDOF])
 {
     mixed3_real v[115], res[52];
-    uint64_t bits = 0;
+    uint64_t bits;
     int i;
     if ((mixed3_expbits(theta[0]) | mixed3_expbits(theta[1]) | mixed3_expbits(theta[2]) | mixed3_expbits(theta[3]) | mixed3_expbits(dtheta[0]) | mixed3_expbits(dtheta[1]) | mixed3_expbits(dtheta[2]) | mixed3_expbits(dtheta[3]) | mixed3_expbits(u[0]) | mixed3_expbits(u[1]) | mixed3_expbits(u[2]) | mixed3_expbits(u[3]) | mixed3_expbits(p->gravity[0]) | mixed3_expbits(p->gravity[1]) | mixed3_expbits(p->gravity[2]) | mixed3_expbits(p->L[0]) | mixed3_expbits(p->L[1]) | mixed3_expbits(p->L[2]) | mixed3_expbits(p->mu[0]) | mixed3_expbits(p->mu[1]) | mixed3_expbits(p->mu[2]) | mixed3_expbits(p->J[0][2][2]) | mixed3_expbits(p->J[1][2][2]) | mixed3_expbits(p->J[2][0][0]) | mixed3_expbits(p->J[2][0][1]) | mixed3_expbits(p->J[2][0][2]) | mixed3_expbits(p->J[2][1][1]) | mixed3_expbits(p->J[2][1][2]) | mixed3_expbits(p->J[2][2][2]) | mixed3_expbits(p->tip_mass[0]) | mixed3_expbits(p->tip_mass[1]) | mixed3_expbits(p->tip_mass[2])) >> 63) return mixed3_ERR_NONFINITE;
     mixed3_real s1, c1;
@@ -2578,7 +2602,7 @@ int mixed3_forward_dynamics_derivatives(const mixed3_params *p, const mixed3_rea
     res[2] = dd2l;
     res[3] = dd3l;
     res[36] = Di1_qq;
-    for (i = 0; i < 52; ++i) bits |= mixed3_expbits(res[i]);
+    bits = mixed3_expbits_all(res, 52);
     if (bits >> 63) return mixed3_ERR_NONFINITE;
     for (i = 0; i < 4; ++i) ddtheta[i] = res[0 + i];
     for (i = 0; i < 16; ++i) dfd_dtheta[i] = res[4 + i];
@@ -2780,9 +2804,7 @@ int mixed3_rk4_step(const mixed3_params *p, const mixed3_real x[2 * mixed3_NDOF]
     for (i = 0; i < 64; ++i) ax[i] = sixth * ax[i];
     for (i = 0; i < 8; ++i) ax[i * 8 + i] += 1.0;
     for (i = 0; i < 32; ++i) bu[i] = sixth * bu[i];
-    for (i = 0; i < 8; ++i) bits |= mixed3_expbits(acc[i]);
-    for (i = 0; i < 64; ++i) bits |= mixed3_expbits(ax[i]);
-    for (i = 0; i < 32; ++i) bits |= mixed3_expbits(bu[i]);
+    bits |= mixed3_expbits_all(acc, 8) | mixed3_expbits_all(ax, 64) | mixed3_expbits_all(bu, 32);
     if (bits >> 63) return mixed3_ERR_NONFINITE;
     for (i = 0; i < 8; ++i) x_next[i] = acc[i];
     if (A) {

@@ -147,6 +147,30 @@ static uint64_t rp1_expbits(const rp1_real x)
     return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
+/* The OR of rp1_expbits(x[i]) for i < count, the same bits as the loop at the end: where
+ * the target has vector registers, gcc's and clang's vector extension runs it 32 bytes at a
+ * time (compilers do not vectorise that loop themselves at -O2), so the test of a large
+ * result costs about one instruction per number instead of four. */
+static uint64_t rp1_expbits_all(const rp1_real *x, const int count)
+{
+    uint64_t bits = 0;
+    int i = 0;
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__ARM_NEON) || defined(__aarch64__) \
+    || defined(__ALTIVEC__) || defined(__riscv_vector) || defined(__wasm_simd128__))
+    typedef uint64_t rp1_bits_v __attribute__((vector_size(32)));
+    enum { LANES = (int)(sizeof(rp1_bits_v) / sizeof(uint64_t)) };
+    rp1_bits_v acc = {0}, v;
+    int k;
+    for (; i + LANES <= count; i += LANES) {
+        __builtin_memcpy(&v, x + i, sizeof v);  /* the bits of LANES numbers */
+        acc |= (v & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
+    }
+    for (k = 0; k < LANES; ++k) bits |= acc[k];
+#endif
+    for (; i < count; ++i) bits |= rp1_expbits(x[i]);
+    return bits;
+}
+
 /* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
  * success. */
 int rp1_forward_dynamics_ldlt(const rp1_params *p, const rp1_real theta[rp1_NDOF],
@@ -491,7 +515,7 @@ int rp1_inverse_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
         rp1_real du_dtheta[rp1_NDOF * rp1_NDOF], rp1_real du_ddtheta[rp1_NDOF * rp1_NDOF])
 {
     rp1_real v[12], res[8];
-    uint64_t bits = 0;
+    uint64_t bits;
     int i;
     if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(ddtheta[0]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0])) >> 63) return rp1_ERR_NONFINITE;
     rp1_real s1, c1;
@@ -530,7 +554,7 @@ int rp1_inverse_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
     res[5] = x2;
     res[6] = -x2;
     res[7] = 0.0;
-    for (i = 0; i < 8; ++i) bits |= rp1_expbits(res[i]);
+    bits = rp1_expbits_all(res, 8);
     if (bits >> 63) return rp1_ERR_NONFINITE;
     for (i = 0; i < 4; ++i) du_dtheta[i] = res[0 + i];
     for (i = 0; i < 4; ++i) du_ddtheta[i] = res[4 + i];
@@ -605,7 +629,7 @@ int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
         rp1_real dfd_dtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_ddtheta[rp1_NDOF * rp1_NDOF], rp1_real dfd_du[rp1_NDOF * rp1_NDOF])
 {
     rp1_real v[18], res[14];
-    uint64_t bits = 0;
+    uint64_t bits;
     int i;
     if ((rp1_expbits(theta[0]) | rp1_expbits(theta[1]) | rp1_expbits(dtheta[0]) | rp1_expbits(dtheta[1]) | rp1_expbits(u[0]) | rp1_expbits(u[1]) | rp1_expbits(p->gravity[0]) | rp1_expbits(p->gravity[1]) | rp1_expbits(p->L[0]) | rp1_expbits(p->mu[0]) | rp1_expbits(p->J[0][2][2])) >> 63) return rp1_ERR_NONFINITE;
     rp1_real s1, c1;
@@ -684,7 +708,7 @@ int rp1_forward_dynamics_derivatives(const rp1_params *p, const rp1_real theta[r
     res[11] = 0.0;
     res[12] = 0.0;
     res[13] = Di1_ll;
-    for (i = 0; i < 14; ++i) bits |= rp1_expbits(res[i]);
+    bits = rp1_expbits_all(res, 14);
     if (bits >> 63) return rp1_ERR_NONFINITE;
     for (i = 0; i < 2; ++i) ddtheta[i] = res[0 + i];
     for (i = 0; i < 4; ++i) dfd_dtheta[i] = res[2 + i];
@@ -886,9 +910,7 @@ int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_
     for (i = 0; i < 16; ++i) ax[i] = sixth * ax[i];
     for (i = 0; i < 4; ++i) ax[i * 4 + i] += 1.0;
     for (i = 0; i < 8; ++i) bu[i] = sixth * bu[i];
-    for (i = 0; i < 4; ++i) bits |= rp1_expbits(acc[i]);
-    for (i = 0; i < 16; ++i) bits |= rp1_expbits(ax[i]);
-    for (i = 0; i < 8; ++i) bits |= rp1_expbits(bu[i]);
+    bits |= rp1_expbits_all(acc, 4) | rp1_expbits_all(ax, 16) | rp1_expbits_all(bu, 8);
     if (bits >> 63) return rp1_ERR_NONFINITE;
     for (i = 0; i < 4; ++i) x_next[i] = acc[i];
     if (A) {

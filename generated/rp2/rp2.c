@@ -253,6 +253,30 @@ static uint64_t rp2_expbits(const rp2_real x)
     return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
+/* The OR of rp2_expbits(x[i]) for i < count, the same bits as the loop at the end: where
+ * the target has vector registers, gcc's and clang's vector extension runs it 32 bytes at a
+ * time (compilers do not vectorise that loop themselves at -O2), so the test of a large
+ * result costs about one instruction per number instead of four. */
+static uint64_t rp2_expbits_all(const rp2_real *x, const int count)
+{
+    uint64_t bits = 0;
+    int i = 0;
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__ARM_NEON) || defined(__aarch64__) \
+    || defined(__ALTIVEC__) || defined(__riscv_vector) || defined(__wasm_simd128__))
+    typedef uint64_t rp2_bits_v __attribute__((vector_size(32)));
+    enum { LANES = (int)(sizeof(rp2_bits_v) / sizeof(uint64_t)) };
+    rp2_bits_v acc = {0}, v;
+    int k;
+    for (; i + LANES <= count; i += LANES) {
+        __builtin_memcpy(&v, x + i, sizeof v);  /* the bits of LANES numbers */
+        acc |= (v & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
+    }
+    for (k = 0; k < LANES; ++k) bits |= acc[k];
+#endif
+    for (; i < count; ++i) bits |= rp2_expbits(x[i]);
+    return bits;
+}
+
 /* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
  * success. */
 int rp2_forward_dynamics_ldlt(const rp2_params *p, const rp2_real theta[rp2_NDOF],
@@ -978,7 +1002,7 @@ int rp2_inverse_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
         rp2_real du_dtheta[rp2_NDOF * rp2_NDOF], rp2_real du_ddtheta[rp2_NDOF * rp2_NDOF])
 {
     rp2_real v[30], res[32];
-    uint64_t bits = 0;
+    uint64_t bits;
     int i;
     if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(ddtheta[0]) | rp2_expbits(ddtheta[1]) | rp2_expbits(ddtheta[2]) | rp2_expbits(ddtheta[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1])) >> 63) return rp2_ERR_NONFINITE;
     rp2_real s1, c1;
@@ -1072,7 +1096,7 @@ int rp2_inverse_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
     res[23] = x13;
     res[29] = -x13;
     res[31] = 0.0;
-    for (i = 0; i < 32; ++i) bits |= rp2_expbits(res[i]);
+    bits = rp2_expbits_all(res, 32);
     if (bits >> 63) return rp2_ERR_NONFINITE;
     for (i = 0; i < 16; ++i) du_dtheta[i] = res[0 + i];
     for (i = 0; i < 16; ++i) du_ddtheta[i] = res[16 + i];
@@ -1545,7 +1569,7 @@ int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
         rp2_real dfd_dtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_ddtheta[rp2_NDOF * rp2_NDOF], rp2_real dfd_du[rp2_NDOF * rp2_NDOF])
 {
     rp2_real v[71], res[52];
-    uint64_t bits = 0;
+    uint64_t bits;
     int i;
     if ((rp2_expbits(theta[0]) | rp2_expbits(theta[1]) | rp2_expbits(theta[2]) | rp2_expbits(theta[3]) | rp2_expbits(dtheta[0]) | rp2_expbits(dtheta[1]) | rp2_expbits(dtheta[2]) | rp2_expbits(dtheta[3]) | rp2_expbits(u[0]) | rp2_expbits(u[1]) | rp2_expbits(u[2]) | rp2_expbits(u[3]) | rp2_expbits(p->gravity[0]) | rp2_expbits(p->gravity[1]) | rp2_expbits(p->L[0]) | rp2_expbits(p->L[1]) | rp2_expbits(p->mu[0]) | rp2_expbits(p->mu[1]) | rp2_expbits(p->J[0][2][2]) | rp2_expbits(p->J[1][2][2])) >> 63) return rp2_ERR_NONFINITE;
     rp2_real s1, c1;
@@ -1770,7 +1794,7 @@ int rp2_forward_dynamics_derivatives(const rp2_params *p, const rp2_real theta[r
     res[38] = Di1_ql;
     res[44] = Di1_ql;
     res[46] = Di1_ll;
-    for (i = 0; i < 52; ++i) bits |= rp2_expbits(res[i]);
+    bits = rp2_expbits_all(res, 52);
     if (bits >> 63) return rp2_ERR_NONFINITE;
     for (i = 0; i < 4; ++i) ddtheta[i] = res[0 + i];
     for (i = 0; i < 16; ++i) dfd_dtheta[i] = res[4 + i];
@@ -1972,9 +1996,7 @@ int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_
     for (i = 0; i < 64; ++i) ax[i] = sixth * ax[i];
     for (i = 0; i < 8; ++i) ax[i * 8 + i] += 1.0;
     for (i = 0; i < 32; ++i) bu[i] = sixth * bu[i];
-    for (i = 0; i < 8; ++i) bits |= rp2_expbits(acc[i]);
-    for (i = 0; i < 64; ++i) bits |= rp2_expbits(ax[i]);
-    for (i = 0; i < 32; ++i) bits |= rp2_expbits(bu[i]);
+    bits |= rp2_expbits_all(acc, 8) | rp2_expbits_all(ax, 64) | rp2_expbits_all(bu, 32);
     if (bits >> 63) return rp2_ERR_NONFINITE;
     for (i = 0; i < 8; ++i) x_next[i] = acc[i];
     if (A) {

@@ -383,6 +383,30 @@ static uint64_t rp3_expbits(const rp3_real x)
     return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
+/* The OR of rp3_expbits(x[i]) for i < count, the same bits as the loop at the end: where
+ * the target has vector registers, gcc's and clang's vector extension runs it 32 bytes at a
+ * time (compilers do not vectorise that loop themselves at -O2), so the test of a large
+ * result costs about one instruction per number instead of four. */
+static uint64_t rp3_expbits_all(const rp3_real *x, const int count)
+{
+    uint64_t bits = 0;
+    int i = 0;
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__ARM_NEON) || defined(__aarch64__) \
+    || defined(__ALTIVEC__) || defined(__riscv_vector) || defined(__wasm_simd128__))
+    typedef uint64_t rp3_bits_v __attribute__((vector_size(32)));
+    enum { LANES = (int)(sizeof(rp3_bits_v) / sizeof(uint64_t)) };
+    rp3_bits_v acc = {0}, v;
+    int k;
+    for (; i + LANES <= count; i += LANES) {
+        __builtin_memcpy(&v, x + i, sizeof v);  /* the bits of LANES numbers */
+        acc |= (v & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
+    }
+    for (k = 0; k < LANES; ++k) bits |= acc[k];
+#endif
+    for (; i < count; ++i) bits |= rp3_expbits(x[i]);
+    return bits;
+}
+
 /* Solves I Theta'' = Re by an LDL^T (unrolled up to NDOF = 12); ddtheta is written only on
  * success. */
 int rp3_forward_dynamics_ldlt(const rp3_params *p, const rp3_real theta[rp3_NDOF],
@@ -1602,7 +1626,7 @@ int rp3_inverse_dynamics_derivatives(const rp3_params *p, const rp3_real theta[r
         rp3_real du_dtheta[rp3_NDOF * rp3_NDOF], rp3_real du_ddtheta[rp3_NDOF * rp3_NDOF])
 {
     rp3_real v[48], res[72];
-    uint64_t bits = 0;
+    uint64_t bits;
     int i;
     if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(ddtheta[0]) | rp3_expbits(ddtheta[1]) | rp3_expbits(ddtheta[2]) | rp3_expbits(ddtheta[3]) | rp3_expbits(ddtheta[4]) | rp3_expbits(ddtheta[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_real s1, c1;
@@ -1750,7 +1774,7 @@ int rp3_inverse_dynamics_derivatives(const rp3_params *p, const rp3_real theta[r
     res[53] = x24;
     res[68] = -x24;
     res[71] = 0.0;
-    for (i = 0; i < 72; ++i) bits |= rp3_expbits(res[i]);
+    bits = rp3_expbits_all(res, 72);
     if (bits >> 63) return rp3_ERR_NONFINITE;
     for (i = 0; i < 36; ++i) du_dtheta[i] = res[0 + i];
     for (i = 0; i < 36; ++i) du_ddtheta[i] = res[36 + i];
@@ -3009,7 +3033,7 @@ int rp3_forward_dynamics_derivatives(const rp3_params *p, const rp3_real theta[r
         rp3_real dfd_dtheta[rp3_NDOF * rp3_NDOF], rp3_real dfd_ddtheta[rp3_NDOF * rp3_NDOF], rp3_real dfd_du[rp3_NDOF * rp3_NDOF])
 {
     rp3_real v[126], res[114];
-    uint64_t bits = 0;
+    uint64_t bits;
     int i;
     if ((rp3_expbits(theta[0]) | rp3_expbits(theta[1]) | rp3_expbits(theta[2]) | rp3_expbits(theta[3]) | rp3_expbits(theta[4]) | rp3_expbits(theta[5]) | rp3_expbits(dtheta[0]) | rp3_expbits(dtheta[1]) | rp3_expbits(dtheta[2]) | rp3_expbits(dtheta[3]) | rp3_expbits(dtheta[4]) | rp3_expbits(dtheta[5]) | rp3_expbits(u[0]) | rp3_expbits(u[1]) | rp3_expbits(u[2]) | rp3_expbits(u[3]) | rp3_expbits(u[4]) | rp3_expbits(u[5]) | rp3_expbits(p->gravity[0]) | rp3_expbits(p->gravity[1]) | rp3_expbits(p->L[0]) | rp3_expbits(p->L[1]) | rp3_expbits(p->L[2]) | rp3_expbits(p->mu[0]) | rp3_expbits(p->mu[1]) | rp3_expbits(p->mu[2]) | rp3_expbits(p->J[0][2][2]) | rp3_expbits(p->J[1][2][2]) | rp3_expbits(p->J[2][2][2])) >> 63) return rp3_ERR_NONFINITE;
     rp3_real s1, c1;
@@ -3385,7 +3409,7 @@ int rp3_forward_dynamics_derivatives(const rp3_params *p, const rp3_real theta[r
     res[81] = Di1_ql;
     res[96] = Di1_ql;
     res[99] = Di1_ll;
-    for (i = 0; i < 114; ++i) bits |= rp3_expbits(res[i]);
+    bits = rp3_expbits_all(res, 114);
     if (bits >> 63) return rp3_ERR_NONFINITE;
     for (i = 0; i < 6; ++i) ddtheta[i] = res[0 + i];
     for (i = 0; i < 36; ++i) dfd_dtheta[i] = res[6 + i];
@@ -3587,9 +3611,7 @@ int rp3_rk4_step(const rp3_params *p, const rp3_real x[2 * rp3_NDOF], const rp3_
     for (i = 0; i < 144; ++i) ax[i] = sixth * ax[i];
     for (i = 0; i < 12; ++i) ax[i * 12 + i] += 1.0;
     for (i = 0; i < 72; ++i) bu[i] = sixth * bu[i];
-    for (i = 0; i < 12; ++i) bits |= rp3_expbits(acc[i]);
-    for (i = 0; i < 144; ++i) bits |= rp3_expbits(ax[i]);
-    for (i = 0; i < 72; ++i) bits |= rp3_expbits(bu[i]);
+    bits |= rp3_expbits_all(acc, 12) | rp3_expbits_all(ax, 144) | rp3_expbits_all(bu, 72);
     if (bits >> 63) return rp3_ERR_NONFINITE;
     for (i = 0; i < 12; ++i) x_next[i] = acc[i];
     if (A) {
