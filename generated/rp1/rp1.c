@@ -812,18 +812,15 @@ int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_
     status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 4; ++i) acc[i] += 2.0 * k[i];
-    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 4; ++j) {
-            rp1_real sum = 0.0;
-            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * px[m * 4 + j] + fv[i * 2 + m] * px[(2 + m) * 4 + j];
-            kx[i * 4 + j] = sum;
-        }
-    }
-    for (i = 0; i < 2; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 2; ++j) {
-            rp1_real sum = minv[i * 2 + j];
-            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * qu[m * 2 + j] + fv[i * 2 + m] * qu[(2 + m) * 2 + j];
-            ku[i * 2 + j] = sum;
+    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 4; ++j) kx[i * 4 + j] = 0.0;
+        for (j = 0; j < 2; ++j) ku[i * 2 + j] = minv[i * 2 + j];
+        for (m = 0; m < 2; ++m) {
+            const rp1_real a = fq[i * 2 + m];
+            const rp1_real b = fv[i * 2 + m];
+            for (j = 0; j < 4; ++j) kx[i * 4 + j] += a * px[m * 4 + j] + b * px[(2 + m) * 4 + j];
+            for (j = 0; j < 2; ++j) ku[i * 2 + j] += a * qu[m * 2 + j] + b * qu[(2 + m) * 2 + j];
         }
     }
     for (i = 0; i < 8; ++i) {  /* dk/dx = [P below; kx] */
@@ -848,18 +845,15 @@ int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_
     status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 4; ++i) acc[i] += 2.0 * k[i];
-    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 4; ++j) {
-            rp1_real sum = 0.0;
-            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * px[m * 4 + j] + fv[i * 2 + m] * px[(2 + m) * 4 + j];
-            kx[i * 4 + j] = sum;
-        }
-    }
-    for (i = 0; i < 2; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 2; ++j) {
-            rp1_real sum = minv[i * 2 + j];
-            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * qu[m * 2 + j] + fv[i * 2 + m] * qu[(2 + m) * 2 + j];
-            ku[i * 2 + j] = sum;
+    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 4; ++j) kx[i * 4 + j] = 0.0;
+        for (j = 0; j < 2; ++j) ku[i * 2 + j] = minv[i * 2 + j];
+        for (m = 0; m < 2; ++m) {
+            const rp1_real a = fq[i * 2 + m];
+            const rp1_real b = fv[i * 2 + m];
+            for (j = 0; j < 4; ++j) kx[i * 4 + j] += a * px[m * 4 + j] + b * px[(2 + m) * 4 + j];
+            for (j = 0; j < 2; ++j) ku[i * 2 + j] += a * qu[m * 2 + j] + b * qu[(2 + m) * 2 + j];
         }
     }
     for (i = 0; i < 8; ++i) {  /* dk/dx = [P below; kx] */
@@ -884,18 +878,15 @@ int rp1_rk4_step(const rp1_params *p, const rp1_real x[2 * rp1_NDOF], const rp1_
     status = rp1_forward_dynamics_derivatives(p, xs, &xs[2], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 4; ++i) acc[i] += k[i];
-    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 4; ++j) {
-            rp1_real sum = 0.0;
-            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * px[m * 4 + j] + fv[i * 2 + m] * px[(2 + m) * 4 + j];
-            kx[i * 4 + j] = sum;
-        }
-    }
-    for (i = 0; i < 2; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 2; ++j) {
-            rp1_real sum = minv[i * 2 + j];
-            for (m = 0; m < 2; ++m) sum += fq[i * 2 + m] * qu[m * 2 + j] + fv[i * 2 + m] * qu[(2 + m) * 2 + j];
-            ku[i * 2 + j] = sum;
+    for (i = 0; i < 2; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 4; ++j) kx[i * 4 + j] = 0.0;
+        for (j = 0; j < 2; ++j) ku[i * 2 + j] = minv[i * 2 + j];
+        for (m = 0; m < 2; ++m) {
+            const rp1_real a = fq[i * 2 + m];
+            const rp1_real b = fv[i * 2 + m];
+            for (j = 0; j < 4; ++j) kx[i * 4 + j] += a * px[m * 4 + j] + b * px[(2 + m) * 4 + j];
+            for (j = 0; j < 2; ++j) ku[i * 2 + j] += a * qu[m * 2 + j] + b * qu[(2 + m) * 2 + j];
         }
     }
     for (i = 0; i < 8; ++i) {  /* dk/dx = [P below; kx] */

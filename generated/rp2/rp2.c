@@ -1898,18 +1898,15 @@ int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_
     status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
-    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 8; ++j) {
-            rp2_real sum = 0.0;
-            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * px[m * 8 + j] + fv[i * 4 + m] * px[(4 + m) * 8 + j];
-            kx[i * 8 + j] = sum;
-        }
-    }
-    for (i = 0; i < 4; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 4; ++j) {
-            rp2_real sum = minv[i * 4 + j];
-            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * qu[m * 4 + j] + fv[i * 4 + m] * qu[(4 + m) * 4 + j];
-            ku[i * 4 + j] = sum;
+    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 8; ++j) kx[i * 8 + j] = 0.0;
+        for (j = 0; j < 4; ++j) ku[i * 4 + j] = minv[i * 4 + j];
+        for (m = 0; m < 4; ++m) {
+            const rp2_real a = fq[i * 4 + m];
+            const rp2_real b = fv[i * 4 + m];
+            for (j = 0; j < 8; ++j) kx[i * 8 + j] += a * px[m * 8 + j] + b * px[(4 + m) * 8 + j];
+            for (j = 0; j < 4; ++j) ku[i * 4 + j] += a * qu[m * 4 + j] + b * qu[(4 + m) * 4 + j];
         }
     }
     for (i = 0; i < 32; ++i) {  /* dk/dx = [P below; kx] */
@@ -1934,18 +1931,15 @@ int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_
     status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += 2.0 * k[i];
-    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 8; ++j) {
-            rp2_real sum = 0.0;
-            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * px[m * 8 + j] + fv[i * 4 + m] * px[(4 + m) * 8 + j];
-            kx[i * 8 + j] = sum;
-        }
-    }
-    for (i = 0; i < 4; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 4; ++j) {
-            rp2_real sum = minv[i * 4 + j];
-            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * qu[m * 4 + j] + fv[i * 4 + m] * qu[(4 + m) * 4 + j];
-            ku[i * 4 + j] = sum;
+    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 8; ++j) kx[i * 8 + j] = 0.0;
+        for (j = 0; j < 4; ++j) ku[i * 4 + j] = minv[i * 4 + j];
+        for (m = 0; m < 4; ++m) {
+            const rp2_real a = fq[i * 4 + m];
+            const rp2_real b = fv[i * 4 + m];
+            for (j = 0; j < 8; ++j) kx[i * 8 + j] += a * px[m * 8 + j] + b * px[(4 + m) * 8 + j];
+            for (j = 0; j < 4; ++j) ku[i * 4 + j] += a * qu[m * 4 + j] + b * qu[(4 + m) * 4 + j];
         }
     }
     for (i = 0; i < 32; ++i) {  /* dk/dx = [P below; kx] */
@@ -1970,18 +1964,15 @@ int rp2_rk4_step(const rp2_params *p, const rp2_real x[2 * rp2_NDOF], const rp2_
     status = rp2_forward_dynamics_derivatives(p, xs, &xs[4], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 8; ++i) acc[i] += k[i];
-    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 8; ++j) {
-            rp2_real sum = 0.0;
-            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * px[m * 8 + j] + fv[i * 4 + m] * px[(4 + m) * 8 + j];
-            kx[i * 8 + j] = sum;
-        }
-    }
-    for (i = 0; i < 4; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 4; ++j) {
-            rp2_real sum = minv[i * 4 + j];
-            for (m = 0; m < 4; ++m) sum += fq[i * 4 + m] * qu[m * 4 + j] + fv[i * 4 + m] * qu[(4 + m) * 4 + j];
-            ku[i * 4 + j] = sum;
+    for (i = 0; i < 4; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 8; ++j) kx[i * 8 + j] = 0.0;
+        for (j = 0; j < 4; ++j) ku[i * 4 + j] = minv[i * 4 + j];
+        for (m = 0; m < 4; ++m) {
+            const rp2_real a = fq[i * 4 + m];
+            const rp2_real b = fv[i * 4 + m];
+            for (j = 0; j < 8; ++j) kx[i * 8 + j] += a * px[m * 8 + j] + b * px[(4 + m) * 8 + j];
+            for (j = 0; j < 4; ++j) ku[i * 4 + j] += a * qu[m * 4 + j] + b * qu[(4 + m) * 4 + j];
         }
     }
     for (i = 0; i < 32; ++i) {  /* dk/dx = [P below; kx] */

@@ -3513,18 +3513,15 @@ int rp3_rk4_step(const rp3_params *p, const rp3_real x[2 * rp3_NDOF], const rp3_
     status = rp3_forward_dynamics_derivatives(p, xs, &xs[6], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 12; ++i) acc[i] += 2.0 * k[i];
-    for (i = 0; i < 6; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 12; ++j) {
-            rp3_real sum = 0.0;
-            for (m = 0; m < 6; ++m) sum += fq[i * 6 + m] * px[m * 12 + j] + fv[i * 6 + m] * px[(6 + m) * 12 + j];
-            kx[i * 12 + j] = sum;
-        }
-    }
-    for (i = 0; i < 6; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 6; ++j) {
-            rp3_real sum = minv[i * 6 + j];
-            for (m = 0; m < 6; ++m) sum += fq[i * 6 + m] * qu[m * 6 + j] + fv[i * 6 + m] * qu[(6 + m) * 6 + j];
-            ku[i * 6 + j] = sum;
+    for (i = 0; i < 6; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 12; ++j) kx[i * 12 + j] = 0.0;
+        for (j = 0; j < 6; ++j) ku[i * 6 + j] = minv[i * 6 + j];
+        for (m = 0; m < 6; ++m) {
+            const rp3_real a = fq[i * 6 + m];
+            const rp3_real b = fv[i * 6 + m];
+            for (j = 0; j < 12; ++j) kx[i * 12 + j] += a * px[m * 12 + j] + b * px[(6 + m) * 12 + j];
+            for (j = 0; j < 6; ++j) ku[i * 6 + j] += a * qu[m * 6 + j] + b * qu[(6 + m) * 6 + j];
         }
     }
     for (i = 0; i < 72; ++i) {  /* dk/dx = [P below; kx] */
@@ -3549,18 +3546,15 @@ int rp3_rk4_step(const rp3_params *p, const rp3_real x[2 * rp3_NDOF], const rp3_
     status = rp3_forward_dynamics_derivatives(p, xs, &xs[6], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 12; ++i) acc[i] += 2.0 * k[i];
-    for (i = 0; i < 6; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 12; ++j) {
-            rp3_real sum = 0.0;
-            for (m = 0; m < 6; ++m) sum += fq[i * 6 + m] * px[m * 12 + j] + fv[i * 6 + m] * px[(6 + m) * 12 + j];
-            kx[i * 12 + j] = sum;
-        }
-    }
-    for (i = 0; i < 6; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 6; ++j) {
-            rp3_real sum = minv[i * 6 + j];
-            for (m = 0; m < 6; ++m) sum += fq[i * 6 + m] * qu[m * 6 + j] + fv[i * 6 + m] * qu[(6 + m) * 6 + j];
-            ku[i * 6 + j] = sum;
+    for (i = 0; i < 6; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 12; ++j) kx[i * 12 + j] = 0.0;
+        for (j = 0; j < 6; ++j) ku[i * 6 + j] = minv[i * 6 + j];
+        for (m = 0; m < 6; ++m) {
+            const rp3_real a = fq[i * 6 + m];
+            const rp3_real b = fv[i * 6 + m];
+            for (j = 0; j < 12; ++j) kx[i * 12 + j] += a * px[m * 12 + j] + b * px[(6 + m) * 12 + j];
+            for (j = 0; j < 6; ++j) ku[i * 6 + j] += a * qu[m * 6 + j] + b * qu[(6 + m) * 6 + j];
         }
     }
     for (i = 0; i < 72; ++i) {  /* dk/dx = [P below; kx] */
@@ -3585,18 +3579,15 @@ int rp3_rk4_step(const rp3_params *p, const rp3_real x[2 * rp3_NDOF], const rp3_
     status = rp3_forward_dynamics_derivatives(p, xs, &xs[6], u, dd, fq, fv, minv);
     if (status) return status;
     for (i = 0; i < 12; ++i) acc[i] += k[i];
-    for (i = 0; i < 6; ++i) {  /* kx = F_theta P above + F_dtheta P below */
-        for (j = 0; j < 12; ++j) {
-            rp3_real sum = 0.0;
-            for (m = 0; m < 6; ++m) sum += fq[i * 6 + m] * px[m * 12 + j] + fv[i * 6 + m] * px[(6 + m) * 12 + j];
-            kx[i * 12 + j] = sum;
-        }
-    }
-    for (i = 0; i < 6; ++i) {  /* ku = F_theta Q above + F_dtheta Q below + I^-1 */
-        for (j = 0; j < 6; ++j) {
-            rp3_real sum = minv[i * 6 + j];
-            for (m = 0; m < 6; ++m) sum += fq[i * 6 + m] * qu[m * 6 + j] + fv[i * 6 + m] * qu[(6 + m) * 6 + j];
-            ku[i * 6 + j] = sum;
+    for (i = 0; i < 6; ++i) {  /* kx = F_theta P above + F_dtheta P below, ku = F_theta Q above + F_dtheta Q below + I^-1 */
+        /* by rows (the inner loops vectorise), each entry's sum over m in the order of m */
+        for (j = 0; j < 12; ++j) kx[i * 12 + j] = 0.0;
+        for (j = 0; j < 6; ++j) ku[i * 6 + j] = minv[i * 6 + j];
+        for (m = 0; m < 6; ++m) {
+            const rp3_real a = fq[i * 6 + m];
+            const rp3_real b = fv[i * 6 + m];
+            for (j = 0; j < 12; ++j) kx[i * 12 + j] += a * px[m * 12 + j] + b * px[(6 + m) * 12 + j];
+            for (j = 0; j < 6; ++j) ku[i * 6 + j] += a * qu[m * 6 + j] + b * qu[(6 + m) * 6 + j];
         }
     }
     for (i = 0; i < 72; ++i) {  /* dk/dx = [P below; kx] */
