@@ -227,10 +227,13 @@ class Harness:
         text = self.generated.files[f"{P}.c"]
         stripped = re.sub(rf"^[ \t]*if \(\({P}_expbits\(.*>> 63\) return {P}_ERR_NONFINITE;\n", "", text, flags=re.M)
         # the derivatives test their results in loops: `bits |= P_expbits(..)`, then `if (bits >> 63)`
-        stripped = re.sub(rf"^[ \t]*(for \(i = 0; i < \d+; \+\+i\) bits \|= {P}_expbits\(.*;|uint64_t bits = 0;"
-                          rf"|if \(bits >> 63\) return {P}_ERR_NONFINITE;)\n", "", stripped, flags=re.M)
-        # left: the definition, and the tests of a refused pivot (off the timed path)
-        refused = re.findall(rf"^static int {P}_\w+_refused\(.*?\n\}}\n", stripped, flags=re.M | re.S)
+        # (or `bits = P_expbits_all(res, K);`, the arrays in vectors), then `if (bits >> 63)`
+        stripped = re.sub(rf"^[ \t]*(for \(i = 0; i < \d+; \+\+i\) bits \|= {P}_expbits\(.*;|uint64_t bits;"
+                          rf"|bits \|?= {P}_expbits_all\(.*;|if \(bits >> 63\) return {P}_ERR_NONFINITE;)\n", "",
+                          stripped, flags=re.M)
+        # left: the definition, P_expbits_all's tail and the tests of a refused pivot (off the timed path)
+        refused = re.findall(rf"^static (?:int {P}_\w+_refused|uint64_t {P}_expbits_all)\(.*?\n\}}\n", stripped,
+                             flags=re.M | re.S)
         left = stripped.count(f"{P}_expbits(") - sum(r.count(f"{P}_expbits(") for r in refused)
         if left != 1:
             raise RuntimeError(f"{P}.c: a NaN/inf check of another shape; the unchecked copy would be wrong")

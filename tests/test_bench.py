@@ -178,8 +178,11 @@ def test_floor_build_computes_the_same(h):
 def test_unchecked_copy_computes_the_same(h):
     """The copy without NaN/inf checks (what they cost) has none left and the same outputs."""
     text = h._unchecked_source().read_text()
-    # a refused pivot's input test (P_<f>_refused) runs only after the work is given up
-    text = re.sub(rf"^static int {h.P}_\w+_refused\(.*?\n\}}\n", "", text, flags=re.M | re.S)
+    # a refused pivot's input test (P_<f>_refused) runs only after the work is given up;
+    # P_expbits_all, the test of the derivatives' arrays, is left defined and not called
+    text = re.sub(rf"^static (?:int {h.P}_\w+_refused|uint64_t {h.P}_expbits_all)\(.*?\n\}}\n", "", text,
+                  flags=re.M | re.S)
+    assert f"{h.P}_expbits_all(" not in text
     assert f"{h.P}_ERR_NONFINITE" not in text and text.count(f"{h.P}_expbits(") == 1
     guarded = h.generated.files[f"{h.P}.h"].count(f"\nint {h.P}_")  # each tests its results at least
     assert guarded >= 9 and h.generated.files[f"{h.P}.c"].count(f"return {h.P}_ERR_NONFINITE;") >= guarded

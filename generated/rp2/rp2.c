@@ -253,7 +253,7 @@ static uint64_t rp2_expbits(const rp2_real x)
     return (bits.u & UINT64_C(0x7ff0000000000000)) + UINT64_C(0x0010000000000000);
 }
 
-/* The OR of rp2_expbits(x[i]) for i < count, the same bits as the loop at the end: where
+/* The OR of rp2_expbits of x[i] for i < count, the same bits as the loop at the end: where
  * the target has vector registers, gcc's and clang's vector extension runs it 32 bytes at a
  * time (compilers do not vectorise that loop themselves at -O2), so the test of a large
  * result costs about one instruction per number instead of four. */
