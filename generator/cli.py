@@ -2,7 +2,7 @@
 
     gen-rp --links 3 | --robot arm.toml [--out DIR] [--prefix NAME] [--real double|float]
            [--alpha A,B,C] [--bake] [--sim] [--casadi] [--casadi-params]
-           [--batch-route auto|vector|loop]
+           [--batch-route auto|vector|loop] [--fd-route auto|recursion|solve]
     gen-rp simulate ...                (generator/simulate/cli.py)
     gen-rp compare --links 1..8 ...    (generator/compare/)
 
@@ -20,11 +20,12 @@ from . import __version__
 from .description import MAX_LINKS, DescriptionError, Robot
 from .backends.c.printer import NumberError
 from .backends.c.batch import BATCH_VECTOR_MAX
+from .backends.c.derivatives import FD_RECURSION_MAX
 from .ffi import BuildError
 from .derive.methods import METHODS, derive_with
 from .console import (EXIT_ENVIRONMENT, EXIT_INTERRUPTED, NEGATIVE_VALUES, Parser, fail, file_error,
                       os_error, out_dir, quiet_broken_pipe)
-from .options import BATCH_ROUTES, FUNCTIONS, Options, check_prefix
+from .options import BATCH_ROUTES, FD_ROUTES, FUNCTIONS, Options, check_prefix
 from .pipeline import generate, seed_ops
 from .files import FileError, write_files
 from .params import check_numbers
@@ -100,6 +101,11 @@ def _parser() -> argparse.ArgumentParser:
                    "functions run their states: vector (vectorised across states), loop (a loop of "
                    f"single calls, no extra compile cost) or auto (default: vector up to "
                    f"{BATCH_VECTOR_MAX} coordinates, loop beyond)")
+    p.add_argument("--fd-route", choices=FD_ROUTES, default="auto", help="how "
+                   "P_forward_dynamics_derivatives is computed: recursion (forward mode through the "
+                   "articulated-body recursion: fast, large C), solve (the inverse-dynamics derivatives "
+                   f"and an LDL^T solve: compact, O(N^3)) or auto (default: recursion up to "
+                   f"{FD_RECURSION_MAX} coordinates, solve beyond)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
     p.add_argument("--version", action="version", version=f"gen-rp {__version__}")
     return p
@@ -169,12 +175,13 @@ def _generate(argv) -> int:
                        + (["--bake"] if args.bake else []) + (["--sim"] if args.sim else [])
                        + (["--casadi"] if args.casadi and not args.casadi_params else [])
                        + (["--casadi-params"] if args.casadi_params else [])
-                       + (["--batch-route", args.batch_route] if args.batch_route != "auto" else []))
+                       + (["--batch-route", args.batch_route] if args.batch_route != "auto" else [])
+                       + (["--fd-route", args.fd_route] if args.fd_route != "auto" else []))
     if args.casadi_params and args.bake:
         parser.error("--casadi-params passes P_params at run time, which --bake folds into the code")
     options = Options(prefix=prefix, real=args.real, bake=args.bake, sim=args.sim,
                       casadi=args.casadi or args.casadi_params, casadi_params=args.casadi_params,
-                      batch_route=args.batch_route, command=command,
+                      batch_route=args.batch_route, fd_route=args.fd_route, command=command,
                       **({"functions": args.functions} if args.functions else {}))
     derivation = None if args.method == "gibbs-appell" else derive_with(robot, args.method, progress)
     try:

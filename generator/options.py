@@ -42,6 +42,7 @@ NEEDS = {"forward_dynamics_ldlt": ("dynamics",),
          "rk4_step": ("forward_dynamics", "forward_dynamics_derivatives")}
 FUNCTIONS += ("forward_dynamics_batch", "inverse_dynamics_batch", "dynamics_batch")  # P_<single>_batch: many states
 BATCH_ROUTES = ("auto", "vector", "loop")  # Options.batch_route; backends/c/batch.py batch_route
+FD_ROUTES = ("auto", "recursion", "solve")  # Options.fd_route; backends/c/derivatives.py fd_route
 METHODS = ("gibbs-appell",)
 # What P_sim.c calls (templates/c/sim.c.jinja): P_forward_dynamics while nothing is held,
 # P_dynamics for the held set, P_mass_matrix for the impulse at a contact.
@@ -84,6 +85,11 @@ class Options:
                straight lines in a loop over lanes, vectorised across states), "loop" (a loop
                of single calls: no extra compile cost) or "auto" (vector up to
                BATCH_VECTOR_MAX coordinates, loop beyond; backends/c/batch.py)
+    fd_route:  how P_forward_dynamics_derivatives is computed: "recursion" (forward mode
+               through the articulated-body recursion, lowered: fast, large C), "solve"
+               (composed in C of the inverse-dynamics derivatives and an LDL^T solve:
+               compact, O(N^3)) or "auto" (recursion up to FD_RECURSION_MAX coordinates,
+               solve beyond; backends/c/derivatives.py)
     command:   the command line recorded in the files' preamble
     """
 
@@ -95,6 +101,7 @@ class Options:
     casadi: bool = False
     casadi_params: bool = False
     batch_route: str = "auto"
+    fd_route: str = "auto"
     command: Optional[str] = None
 
     def __post_init__(self):
@@ -123,6 +130,8 @@ class Options:
             raise ValueError("casadi_params passes P_params at run time, which bake folds into the code")
         if self.batch_route not in BATCH_ROUTES:
             raise ValueError(f"batch route must be one of {', '.join(BATCH_ROUTES)}, got {self.batch_route!r}")
+        if self.fd_route not in FD_ROUTES:
+            raise ValueError(f"fd route must be one of {', '.join(FD_ROUTES)}, got {self.fd_route!r}")
         if self.command is not None and not isinstance(self.command, str):
             raise ValueError(f"command must be a string, got {self.command!r}")
 

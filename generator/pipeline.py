@@ -150,7 +150,7 @@ def _lower_derivatives(robot: Robot, options: Options, say) -> dict:
     fn = lower(robot, name, DERIVATIVE_SPECS[name], jac.definitions, outputs, options.bake)
     fn.blocks = independent_blocks(fn, jac.directions)  # one per direction: fast to compile
     fns = {name: fn}
-    if "forward_dynamics_derivatives" in options.wanted() and fd_route(robot.ndof) == "recursion":
+    if "forward_dynamics_derivatives" in options.wanted() and fd_route(robot.ndof, options.fd_route) == "recursion":
         name = "forward_dynamics_derivatives"
         rec = derive_forward(robot, progress=say)
         rec = rec.substitute(robot.parameter_values()) if options.bake else rec

@@ -155,6 +155,7 @@ GEN_RP = [  # (argv, exit status, a word of the message)
     (["--links", "2", "--prefix", "unistd"], 2, "<unistd.h>"),
     (["--links", "2", "--real", "half"], 2, "--real"),
     (["--links", "2", "--batch-route", "simd"], 2, "--batch-route"),
+    (["--links", "2", "--fd-route", "fast"], 2, "--fd-route"),
     (["--links", "2", "--alpha", "0"], 2, "twists"),
     (["--links", "3", "--alpha", "-pi/2,0"], 2, "twists"),
     (["--links", "2", "--alpha", "0,__import__('os')"], 2, "alpha"),

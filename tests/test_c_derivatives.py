@@ -17,6 +17,7 @@ from gen_rp.options import Options
 from gen_rp.params import Params
 from gen_rp.backends.c.derivatives import FD_RECURSION_MAX, fd_route
 from gen_rp.pipeline import generate
+from gen_rp.source_cache import sources
 
 pytest.importorskip("pinocchio")
 
@@ -58,23 +59,30 @@ def _against_pinocchio(model, robot, seed, tol=1e-9):
         assert rel_err(got, [r[k] for r in ref]) <= tol
 
 
-# the route of P_forward_dynamics_derivatives each random robot gets (N: its coordinates)
+# the route of P_forward_dynamics_derivatives each random robot is given (N: its coordinates;
+# "auto" is the recursion for all of them, FD_RECURSION_MAX = 20): both routes on small robots
 @pytest.mark.parametrize("n, route", [(1, "recursion"), (2, "recursion"), (3, "recursion"), (4, "solve"),
-                                      (5, "solve"), (6, "solve"), (8, "solve")])
+                                      (5, "solve"), (6, "recursion"), (8, "solve")])
 def test_runtime_parameters_against_pinocchio(n, route):
-    robot = _robot(n, 0)
-    assert fd_route(robot.ndof) == route, robot.ndof   # N = 2, 4, 4, 8, 7, 8, 12
-    model = load(robot, options=Options(prefix=f"d{n}", functions=DERIVATIVES))
+    robot = _robot(n, 0)   # N = 2, 4, 4, 8, 7, 8, 12
+    model = load(robot, options=Options(prefix=f"d{n}", functions=DERIVATIVES, fd_route=route))
+    _said_route(model, route)
     _against_pinocchio(model, robot, n)
 
 
 @pytest.mark.parametrize("n, route", [(2, "recursion"), (5, "solve")])
 def test_baked_against_pinocchio(n, route):
-    robot = _robot(n, 1)
-    assert fd_route(robot.ndof) == route, robot.ndof   # N = 4, 7
-    model = load(robot, options=Options(prefix=f"b{n}", bake=True,
+    robot = _robot(n, 1)   # N = 4, 7
+    model = load(robot, options=Options(prefix=f"b{n}", bake=True, fd_route=route,
                                         functions=("inverse_dynamics_derivatives", "rk4_step")))
+    _said_route(model, route)
     _against_pinocchio(model, robot, 10 + n)
+
+
+def _said_route(model, route):
+    """The header of the model's C says the route of its forward-dynamics derivatives."""
+    header = (sources(model.robot, model.options) / f"{model.prefix}.h").read_text()
+    assert ("3 NDOF right-hand sides, O(NDOF^3)" in header) == (route == "solve"), route
 
 
 def _central(f, x, h):
@@ -89,9 +97,9 @@ def _central(f, x, h):
 
 @pytest.mark.parametrize("n, route", [(2, "recursion"), (4, "recursion"), (5, "solve")])
 def test_against_central_differences_of_the_c(n, route):
-    robot = _robot(n, 2)
-    assert fd_route(robot.ndof) == route, robot.ndof   # N = 3, 5, 7
-    model = load(robot, options=Options(prefix=f"c{n}", functions=DERIVATIVES))
+    robot = _robot(n, 2)   # N = 3, 5, 7
+    model = load(robot, options=Options(prefix=f"c{n}", functions=DERIVATIVES, fd_route=route))
+    _said_route(model, route)
     theta, dtheta, u, ddtheta = _states(robot, 20 + n, count=3)
     h, tol = 1e-6, 1e-6
     for th, dth, uu, dd in zip(theta, dtheta, u, ddtheta):
@@ -283,17 +291,37 @@ def _chain(N):
     return Robot(links=[Link()] * (N // 2) + [Link(joint="R", extension=0.5)] * (N % 2), name=f"ch{N}")
 
 
+def _route_files(N, route):
+    robot = _chain(N)
+    assert robot.ndof == N
+    return generate(robot, Options(prefix="ch", functions=("forward_dynamics_derivatives",), fd_route=route)).files
+
+
+@pytest.mark.slow
 def test_route_switches_after_fd_recursion_max():
     """N <= FD_RECURSION_MAX: forward mode through the ABA recursion (a function per
     direction, no LDL^T); one more coordinate: the composed LDL^T solve; the header says which."""
     for N, route in ((FD_RECURSION_MAX, "recursion"), (FD_RECURSION_MAX + 1, "solve")):
-        robot = _chain(N)
-        assert robot.ndof == N and fd_route(N) == route
-        files = generate(robot, Options(prefix="ch", functions=("forward_dynamics_derivatives",))).files
-        c, h = files["ch.c"], files["ch.h"]
-        solve = route == "solve"
-        assert ("static int ch_deriv_ldlt(" in c) == solve
-        assert ("static void ch_forward_dynamics_derivatives_0(" in c) == (not solve)
-        assert ("ch_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);" in c) == solve
-        assert ("3 NDOF right-hand sides, O(NDOF^3)" in h) == solve
-        assert ("differentiation of its articulated-body recursion" in h) == (not solve)
+        assert fd_route(N) == route
+        _check_route(_route_files(N, "auto"), route)
+
+
+def test_the_route_option_overrides_the_size():
+    """Options.fd_route (gen-rp --fd-route): the solve for a small robot, the recursion
+    past FD_RECURSION_MAX is not tried (slow), a bad name refused."""
+    assert fd_route(4, "solve") == "solve" and fd_route(FD_RECURSION_MAX + 5, "recursion") == "recursion"
+    assert fd_route(4) == "recursion" and fd_route(FD_RECURSION_MAX + 1) == "solve"
+    for route in ("solve", "recursion"):
+        _check_route(_route_files(4, route), route)
+    with pytest.raises(ValueError, match="fd route must be one of auto, recursion, solve"):
+        Options(fd_route="fast")
+
+
+def _check_route(files, route):
+    c, h = files["ch.c"], files["ch.h"]
+    solve = route == "solve"
+    assert ("static int ch_deriv_ldlt(" in c) == solve
+    assert ("static void ch_forward_dynamics_derivatives_0(" in c) == (not solve)
+    assert ("ch_inverse_dynamics_derivatives(p, theta, dtheta, dd, jq, jv);" in c) == solve
+    assert ("3 NDOF right-hand sides, O(NDOF^3)" in h) == solve
+    assert ("differentiation of its articulated-body recursion" in h) == (not solve)

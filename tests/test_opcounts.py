@@ -230,8 +230,8 @@ def _chain13():
 
 
 def _chain7():
-    """7 coordinates: one past the FD_RECURSION_MAX of the tests, so the forward-dynamics
-    derivatives are the composed LDL^T solve."""
+    """7 coordinates, given the composed LDL^T solve for the forward-dynamics derivatives
+    (Options.fd_route; by size it would take the recursion)."""
     return Robot(links=[Link()] * 3 + [Link(joint="R", extension=0.5)], name="c7")
 
 
@@ -240,7 +240,7 @@ CASES = {
     "mixed3": lambda: (load_robot(ROOT / "examples" / "mixed.toml"), Options()),
     "rp3-baked-float": lambda: (Robot(3, (0.3, -1.1, 0.0)), Options(bake=True, real="float")),
     "c13-ldlt": lambda: (_chain13(), Options(functions=("forward_dynamics_ldlt",))),
-    "c7-solve": lambda: (_chain7(), Options(functions=("rk4_step",))),
+    "c7-solve": lambda: (_chain7(), Options(functions=("rk4_step",), fd_route="solve")),
 }
 
 
@@ -259,7 +259,7 @@ def test_reported_counts_equal_the_printed_c(case):
     if case == "c13-ldlt":
         assert robot.ndof == LDLT_UNROLL_MAX + 1 and "for (j = 0; j < 13; ++j)" in text
     if case == "c7-solve":
-        assert robot.ndof == FD_RECURSION_MAX + 1 and "static int c7_deriv_ldlt(" in text
+        assert robot.ndof == 7 < FD_RECURSION_MAX and "static int c7_deriv_ldlt(" in text
     if case in ("rp3", "mixed3"):  # N <= FD_RECURSION_MAX: the lowered recursion
         assert f"static int {P}_deriv_ldlt(" not in text and f"{P}_forward_dynamics_derivatives_0(v, res);" in text
 

@@ -77,7 +77,7 @@ class CBackend:
         g = dict(n=robot.n, N=robot.ndof, real=self.options.real, version=__version__,
                  describe=_describe(robot), method=method, command=command, op_lines=op_lines,
                  default_lines=self.defaults(), bodies=bodies, want=self.options.wanted(), fd=fd,
-                 guarded=guarded, blocked=in_blocks, fd_route=fd_route(robot.ndof), bake=self.options.bake,
+                 guarded=guarded, blocked=in_blocks, fd_route=fd_route(robot.ndof, self.options.fd_route), bake=self.options.bake,
                  dynamics_calls=calls,
                  fn=printer.fn,
                  status_lines=[c.define(P) for c in STATUS], coords=_coordinate_lines(robot),

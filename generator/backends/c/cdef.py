@@ -16,7 +16,7 @@ def cdef(robot: Robot, options: Options) -> str:
     dim = dict(n=n, N=N, NN=N * N, NX=2 * N)
     env = _environment()
     g = dict(real=options.real, fields=_struct_fields(robot, n), want=options.wanted(),
-             fd_route=fd_route(N))
+             fd_route=fd_route(N, options.fd_route))
     text = env.get_template("declarations.h.jinja").render(g=g, P=P, dim=dim)
     if options.sim:
         text += env.get_template("sim_declarations.h.jinja").render(P=P, dim=dim)

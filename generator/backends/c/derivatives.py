@@ -14,17 +14,21 @@ from ...cse import OpCount
 from ...ir import Function
 
 
-# The forward-dynamics derivatives' route by N.  The recursion takes about half the
-# instructions per call (callgrind, N = 6: 5470 against 10621; N = 8: 9756 against 20882) but
-# its straight-line C is about 3x larger (gcc -O2 .text, every function it brings: N = 6 38 KB
-# against 14 KB, N = 8 68 KB against 23 KB; the function alone 26 KB, 46 KB), 3 to 4 times
-# slower to generate, and doubles rp20's compile.  6 keeps the seed's 3-link arm fast with the
-# function within a 32 KB instruction cache; larger robots get the compact solve.
-FD_RECURSION_MAX = 6
+# The forward-dynamics derivatives' route by N (Options.fd_route "auto").  The recursion is
+# O(N^2), the solve O(N^3).  Callgrind, gcc -O2, instructions per call: N = 6 5470 against
+# 10621, N = 8 9756 against 20882, N = 20 (rp10) 66k against 116k (1.5x faster by the clock);
+# N = 40 (rp20) only 1.4x faster by the clock while gcc -O2 takes 42 s on the recursion alone,
+# beyond issue 17's 30 s for rp20 with every function.  The recursion's C is 3 to 4 times
+# larger (rp10's file 447 KB of object against 122 KB) and slower to generate (rp10 16 s
+# against 4 s): up to 20 coordinates the speed is worth it, beyond the compact solve.
+FD_RECURSION_MAX = 20
 
 
-def fd_route(N: int) -> str:
-    """"recursion" (forward mode through the ABA, lowered) or "solve" (composed in C)."""
+def fd_route(N: int, route: str = "auto") -> str:
+    """"recursion" (forward mode through the ABA, lowered) or "solve" (composed in C): route
+    as asked (Options.fd_route), or for "auto" by N against FD_RECURSION_MAX."""
+    if route != "auto":
+        return route
     return "recursion" if N <= FD_RECURSION_MAX else "solve"
 
 
