@@ -60,7 +60,7 @@ def _against_pinocchio(model, robot, seed, tol=1e-9):
 
 
 # the route of P_forward_dynamics_derivatives each random robot is given (N: its coordinates;
-# "auto" is the recursion for all of them, FD_RECURSION_MAX = 20): both routes on small robots
+# "auto" would give the recursion up to FD_RECURSION_MAX = 6): both routes on small robots
 @pytest.mark.parametrize("n, route", [(1, "recursion"), (2, "recursion"), (3, "recursion"), (4, "solve"),
                                       (5, "solve"), (6, "recursion"), (8, "solve")])
 def test_runtime_parameters_against_pinocchio(n, route):
@@ -297,7 +297,6 @@ def _route_files(N, route):
     return generate(robot, Options(prefix="ch", functions=("forward_dynamics_derivatives",), fd_route=route)).files
 
 
-@pytest.mark.slow
 def test_route_switches_after_fd_recursion_max():
     """N <= FD_RECURSION_MAX: forward mode through the ABA recursion (a function per
     direction, no LDL^T); one more coordinate: the composed LDL^T solve; the header says which."""
@@ -307,12 +306,12 @@ def test_route_switches_after_fd_recursion_max():
 
 
 def test_the_route_option_overrides_the_size():
-    """Options.fd_route (gen-rp --fd-route): the solve for a small robot, the recursion
-    past FD_RECURSION_MAX is not tried (slow), a bad name refused."""
+    """Options.fd_route (gen-rp --fd-route): the solve for a small robot, the recursion for
+    one past FD_RECURSION_MAX, a bad name refused."""
     assert fd_route(4, "solve") == "solve" and fd_route(FD_RECURSION_MAX + 5, "recursion") == "recursion"
     assert fd_route(4) == "recursion" and fd_route(FD_RECURSION_MAX + 1) == "solve"
-    for route in ("solve", "recursion"):
-        _check_route(_route_files(4, route), route)
+    _check_route(_route_files(4, "solve"), "solve")
+    _check_route(_route_files(FD_RECURSION_MAX + 1, "recursion"), "recursion")
     with pytest.raises(ValueError, match="fd route must be one of auto, recursion, solve"):
         Options(fd_route="fast")
 

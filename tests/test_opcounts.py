@@ -230,8 +230,8 @@ def _chain13():
 
 
 def _chain7():
-    """7 coordinates, given the composed LDL^T solve for the forward-dynamics derivatives
-    (Options.fd_route; by size it would take the recursion)."""
+    """7 coordinates: one past FD_RECURSION_MAX, so the forward-dynamics derivatives are the
+    composed LDL^T solve (asked for as well: Options.fd_route)."""
     return Robot(links=[Link()] * 3 + [Link(joint="R", extension=0.5)], name="c7")
 
 
@@ -259,7 +259,7 @@ def test_reported_counts_equal_the_printed_c(case):
     if case == "c13-ldlt":
         assert robot.ndof == LDLT_UNROLL_MAX + 1 and "for (j = 0; j < 13; ++j)" in text
     if case == "c7-solve":
-        assert robot.ndof == 7 < FD_RECURSION_MAX and "static int c7_deriv_ldlt(" in text
+        assert robot.ndof == FD_RECURSION_MAX + 1 and "static int c7_deriv_ldlt(" in text
     if case in ("rp3", "mixed3"):  # N <= FD_RECURSION_MAX: the lowered recursion
         assert f"static int {P}_deriv_ldlt(" not in text and f"{P}_forward_dynamics_derivatives_0(v, res);" in text
 

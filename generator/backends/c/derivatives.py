@@ -15,13 +15,15 @@ from ...ir import Function
 
 
 # The forward-dynamics derivatives' route by N (Options.fd_route "auto").  The recursion is
-# O(N^2), the solve O(N^3).  Callgrind, gcc -O2, instructions per call: N = 6 5470 against
-# 10621, N = 8 9756 against 20882, N = 20 (rp10) 66k against 116k (1.5x faster by the clock);
-# N = 40 (rp20) only 1.4x faster by the clock while gcc -O2 takes 42 s on the recursion alone,
-# beyond issue 17's 30 s for rp20 with every function.  The recursion's C is 3 to 4 times
-# larger (rp10's file 447 KB of object against 122 KB) and slower to generate (rp10 16 s
-# against 4 s): up to 20 coordinates the speed is worth it, beyond the compact solve.
-FD_RECURSION_MAX = 20
+# O(N^2) and takes fewer instructions (callgrind, gcc -O2: N = 6 5470 against 10621, N = 8
+# 9756 against 20882, N = 20 (rp10) 62k against 116k), but its straight-line C is 3 to 4 times
+# larger (object: rp3 38 KB against 15 KB, rp10 445 KB against 121 KB) and 3 to 4 times
+# slower to generate, and beyond the instruction cache that eats the gain: by the clock, the
+# same run, rp3 1.2-1.4x faster, rp10 only 1.1x (9.1-9.5 against 10.4 us), and in make bench
+# n = 8 (N = 16) it was slower; at rp20 gcc -O2 needs 42 s for it alone (issue 17: 30 s
+# for rp20 with every function).  So the recursion up to the seed's 3-link arm, the compact
+# solve beyond; --fd-route chooses either for any robot.
+FD_RECURSION_MAX = 6
 
 
 def fd_route(N: int, route: str = "auto") -> str:
