@@ -3,6 +3,7 @@ docs/benchmarks.md between <!-- batch:begin --> and <!-- batch:end -->).
 
     python bench/batch.py            n = 3 and 10, -O2/-O3, with and without -march=native
     python bench/batch.py --quick    n = 3, -O2 and -O2 -march=native, fewer runs, no doc
+    python bench/batch.py --floors   n = 3 and 10: the batch without its stores and sine/cosine
 
 ns per state at count = 1024 (bench/c/bench_batch.c): P_<f>_batch once against a loop of
 1024 single calls over the same states, for forward dynamics, inverse dynamics and
@@ -237,6 +238,66 @@ def report(m, rows, cost, kinds) -> str:
     return "\n".join(wrap(t) for t in text)
 
 
+# The stores of a batch function's results into the caller's arrays (one line each, or the
+# loops through an index table and the 4 x 4 transposes): what --floors takes out.
+STORE_LINE = re.compile(r"^[ \t]+(?:(?:ddtheta|u|inertia|Re)\[k \* .*= res\[.*;"
+                        r"|for \(i = 0; i < \d+; (?:\+\+i|i \+= 4)\) (?:(?:inertia|Re)\[|\w+_batch_t4\().*;)\n", re.M)
+
+
+def floor_variant(src: Path, n: int, variant: str) -> Path:
+    """A copy of rp<n>.c whose batch functions skip the stores of their results ("no stores")
+    and also the sine/cosine ("no stores, no sin/cos": sn, cs filled by one copy and one
+    subtraction, so the arithmetic still reads them): what the rest of the batch costs."""
+    P = f"rp{n}"
+    text = (src / f"{P}.c").read_text()
+    out = OUT / variant.replace(" ", "-").replace(",", "").replace("/", "") / P
+    parts, at = [], 0
+    for m in re.finditer(rf"^long {P}_\w+_batch\(.*?^}}\n", text, flags=re.M | re.S):
+        body, count = STORE_LINE.subn("", m.group(0))
+        assert count, m.group(0)[:60]
+        if "sin/cos" in variant:
+            body, trig = re.subn(rf"{P}_SINCOS_V\(ang, sn, cs, ([^;]+)\);",
+                                 r"for (j = 0; j < \1; ++j) { sn[j] = ang[j]; cs[j] = 1.0 - ang[j]; }", body)
+            assert trig == 1, m.group(0)[:60]
+        parts += [text[at:m.start()], body]
+        at = m.end()
+    write_files({f"{P}.c": "".join(parts) + text[at:], f"{P}.h": (src / f"{P}.h").read_text()}, out)
+    return out
+
+
+def floors(sizes, runs) -> list:
+    """ns per state at count = 1024, -O2 -march=native, the built-in vector sine/cosine: the
+    loop of single calls, the batch, and the batch without its stores and sine/cosine."""
+    flags, rows = ("-O2", "-march=native"), []
+    for n in sizes:
+        src, P = generated(n), f"rp{n}"
+        exes = {"as generated": build(src, P, flags, "builtin", "floor_full")}
+        for variant in ("no stores", "no stores, no sin/cos"):
+            exes[variant] = build(floor_variant(src, n, variant), P, flags, "builtin", "floor")
+        t = {v: [] for v in exes}
+        for _ in range(3):  # alternately, the best of each: the machine's phases hit all alike
+            for v, exe in exes.items():
+                t[v].append(timings(exe, runs))
+        for f in FUNCTIONS:
+            best = {v: min(r[f"{f} batch"] for r in t[v]) for v in exes}
+            single = min(r[f"{f} single"] for r in t["as generated"])
+            rows.append(dict(n=n, function=f, single=single, **best))
+    return rows
+
+
+def floors_table(m: dict, rows: list) -> str:
+    lines = [f"`python bench/batch.py --floors`, {m['date']}: {m['cpu']} ({m['cores']} logical cores), {m['cc']}, "
+             "`-std=c99 -O2 -march=native`, the built-in vector sine/cosine; ns per state at count = 1024, the best "
+             "of three alternating rounds; `x`: the loop of single calls over that column.", "",
+             "| n | function | loop of single calls | batch | x | batch without the stores | x | "
+             "without the stores and the sine/cosine | x |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = [r["as generated"], r["no stores"], r["no stores, no sin/cos"]]
+        lines.append(f"| {r['n']} | `{r['function']}_batch` | {r['single']:.1f} | "
+                     + " | ".join(f"{c:.1f} | {r['single'] / c:.2f}x" for c in cells) + " |")
+    return "\n".join(lines)
+
+
 def write_doc(block: str):
     doc = DOC.read_text()
     begin, end = "<!-- batch:begin -->", "<!-- batch:end -->"
@@ -253,7 +314,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="n = 3 only, -O2 with and without -march=native, no doc")
     ap.add_argument("--report", action="store_true", help="rewrite the doc from out/bench_batch/results.json")
+    ap.add_argument("--floors", action="store_true", help="n = 3 and 10: the batch without its stores and its "
+                    "sine/cosine, what bounds the ratio (printed, no doc)")
     args = ap.parse_args(argv)
+    if args.floors:
+        print(floors_table(machine(), floors((3, 10), 9)))
+        return
     if args.report:
         saved = json.loads((OUT / "results.json").read_text())
         kinds = list(dict.fromkeys(r["hook"] for r in saved["speed"]))
