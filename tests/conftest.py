@@ -2,6 +2,7 @@ import contextlib
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,28 @@ SEED_I = np.array([
 SEED_RE_REST = np.array([-13.0, 1, 1, 1, 1, -19])
 SEED_RE_MOVING = np.array([-12.982, 1.23, 1.355, 2.55, 2.6, -19.54])
 
+
+
+def shared_library(source, so, flags, libs=("-lm",)):
+    """gcc -std=c99 -fPIC: source compiled under flags, then linked into the shared library so
+    without them: gcc 12 links crtfastmath.o into a -shared -ffast-math link, and loading that
+    would set flush-to-zero for this whole test process (check_subnormals_survive)."""
+    obj = Path(so).with_suffix(".o")
+    for cmd in (["gcc", "-std=c99", "-fPIC", *flags, "-c", str(source), "-o", str(obj)],
+                ["gcc", "-shared", str(obj), "-o", str(so), *libs]):
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+    return so
+
+
+@pytest.fixture(autouse=True)
+def check_subnormals_survive():
+    """After every test: subnormal numbers still work in this process (a library loaded
+    with flush-to-zero or denormals-are-zero set would change every later test's numbers)."""
+    yield
+    tiny = np.array([1e-310, 2.2250738585072014e-308 / 4])  # subnormal, and so are their halves
+    assert (tiny * np.float64(1.0) == tiny).all() and (tiny / 2 > 0).all(), \
+        "flush-to-zero or denormals-are-zero got set in this process: a library built with -ffast-math was loaded"
 
 
 def slow_except(values, fast):

@@ -6,10 +6,11 @@ double and float, at -O2, with AVX2 and under -ffast-math, and pass every finite
 (huge, subnormal, signed zero)."""
 import ctypes
 import platform
-import subprocess
 
 import numpy as np
 import pytest
+
+from conftest import shared_library
 
 from gen_rp.description import Robot
 from gen_rp.files import write_files
@@ -44,10 +45,7 @@ def source(request, tmp_path_factory):
 @pytest.mark.parametrize("flags", FLAGS, ids=" ".join)
 def test_the_vector_test_is_the_scalar_loop(source, flags):
     folder, dtype = source
-    so = folder / f"ea_{'_'.join(f.strip('-') for f in flags)}.so"
-    res = subprocess.run(["gcc", "-std=c99", "-fPIC", "-shared", *flags, str(folder / "wrap.c"), "-o", str(so),
-                          "-lm"], capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
+    so = shared_library(folder / "wrap.c", folder / f"ea_{'_'.join(f.strip('-') for f in flags)}.so", flags)
     lib = ctypes.CDLL(str(so))
     for f in (lib.ea_all, lib.ea_loop):
         f.restype = ctypes.c_ulonglong

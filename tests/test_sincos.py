@@ -14,6 +14,8 @@ import mpmath
 import numpy as np
 import pytest
 
+from conftest import shared_library
+
 from gen_rp.description import Robot
 from gen_rp.files import write_files
 from gen_rp.options import Options
@@ -42,10 +44,7 @@ def source(tmp_path_factory):
 
 
 def _lib(folder, flags, tag):
-    so = folder / f"sv_{tag}.so"
-    res = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", *flags, str(folder / "wrap.c"),
-                          "-o", str(so), "-lm"], capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
+    so = shared_library(folder / "wrap.c", folder / f"sv_{tag}.so", ["-O2", *flags])
     lib = ctypes.CDLL(str(so))
     P = ctypes.POINTER(ctypes.c_double)
 
