@@ -103,7 +103,7 @@ def _parser() -> argparse.ArgumentParser:
                    f"{BATCH_VECTOR_MAX} coordinates, loop beyond)")
     p.add_argument("--fd-route", choices=FD_ROUTES, default="auto", help="how "
                    "P_forward_dynamics_derivatives is computed: recursion (forward mode through the "
-                   "articulated-body recursion: fast, large C), solve (the inverse-dynamics derivatives "
+                   "articulated-body recursion: fewer instructions, 3-4x the C), solve (the inverse-dynamics derivatives "
                    f"and an LDL^T solve: compact, O(N^3)) or auto (default: recursion up to "
                    f"{FD_RECURSION_MAX} coordinates, solve beyond)")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")

@@ -86,7 +86,7 @@ class Options:
                of single calls: no extra compile cost) or "auto" (vector up to
                BATCH_VECTOR_MAX coordinates, loop beyond; backends/c/batch.py)
     fd_route:  how P_forward_dynamics_derivatives is computed: "recursion" (forward mode
-               through the articulated-body recursion, lowered: fast, large C), "solve"
+               through the articulated-body recursion, lowered: fewer instructions, 3-4x the C), "solve"
                (composed in C of the inverse-dynamics derivatives and an LDL^T solve:
                compact, O(N^3)) or "auto" (recursion up to FD_RECURSION_MAX coordinates,
                solve beyond; backends/c/derivatives.py)
